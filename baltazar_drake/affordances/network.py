@@ -1,0 +1,165 @@
+"""A discrete Bayesian network: variables, a DAG, and conditional probability tables.
+
+Layout of a CPT: `cpts[i]` has shape `(card(parents[i][0]), ..., card(parents[i][-1]), card(i))`
+and sums to 1 over its last axis. Parameters come from Dirichlet counts (§5.2.2): the counts are
+kept, so new trials update the network online and the result equals a refit from scratch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from baltazar_drake.affordances.variables import Dataset, Variable
+from baltazar_drake.errors import BaltazarError
+
+
+def topological_order(parents: Sequence[Sequence[int]]) -> list[int]:
+    n = len(parents)
+    order, placed = [], [False] * n
+    while len(order) < n:
+        progress = False
+        for i in range(n):
+            if not placed[i] and all(placed[p] for p in parents[i]):
+                placed[i] = True
+                order.append(i)
+                progress = True
+        if not progress:
+            raise BaltazarError(f"the structure has a cycle among variables "
+                                f"{[i for i in range(n) if not placed[i]]}")
+    return order
+
+
+def family_counts(codes: np.ndarray, cards: np.ndarray, child: int,
+                  parents: Sequence[int]) -> np.ndarray:
+    """N_ijk as an array of shape (parent cards..., child card), by one bincount."""
+    parents = list(parents)
+    shape = tuple(int(cards[p]) for p in parents) + (int(cards[child]),)
+    flat = np.zeros(codes.shape[0], dtype=np.int64)
+    for v in parents + [child]:
+        flat = flat * int(cards[v]) + codes[:, v]
+    return np.bincount(flat, minlength=int(np.prod(shape))).reshape(shape).astype(float)
+
+
+@dataclass
+class BayesNet:
+    variables: tuple[Variable, ...]
+    parents: tuple[tuple[int, ...], ...]
+    cpts: tuple[np.ndarray, ...]
+    counts: tuple[np.ndarray, ...] | None = None   # N_ijk when learned from data (same layout)
+    ess: float = 1.0                               # BDeu equivalent sample size of the prior
+
+    def __post_init__(self):
+        cards = [v.cardinality for v in self.variables]
+        for i, (ps, cpt) in enumerate(zip(self.parents, self.cpts)):
+            shape = tuple(cards[p] for p in ps) + (cards[i],)
+            if cpt.shape != shape or not np.allclose(cpt.sum(axis=-1), 1.0):
+                raise BaltazarError(f"CPT of {self.variables[i].name!r} has shape {cpt.shape} "
+                                    f"(needs {shape}, rows summing to 1)")
+
+    # ----------------------------------------------------------------- construction
+    @staticmethod
+    def fit(data: Dataset, parents: Sequence[Sequence[int]], ess: float = 1.0) -> "BayesNet":
+        """Dirichlet (BDeu) posterior parameters for a given structure."""
+        parents = tuple(tuple(int(p) for p in ps) for ps in parents)
+        if len(parents) != len(data.variables):
+            raise BaltazarError(f"the structure has {len(parents)} families for "
+                                f"{len(data.variables)} variables")
+        topological_order(parents)
+        cards = data.cardinalities
+        counts = tuple(family_counts(data.codes, cards, i, ps) for i, ps in enumerate(parents))
+        return BayesNet._from_counts(tuple(data.variables), parents, counts, float(ess))
+
+    @staticmethod
+    def _from_counts(variables, parents, counts, ess) -> "BayesNet":
+        """Posterior-mean CPTs: (N_ijk + a/(q r)) / (N_ij + a/q), with a the ESS."""
+        cpts = []
+        for c in counts:
+            q = int(np.prod(c.shape[:-1]))
+            num = c + ess / (q * c.shape[-1])
+            cpts.append(num / num.sum(axis=-1, keepdims=True))
+        return BayesNet(variables, parents, tuple(cpts), counts, ess)
+
+    @staticmethod
+    def from_edges(data: Dataset, edges: Sequence[tuple[str, str]], ess: float = 1.0
+                   ) -> "BayesNet":
+        parents = [[] for _ in data.variables]
+        for a, b in edges:
+            parents[data.index(b)].append(data.index(a))
+        return BayesNet.fit(data, [sorted(ps) for ps in parents], ess)
+
+    def update(self, data: Dataset) -> "BayesNet":
+        """Online update with new trials (same variables): counts add, so this equals a refit."""
+        if self.counts is None:
+            raise BaltazarError("this network was not learned from data: it has no counts")
+        if [v.name for v in data.variables] != self.names or \
+                [v.states for v in data.variables] != [v.states for v in self.variables]:
+            raise BaltazarError(f"{data.source}: new trials must have the network's variables "
+                                f"and states ({self.names})")
+        cards = data.cardinalities
+        counts = tuple(c + family_counts(data.codes, cards, i, ps)
+                       for i, (c, ps) in enumerate(zip(self.counts, self.parents)))
+        return BayesNet._from_counts(self.variables, self.parents, counts, self.ess)
+
+    # ----------------------------------------------------------------- views
+    @property
+    def names(self) -> list[str]:
+        return [v.name for v in self.variables]
+
+    @property
+    def cardinalities(self) -> np.ndarray:
+        return np.array([v.cardinality for v in self.variables], dtype=np.int64)
+
+    def index(self, name: str) -> int:
+        for i, v in enumerate(self.variables):
+            if v.name == name:
+                return i
+        raise BaltazarError(f"unknown variable {name!r}; the network has {self.names}")
+
+    @property
+    def edges(self) -> list[tuple[str, str]]:
+        return [(self.variables[p].name, v.name)
+                for i, v in enumerate(self.variables) for p in self.parents[i]]
+
+    @property
+    def n_trials(self) -> int:
+        return 0 if self.counts is None else int(self.counts[0].sum())
+
+    # ----------------------------------------------------------------- pgmpy bridge
+    def to_pgmpy(self):
+        """The same network as a pgmpy DiscreteBayesianNetwork (files, and a test oracle)."""
+        from pgmpy.factors.discrete import TabularCPD
+        from pgmpy.models import DiscreteBayesianNetwork
+
+        model = DiscreteBayesianNetwork()
+        model.add_nodes_from(self.names)
+        model.add_edges_from(self.edges)
+        cpds = []
+        for i, (v, cpt) in enumerate(zip(self.variables, self.cpts)):
+            ps = self.parents[i]
+            values = cpt.reshape(-1, v.cardinality).T   # (card, prod parent cards), C order
+            cpds.append(TabularCPD(
+                v.name, v.cardinality, values,
+                evidence=[self.variables[p].name for p in ps] or None,
+                evidence_card=[self.variables[p].cardinality for p in ps] or None,
+                state_names={self.variables[k].name: list(self.variables[k].states)
+                             for k in (*ps, i)}))
+        model.add_cpds(*cpds)
+        model.check_model()
+        return model
+
+    # ----------------------------------------------------------------- sampling
+    def sample(self, n: int, seed: int) -> Dataset:
+        """Forward (ancestral) sampling: `n` trials drawn from the network."""
+        rng = np.random.default_rng(seed)
+        codes = np.zeros((n, len(self.variables)), dtype=np.int64)
+        cpts = self.cpts
+        for i in topological_order(self.parents):
+            probs = np.broadcast_to(cpts[i][tuple(codes[:, p] for p in self.parents[i])],
+                                    (n, self.variables[i].cardinality))
+            cum = np.cumsum(probs, axis=1)
+            u = rng.random((n, 1)) * cum[:, -1:]
+            codes[:, i] = np.minimum((u > cum).sum(axis=1), cum.shape[1] - 1)
+        return Dataset(self.variables, codes, "<sampled>")

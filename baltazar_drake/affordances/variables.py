@@ -1,0 +1,304 @@
+"""Discrete variables, their roles, and tables of trials coded as integers.
+
+A `Dataset` is the one representation every learning step reads: an (N, n) integer array of
+state codes plus the `Variable`s that name the columns and their states. Loading checks the
+table once, here, so that nothing deeper has to (and no deep traceback reaches the user).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from baltazar_drake.errors import BaltazarError
+
+
+class Role(str, enum.Enum):
+    """What a variable is to the robot (§5.2): chosen (action, parameter), seen, or caused."""
+
+    ACTION = "action"
+    PARAMETER = "parameter"
+    FEATURE = "feature"
+    EFFECT = "effect"
+
+    @property
+    def interventional(self) -> bool:
+        """Set by the robot at each trial, so it has no parents in the network (§5.2.1)."""
+        return self is not Role.EFFECT
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    states: tuple[str, ...]
+    role: Role = Role.EFFECT
+
+    def __post_init__(self):
+        if len(self.states) < 2:
+            raise BaltazarError(
+                f"variable {self.name!r} has {len(self.states)} state(s) {list(self.states)}: "
+                "a variable needs at least two states to carry information")
+        if len(set(self.states)) != len(self.states):
+            raise BaltazarError(f"variable {self.name!r} repeats a state: {list(self.states)}")
+
+    @property
+    def cardinality(self) -> int:
+        return len(self.states)
+
+    def code(self, state: str) -> int:
+        try:
+            return self.states.index(state)
+        except ValueError:
+            raise BaltazarError(
+                f"unknown state {state!r} for variable {self.name!r}; its states are "
+                f"{list(self.states)}") from None
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "states": list(self.states), "role": self.role.value}
+
+    @staticmethod
+    def from_json(d: Mapping) -> "Variable":
+        return Variable(d["name"], tuple(d["states"]), Role(d["role"]))
+
+
+# Orders states named by magnitude ("small" < "medium" < "big"), so that tables and plots
+# read naturally; any other names are ordered alphabetically (independent of row order).
+_MAGNITUDE_ORDER = {name: rank for rank, names in enumerate([
+    ("none", "zero"), ("very_small", "very_slow", "very_short"),
+    ("small", "slow", "short", "low", "weak"), ("medium", "mid"),
+    ("big", "large", "fast", "long", "high", "strong"),
+    ("very_big", "very_fast", "very_long"),
+]) for name in names}
+
+
+def order_states(states: Iterable[str]) -> tuple[str, ...]:
+    states = sorted(set(states))
+    if all(s.lower() in _MAGNITUDE_ORDER for s in states):
+        return tuple(sorted(states, key=lambda s: _MAGNITUDE_ORDER[s.lower()]))
+    return tuple(states)
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """Trials as state codes: `codes[r, i]` is the state index of variable i in row r."""
+
+    variables: tuple[Variable, ...]
+    codes: np.ndarray
+    source: str = field(default="<memory>", compare=False)
+
+    def __post_init__(self):
+        codes = np.asarray(self.codes)
+        if codes.ndim != 2 or codes.shape[1] != len(self.variables):
+            raise BaltazarError(
+                f"{self.source}: codes of shape {codes.shape} do not match "
+                f"{len(self.variables)} variables")
+        if len({v.name for v in self.variables}) != len(self.variables):
+            raise BaltazarError(f"{self.source}: variable names repeat: {self.names}")
+        object.__setattr__(self, "codes", np.ascontiguousarray(codes, dtype=np.int64))
+
+    @property
+    def names(self) -> list[str]:
+        return [v.name for v in self.variables]
+
+    @property
+    def n_rows(self) -> int:
+        return self.codes.shape[0]
+
+    @property
+    def cardinalities(self) -> np.ndarray:
+        return np.array([v.cardinality for v in self.variables], dtype=np.int64)
+
+    def index(self, name: str) -> int:
+        for i, v in enumerate(self.variables):
+            if v.name == name:
+                return i
+        raise BaltazarError(f"{self.source}: no variable {name!r}; variables are {self.names}")
+
+    def variable(self, name: str) -> Variable:
+        return self.variables[self.index(name)]
+
+    def rows(self, rows) -> "Dataset":
+        """A subset of rows with the same variables and states (so that folds stay comparable)."""
+        return Dataset(self.variables, self.codes[rows], self.source)
+
+    def select(self, names: Sequence[str]) -> "Dataset":
+        idx = [self.index(n) for n in names]
+        return Dataset(tuple(self.variables[i] for i in idx), self.codes[:, idx], self.source)
+
+    def with_roles(self, roots: Iterable[str] = (), roles: Mapping[str, Role] | None = None
+                   ) -> "Dataset":
+        """Roles from explicit `roles`, else the catalogue's, with `roots` forced interventional."""
+        roles = dict(roles or {})
+        roots = list(roots)
+        for name in roots + list(roles):
+            self.index(name)
+        new = []
+        for v in self.variables:
+            role = roles.get(v.name)
+            if role is None:
+                role = catalogue_role(v.name) if v.name in roots else Role.EFFECT
+            new.append(Variable(v.name, v.states, role))
+        return Dataset(tuple(new), self.codes, self.source)
+
+    def states_of(self, row: int) -> dict[str, str]:
+        return {v.name: v.states[c] for v, c in zip(self.variables, self.codes[row])}
+
+    def to_frame(self):
+        import pandas as pd
+        return pd.DataFrame({v.name: np.asarray(v.states, dtype=object)[self.codes[:, i]]
+                             for i, v in enumerate(self.variables)})
+
+    def save(self, path: str | Path) -> None:
+        path = Path(path)
+        sep = "\t" if path.suffix.lower() in (".tsv", ".txt") else ","
+        self.to_frame().to_csv(path, sep=sep, index=False)
+
+
+# --------------------------------------------------------------------------- the catalogue
+# The chapter's variables (Table 5.2): one home for their names, roles and state names.
+
+@dataclass(frozen=True)
+class CatalogueEntry:
+    name: str
+    role: Role
+    raw_columns: tuple[str, ...]
+    state_names: tuple[str, ...] = ()   # names by magnitude, or fixed states for categorical
+    aliases: tuple[str, ...] = ()
+
+
+HUE_BINS = 16
+SHAPE_COLUMNS = ("convexity", "eccentricity", "compactness", "roundness", "squareness")
+HEIGHT_GRID = 10
+
+CATALOGUE: tuple[CatalogueEntry, ...] = (
+    CatalogueEntry("Action", Role.ACTION, ("action",), ("grasp", "tap", "touch"), ("A",)),
+    CatalogueEntry("Height", Role.PARAMETER, ("height",),
+                   tuple(f"h{i}" for i in range(HEIGHT_GRID)), ("H",)),
+    CatalogueEntry("Color", Role.FEATURE, tuple(f"hue_{i}" for i in range(HUE_BINS)), (), ("C",)),
+    CatalogueEntry("Shape", Role.FEATURE, SHAPE_COLUMNS, ("box", "ball"), ("Sh",)),
+    CatalogueEntry("Size", Role.FEATURE, ("size",), ("small", "medium", "big"), ("S",)),
+    CatalogueEntry("ObjVel", Role.EFFECT, ("obj_vel",), ("slow", "medium", "fast"), ("V",)),
+    CatalogueEntry("HandVel", Role.EFFECT, ("hand_vel",), ("slow", "medium", "fast"), ("HV",)),
+    CatalogueEntry("ObjHandVel", Role.EFFECT, ("obj_hand_vel",), ("slow", "medium", "fast"),
+                   ("Di",)),
+    CatalogueEntry("Contact", Role.EFFECT, ("contact",), ("none", "short", "long"), ("Ct",)),
+)
+# Roots of the chapter's network: what the robot chooses or sees before it acts.
+CHAPTER_ROOTS = tuple(e.name for e in CATALOGUE if e.role.interventional)
+
+
+def catalogue_entry(name: str) -> CatalogueEntry | None:
+    for e in CATALOGUE:
+        if name == e.name or name in e.aliases:
+            return e
+    return None
+
+
+def catalogue_role(name: str) -> Role:
+    """The catalogue's role for an interventional variable; unknown names are features."""
+    e = catalogue_entry(name)
+    return e.role if e is not None and e.role.interventional else Role.FEATURE
+
+
+# --------------------------------------------------------------------------- loading tables
+
+def read_frame(path: str | Path):
+    """A table from CSV, TSV or Parquet as strings, with a clear error for a bad file."""
+    import pandas as pd
+    path = Path(path)
+    if not path.is_file():
+        raise BaltazarError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".parquet":
+            frame = pd.read_parquet(path)
+        else:
+            sep = "\t" if suffix in (".tsv", ".txt", ".tab") else None
+            frame = pd.read_csv(path, sep=sep, engine="python", dtype=str,
+                                keep_default_na=True, skipinitialspace=True)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as e:
+        raise BaltazarError(f"{path}: cannot read the table ({e})") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    return frame
+
+
+def _is_row_identifier(values) -> bool:
+    """An integer column with a distinct value in every row numbers the trials: not a variable."""
+    try:
+        ints = np.array([int(str(v)) for v in values])
+    except ValueError:
+        return False
+    return len(ints) > 2 and len(np.unique(ints)) == len(ints)
+
+
+def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] = (),
+                       roles: Mapping[str, Role] | None = None,
+                       variables: Sequence[Variable] | None = None,
+                       index_columns: Sequence[str] | None = None) -> Dataset:
+    """Code a table of state names. With `variables`, the states are fixed (a model's) and any
+    other value is an error naming its row; otherwise the states are the values seen."""
+    if frame.shape[0] == 0:
+        raise BaltazarError(f"{source}: the table has no rows")
+    if frame.shape[1] == 0:
+        raise BaltazarError(f"{source}: the table has no columns")
+    if variables is not None:
+        columns = [v.name for v in variables]
+        missing = [c for c in columns if c not in frame.columns]
+        if missing:
+            raise BaltazarError(f"{source}: missing column(s) {missing}; the table has "
+                                f"{list(frame.columns)}")
+    else:
+        if index_columns is None:
+            index_columns = [c for c in frame.columns if _is_row_identifier(frame[c])]
+        columns = [c for c in frame.columns if c not in set(index_columns)]
+        for name in list(roots) + list(roles or {}):
+            if name not in columns:
+                raise BaltazarError(f"{source}: missing column {name!r}; the table has "
+                                    f"{list(frame.columns)}")
+    codes = np.empty((frame.shape[0], len(columns)), dtype=np.int64)
+    out_vars = []
+    for j, col in enumerate(columns):
+        values = frame[col]
+        bad = values.isna().to_numpy() | (values.astype(str).str.strip() == "").to_numpy()
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise BaltazarError(f"{source}: column {col!r}, row {row + 1} (data row): empty or "
+                                f"NaN value; every trial needs a state for every variable")
+        values = values.astype(str).str.strip().to_numpy()
+        if variables is not None:
+            var = variables[j]
+            lookup = {s: k for k, s in enumerate(var.states)}
+            for r, v in enumerate(values):
+                if v not in lookup:
+                    raise BaltazarError(f"{source}: column {col!r}, row {r + 1}: unknown state "
+                                        f"{v!r}; the states are {list(var.states)}")
+            codes[:, j] = [lookup[v] for v in values]
+        else:
+            states = order_states(values)
+            if len(states) < 2:
+                raise BaltazarError(f"{source}: column {col!r} has a single state {states[0]!r} "
+                                    "in every row; it carries no information (drop it)")
+            var = Variable(col, states, Role.EFFECT)
+            lookup = {s: k for k, s in enumerate(states)}
+            codes[:, j] = [lookup[v] for v in values]
+        out_vars.append(var)
+    data = Dataset(tuple(out_vars), codes, source)
+    return data if variables is not None else data.with_roles(roots, roles)
+
+
+def load_table(path: str | Path, roots: Sequence[str] = (), roles: Mapping[str, Role] | None = None,
+               variables: Sequence[Variable] | None = None,
+               index_columns: Sequence[str] | None = None) -> Dataset:
+    """Load a discrete table (CSV / TSV / Parquet, one column per variable, state names as
+    values). `roots` are the interventional variables (no parents); integer columns that
+    number the rows (such as a trial index) are dropped unless `index_columns` says otherwise."""
+    return dataset_from_frame(read_frame(path), str(path), roots, roles, variables, index_columns)
+
+
+def parse_names(text: str | None) -> list[str]:
+    """`"A,B, C"` -> `["A", "B", "C"]` (the CLI's comma lists)."""
+    return [t.strip() for t in (text or "").split(",") if t.strip()]
