@@ -302,3 +302,9 @@ def load_table(path: str | Path, roots: Sequence[str] = (), roles: Mapping[str, 
 def parse_names(text: str | None) -> list[str]:
     """`"A,B, C"` -> `["A", "B", "C"]` (the CLI's comma lists)."""
     return [t.strip() for t in (text or "").split(",") if t.strip()]
+
+
+def default_roots(names: Iterable[str]) -> list[str]:
+    """The catalogue's interventional variables among `names` (Action, Height, Color, Shape,
+    Size): the roots used when the user names none."""
+    return [n for n in names if (e := catalogue_entry(n)) is not None and e.role.interventional]

@@ -1,0 +1,628 @@
+"""Discretization of perceptual information (§5.4.4): X-means per feature group.
+
+The robot's raw trial table (continuous descriptors) becomes a `Dataset` of named states. Each
+group of the variable catalogue is discretized on its own: X-means clusters for the object
+features (Color, Shape, Size) and the effects, a fixed grid for the free parameter λ (Height),
+and the action copied as a category. The fitted `Discretizer` is plain JSON, so new trials,
+or new objects, are categorised by their similarity to the clusters already learned.
+
+Decisions the chapter leaves open:
+
+- Scaling. A group's features are z-scored column by column, except the hue histogram: each
+  row is normalised to sum 1 (colour should not depend on how many pixels the blob has) and
+  all bins share one scale (the root of the mean per-bin variance), so that the distances
+  between histograms keep their shape instead of blowing up the noise of near-empty bins.
+- BIC. Pelleg & Moore's (2000) spherical Gaussian with pooled variance, with the variance
+  taken per dimension, sigma^2 = RSS / (M (R - K)), so that the likelihood is consistent in
+  M dimensions; a tiny floor on sigma^2 keeps repeated identical values (say, contact 0 in
+  every tap) finite.
+- Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
+  to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
+  clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°
+  evenly), shape clusters box/ball by roundness.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from baltazar_drake.affordances.variables import (
+    CATALOGUE, HUE_BINS, SHAPE_COLUMNS, CatalogueEntry, Dataset, Role, Variable, order_states,
+    read_frame)
+from baltazar_drake.errors import BaltazarError
+
+FORMAT = "baltazar-drake/discretizer"
+VERSION = 1
+DEFAULT_K_MAX = 8
+# Guards log(0) when a cluster is one value repeated (in standardised units, so tiny).
+_VARIANCE_FLOOR = 1e-9
+
+
+# --------------------------------------------------------------------------- X-means
+
+def bic_score(points: np.ndarray, labels: np.ndarray, centres: np.ndarray) -> float:
+    """Pelleg-Moore BIC of a hard clustering: a spherical Gaussian mixture with pooled variance,
+    K-1 mixing weights, K*M means and one variance as free parameters."""
+    n, m = points.shape
+    k = len(centres)
+    if n <= k:
+        return -np.inf
+    counts = np.bincount(labels, minlength=k)
+    rss = float(((points - centres[labels]) ** 2).sum())
+    variance = max(rss / (m * (n - k)), _VARIANCE_FLOOR)
+    used = counts[counts > 0]
+    log_likelihood = (float((used * np.log(used / n)).sum())
+                      - 0.5 * n * m * np.log(2 * np.pi * variance) - rss / (2 * variance))
+    n_parameters = (k - 1) + k * m + 1
+    return log_likelihood - 0.5 * n_parameters * np.log(n)
+
+
+@dataclass(frozen=True, eq=False)
+class XMeansResult:
+    centres: np.ndarray          # (k, M)
+    labels: np.ndarray           # (N,) index of each point's centre
+    bic: dict[int, float]        # global BIC of every k visited
+
+    @property
+    def k(self) -> int:
+        return len(self.centres)
+
+
+def _kmeans(points, init, seed: int, n_init: int):
+    """k-means++ with n_init restarts for a number of clusters, one run from given centres."""
+    from sklearn.cluster import KMeans
+    if isinstance(init, int):
+        return KMeans(init, n_init=n_init, random_state=seed).fit(points)
+    return KMeans(len(init), init=init, n_init=1, random_state=seed).fit(points)
+
+
+def _improving_splits(points, labels, centres, seed: int, n_init: int):
+    """(BIC gain, cluster, two child centres) for each cluster whose region is better described
+    by two spherical Gaussians than by one (Pelleg & Moore's improve-structure step)."""
+    splits = []
+    for j, centre in enumerate(centres):
+        region = points[labels == j]
+        if len(region) < 3 or len(np.unique(region, axis=0)) < 2:
+            continue
+        two = _kmeans(region, 2, seed, n_init)
+        one_bic = bic_score(region, np.zeros(len(region), dtype=np.int64), region.mean(0)[None])
+        gain = bic_score(region, two.labels_, two.cluster_centers_) - one_bic
+        if gain > 0:
+            splits.append((gain, j, two.cluster_centers_))
+    return splits
+
+
+def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
+           n_init: int = 4) -> XMeansResult:
+    """k-means with k chosen by BIC in [k_min, k_max] (Pelleg & Moore 2000): split every cluster
+    whose local 2-split improves its BIC, refine globally, repeat until no split helps or k_max
+    is reached, and keep the k with the best global BIC among those visited."""
+    points = np.asarray(points, dtype=float)
+    points = points[:, None] if points.ndim == 1 else points
+    if points.ndim != 2 or not np.isfinite(points).all():
+        raise BaltazarError(f"X-means needs a finite (N, M) array; got shape {points.shape}")
+    if not 1 <= k_min <= k_max:
+        raise BaltazarError(f"X-means needs 1 <= k_min <= k_max; got k_min={k_min}, "
+                            f"k_max={k_max}")
+    n_distinct = len(np.unique(points, axis=0))
+    if n_distinct < k_min:
+        raise BaltazarError(f"only {n_distinct} distinct value(s) in {len(points)} rows: too "
+                            f"few for {k_min} clusters")
+    k_max = min(k_max, n_distinct)
+    model = _kmeans(points, k_min, seed, n_init)
+    visited = {}
+    while True:
+        centres, labels = model.cluster_centers_, model.labels_
+        k = len(centres)
+        visited[k] = (bic_score(points, labels, centres), centres, labels)
+        splits = [] if k >= k_max else _improving_splits(points, labels, centres, seed, n_init)
+        if not splits:
+            break
+        splits = sorted(splits, key=lambda s: (-s[0], s[1]))[:k_max - k]
+        split = {j for _, j, _ in splits}
+        init = np.vstack([centres[[j for j in range(k) if j not in split]]]
+                         + [children for _, _, children in splits])
+        model = _kmeans(points, init, seed, n_init)
+    best = max(visited, key=lambda kk: visited[kk][0])
+    return XMeansResult(visited[best][1], visited[best][2],
+                        {kk: float(v[0]) for kk, v in sorted(visited.items())})
+
+
+# --------------------------------------------------------------------------- state names
+
+_LADDER_PICKS = {1: (3,), 2: (1, 3), 3: (1, 2, 3), 4: (0, 1, 3, 4), 5: (0, 1, 2, 3, 4)}
+_FLOOR_WORDS = ("none", "zero")
+_HUE_WORDS = ((15, "red"), (45, "orange"), (75, "yellow"), (165, "green"), (195, "cyan"),
+              (255, "blue"), (285, "purple"), (345, "magenta"), (360, "red"))
+
+
+def _numbered(word: str, count: int) -> list[str]:
+    """word1..wordN, zero-padded so that alphabetical order is numeric order."""
+    width = len(str(count))
+    return [f"{word}{i:0{width}d}" for i in range(1, count + 1)]
+
+
+def magnitude_names(names: Sequence[str], k: int) -> tuple[str, ...]:
+    """Names of k ordered 1-D clusters: the catalogue's own when k matches them, else a ladder
+    built from its lowest and highest words, very_low < low < medium < high < very_high
+    (2: low/high, 4: very_low/low/high/very_high); a floor word such as "none" stays for the
+    lowest cluster and the ladder names the rest. Beyond five: level1..levelk."""
+    if k == len(names):
+        return tuple(names)
+    low, high = names[0], names[-1]
+    floor = low in _FLOOR_WORDS
+    if floor:
+        low = names[1]
+    words = (f"very_{low}", low, "medium", high, f"very_{high}")
+    picks = _LADDER_PICKS.get(k - floor)
+    if picks is None:
+        return tuple(_numbered("level", k))
+    return (names[0],) * floor + tuple(words[i] for i in picks)
+
+
+def colour_word(hue_bin: int, n_bins: int = HUE_BINS) -> str:
+    hue = (hue_bin + 0.5) * 360.0 / n_bins
+    return next(word for upper, word in _HUE_WORDS if hue < upper)
+
+
+def colour_names(centres: np.ndarray) -> list[str]:
+    """Colour word of each centre's dominant hue bin; repeated words numbered by hue, as the
+    chapter's green1 and green2."""
+    dominant = centres.argmax(1)
+    mean_bin = centres @ np.arange(centres.shape[1]) / centres.sum(1)
+    words = [colour_word(b, centres.shape[1]) for b in dominant]
+    names = list(words)
+    for word in set(words):
+        same = sorted((i for i, w in enumerate(words) if w == word),
+                      key=lambda i: (dominant[i], mean_bin[i]))
+        if len(same) > 1:
+            for i, name in zip(same, _numbered(word, len(same))):
+                names[i] = name
+    return names
+
+
+def shape_names(centres: np.ndarray) -> list[str]:
+    """box (less round) and ball for two clusters, else shape1..k by roundness."""
+    ladder = ["box", "ball"] if len(centres) == 2 else _numbered("shape", len(centres))
+    return [ladder[r] for r in _ranks(centres[:, SHAPE_COLUMNS.index("roundness")])]
+
+
+def _ranks(values: np.ndarray) -> np.ndarray:
+    return np.argsort(np.argsort(values, kind="stable"), kind="stable")
+
+
+def _cluster_names(centres: np.ndarray, entry: CatalogueEntry) -> list[str]:
+    """State name of each cluster, from its centre in raw units."""
+    if entry.name == "Color":
+        return colour_names(centres)
+    if entry.name == "Shape":
+        return shape_names(centres)
+    ladder = magnitude_names(entry.state_names, len(centres))
+    return [ladder[r] for r in _ranks(centres[:, 0])]
+
+
+# --------------------------------------------------------------------------- reading the table
+
+def _ok_positions(frame, source: str) -> np.ndarray:
+    """Positions of the rows to learn from: status "ok" (every row if there is no status)."""
+    if frame.shape[0] == 0:
+        raise BaltazarError(f"{source}: the table has no rows")
+    if "status" not in frame.columns:
+        return np.arange(frame.shape[0])
+    status = frame["status"].fillna("").astype(str).str.strip()
+    ok = np.flatnonzero((status == "ok").to_numpy())
+    if len(ok) == 0:
+        raise BaltazarError(f"{source}: none of the {frame.shape[0]} rows has status 'ok' "
+                            f"(statuses seen: {sorted(set(status))[:5]})")
+    return ok
+
+
+def _where(source: str, column: str, position: int) -> str:
+    return f"{source}: column {column!r}, row {position + 1} (data row)"
+
+
+def _numeric(frame, columns: Sequence[str], positions: np.ndarray, source: str) -> np.ndarray:
+    """The columns at `positions` as floats; the first bad cell is an error naming it."""
+    import pandas as pd
+    out = np.empty((len(positions), len(columns)))
+    for j, column in enumerate(columns):
+        raw = frame[column].iloc[positions]
+        values = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if len(bad):
+            value = raw.iloc[bad[0]]
+            missing = pd.isna(value) or str(value).strip().lower() in ("", "nan")
+            what = ("empty or NaN value" if missing else
+                    f"non-finite value {value!r}" if np.isinf(values[bad[0]]) else
+                    f"non-numeric value {value!r}")
+            raise BaltazarError(f"{_where(source, column, positions[bad[0]])}: {what}")
+        out[:, j] = values
+    return out
+
+
+def _normalised_rows(values: np.ndarray, column: str, positions, source: str) -> np.ndarray:
+    sums = values.sum(1)
+    bad = np.flatnonzero(sums <= 0)
+    if len(bad):
+        raise BaltazarError(f"{_where(source, column, positions[bad[0]])}: the histogram "
+                            f"{column.rsplit('_', 1)[0]}_* sums to {sums[bad[0]]:g}; it "
+                            "needs a positive total")
+    return values / sums[:, None]
+
+
+# --------------------------------------------------------------------------- fitted groups
+
+@dataclass(frozen=True, eq=False)
+class _Group:
+    variable: Variable
+    columns: tuple[str, ...]
+
+    def _base_json(self, kind: str) -> dict:
+        return {"kind": kind, "variable": self.variable.to_json(), "columns": list(self.columns)}
+
+    def describe(self) -> dict:
+        return {"role": self.variable.role.value, "columns": list(self.columns)}
+
+
+@dataclass(frozen=True, eq=False)
+class _Categories(_Group):
+    """A categorical column (the action) copied as it is."""
+
+    @staticmethod
+    def fit(entry: CatalogueEntry, frame, positions, source: str) -> "_Categories":
+        column = entry.raw_columns[0]
+        values = _strings(frame, column, positions, source)
+        seen = set(values)
+        states = entry.state_names if seen <= set(entry.state_names) else order_states(seen)
+        if len(states) < 2:
+            raise BaltazarError(f"{source}: column {column!r} has the single value "
+                                f"{states[0]!r} in every ok row; {entry.name} needs two")
+        return _Categories(Variable(entry.name, tuple(states), entry.role), (column,))
+
+    def encode(self, frame, positions, source: str) -> np.ndarray:
+        column = self.columns[0]
+        values = _strings(frame, column, positions, source)
+        lookup = {s: i for i, s in enumerate(self.variable.states)}
+        codes = np.array([lookup.get(v, -1) for v in values], dtype=np.int64)
+        bad = np.flatnonzero(codes < 0)
+        if len(bad):
+            raise BaltazarError(f"{_where(source, column, positions[bad[0]])}: unknown value "
+                                f"{values[bad[0]]!r}; the states are "
+                                f"{list(self.variable.states)}")
+        return codes
+
+    def to_json(self) -> dict:
+        return self._base_json("categories")
+
+    @staticmethod
+    def from_json(d) -> "_Categories":
+        return _Categories(Variable.from_json(d["variable"]), tuple(d["columns"]))
+
+    def describe(self) -> dict:
+        return {**super().describe(), "method": "categorical"}
+
+
+def _strings(frame, column: str, positions, source: str) -> np.ndarray:
+    raw = frame[column].iloc[positions]
+    values = raw.fillna("").astype(str).str.strip().to_numpy(dtype=object)
+    bad = np.flatnonzero(values == "")
+    if len(bad):
+        raise BaltazarError(f"{_where(source, column, positions[bad[0]])}: empty or NaN value")
+    return values
+
+
+@dataclass(frozen=True, eq=False)
+class _Grid(_Group):
+    """A free parameter on equal-width bins over its fitted range ("a predefined resolution");
+    values outside the range fall in the end bins."""
+
+    edges: np.ndarray
+
+    @staticmethod
+    def fit(entry: CatalogueEntry, frame, positions, source: str) -> "_Grid":
+        column = entry.raw_columns[0]
+        values = _numeric(frame, (column,), positions, source)[:, 0]
+        low, high = values.min(), values.max()
+        if low == high:
+            raise BaltazarError(f"{source}: column {column!r} has the single value {low:g} in "
+                                f"every ok row; {entry.name} cannot be discretized (drop it)")
+        edges = np.linspace(low, high, len(entry.state_names) + 1)
+        return _Grid(Variable(entry.name, entry.state_names, entry.role), (column,), edges)
+
+    def encode(self, frame, positions, source: str) -> np.ndarray:
+        values = _numeric(frame, self.columns, positions, source)[:, 0]
+        return np.searchsorted(self.edges[1:-1], values, side="right").astype(np.int64)
+
+    def to_json(self) -> dict:
+        return {**self._base_json("grid"), "edges": self.edges.tolist()}
+
+    @staticmethod
+    def from_json(d) -> "_Grid":
+        return _Grid(Variable.from_json(d["variable"]), tuple(d["columns"]),
+                     np.array(d["edges"], dtype=float))
+
+    def describe(self) -> dict:
+        return {**super().describe(), "method": "grid", "edges": self.edges.tolist()}
+
+
+@dataclass(frozen=True, eq=False)
+class _Clusters(_Group):
+    """X-means clusters in a standardised space; a row's state is its nearest centre's."""
+
+    normalize_rows: bool
+    offset: np.ndarray           # (M,) subtracted, then divided by scale
+    scale: np.ndarray            # (M,)
+    centres: np.ndarray          # (k, M) in the standardised space
+    cluster_codes: np.ndarray    # (k,) state index of each cluster
+    bic: dict[int, float]
+
+    @staticmethod
+    def fit(entry: CatalogueEntry, frame, positions, source: str, seed: int, k_min: int,
+            k_max: int, n_init: int) -> "_Clusters":
+        columns = entry.raw_columns
+        values = _numeric(frame, columns, positions, source)
+        histogram = entry.name == "Color"
+        if histogram:
+            values = _normalised_rows(values, columns[0], positions, source)
+        offset = values.mean(0)
+        spread = values.std(0)
+        scale = np.full_like(spread, np.sqrt((spread ** 2).mean())) if histogram else spread
+        scale = np.where(scale > 0, scale, 1.0)
+        try:
+            result = xmeans((values - offset) / scale, k_min, k_max, seed, n_init)
+        except BaltazarError as e:
+            raise BaltazarError(f"{source}: {entry.name} (columns {_span(columns)}): {e}") from None
+        if result.k < 2:
+            raise BaltazarError(f"{source}: {entry.name} (columns {_span(columns)}) forms a "
+                                "single cluster; a variable needs at least two states (use "
+                                "k_min >= 2 or drop its columns)")
+        names = _cluster_names(result.centres * scale + offset, entry)
+        states = order_states(names)
+        return _Clusters(Variable(entry.name, states, entry.role), columns, histogram, offset,
+                         scale, result.centres, np.array([states.index(s) for s in names]),
+                         result.bic)
+
+    def standardise(self, frame, positions, source: str) -> np.ndarray:
+        values = _numeric(frame, self.columns, positions, source)
+        if self.normalize_rows:
+            values = _normalised_rows(values, self.columns[0], positions, source)
+        return (values - self.offset) / self.scale
+
+    def encode(self, frame, positions, source: str) -> np.ndarray:
+        z = self.standardise(frame, positions, source)
+        distances = (self.centres ** 2).sum(1) - 2 * z @ self.centres.T
+        return self.cluster_codes[distances.argmin(1)]
+
+    def boundaries(self) -> np.ndarray:
+        """Cut points between consecutive clusters of a 1-D group, in raw units."""
+        raw = np.sort(self.centres[:, 0] * self.scale[0] + self.offset[0])
+        return (raw[1:] + raw[:-1]) / 2
+
+    def to_json(self) -> dict:
+        return {**self._base_json("clusters"), "normalize_rows": self.normalize_rows,
+                "offset": self.offset.tolist(), "scale": self.scale.tolist(),
+                "centres": self.centres.tolist(), "cluster_codes": self.cluster_codes.tolist(),
+                "bic": [[k, v] for k, v in self.bic.items()]}
+
+    @staticmethod
+    def from_json(d) -> "_Clusters":
+        return _Clusters(Variable.from_json(d["variable"]), tuple(d["columns"]),
+                         bool(d["normalize_rows"]), np.array(d["offset"], dtype=float),
+                         np.array(d["scale"], dtype=float),
+                         np.array(d["centres"], dtype=float).reshape(-1, len(d["offset"])),
+                         np.array(d["cluster_codes"], dtype=np.int64),
+                         {int(k): float(v) for k, v in d["bic"]})
+
+    def describe(self) -> dict:
+        return {**super().describe(), "method": "xmeans", "k": len(self.centres),
+                "bic": dict(self.bic)}
+
+
+def _span(columns: Sequence[str]) -> str:
+    return columns[0] if len(columns) == 1 else f"{columns[0]}..{columns[-1]}"
+
+
+_GROUP_KINDS = {"categories": _Categories, "grid": _Grid, "clusters": _Clusters}
+
+
+# --------------------------------------------------------------------------- the discretizer
+
+@dataclass(frozen=True, eq=False)
+class Discretizer:
+    """One fitted discretization per catalogue group found in the raw table."""
+
+    groups: tuple[_Group, ...] = ()
+    seed: int = 0
+
+    @property
+    def variables(self) -> tuple[Variable, ...]:
+        return tuple(g.variable for g in self.groups)
+
+    def group(self, name: str) -> _Group | None:
+        return next((g for g in self.groups if g.variable.name == name), None)
+
+    @classmethod
+    def fit(cls, frame, seed: int = 0, k_min: int = 2, k_max: int = DEFAULT_K_MAX,
+            n_init: int = 4, source: str = "<frame>") -> "Discretizer":
+        """Learn from the rows with status "ok"; groups with no columns in the table are
+        skipped, a group with only some of its columns is an error."""
+        positions = _ok_positions(frame, source)
+        groups = []
+        for entry in CATALOGUE:
+            present = [c for c in entry.raw_columns if c in frame.columns]
+            if not present:
+                continue
+            missing = [c for c in entry.raw_columns if c not in frame.columns]
+            if missing:
+                raise BaltazarError(f"{source}: {entry.name} needs columns {missing} (the table "
+                                    f"has {present} of {_span(entry.raw_columns)})")
+            if entry.role is Role.ACTION:
+                groups.append(_Categories.fit(entry, frame, positions, source))
+            elif entry.role is Role.PARAMETER:
+                groups.append(_Grid.fit(entry, frame, positions, source))
+            else:
+                groups.append(_Clusters.fit(entry, frame, positions, source, seed, k_min,
+                                            k_max, n_init))
+        if not groups:
+            raise BaltazarError(f"{source}: no columns of the variable catalogue; expected some "
+                                f"of {[c for e in CATALOGUE for c in e.raw_columns][:8]}...; "
+                                f"the table has {list(frame.columns)}")
+        return cls(tuple(groups), seed)
+
+    def transform(self, frame, source: str = "<frame>") -> Dataset:
+        """The ok rows of a raw table as states, each row by its nearest fitted centre."""
+        if not self.groups:
+            raise BaltazarError("the discretizer is not fitted")
+        for g in self.groups:
+            missing = [c for c in g.columns if c not in frame.columns]
+            if missing:
+                raise BaltazarError(f"{source}: missing column {missing[0]!r} needed by the "
+                                    f"fitted variable {g.variable.name}")
+        positions = _ok_positions(frame, source)
+        codes = np.column_stack([g.encode(frame, positions, source) for g in self.groups])
+        return Dataset(self.variables, codes, source)
+
+    def summary(self, data: Dataset) -> dict:
+        """Per variable: method, states and their counts in `data`, k and BIC per k visited."""
+        out = {}
+        for i, g in enumerate(self.groups):
+            counts = np.bincount(data.codes[:, i], minlength=g.variable.cardinality)
+            out[g.variable.name] = {**g.describe(), "states": list(g.variable.states),
+                                    "counts": dict(zip(g.variable.states, counts.tolist()))}
+        return out
+
+    def to_json(self) -> dict:
+        return {"format": FORMAT, "version": VERSION, "seed": self.seed,
+                "groups": [g.to_json() for g in self.groups]}
+
+    @classmethod
+    def from_json(cls, d, source: str = "<json>") -> "Discretizer":
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            raise BaltazarError(f"{source}: not a discretizer (expected format {FORMAT!r})")
+        if d.get("version") != VERSION:
+            raise BaltazarError(f"{source}: discretizer version {d.get('version')!r} is not "
+                                f"supported (this is version {VERSION})")
+        try:
+            return cls(tuple(_GROUP_KINDS[g["kind"]].from_json(g) for g in d["groups"]),
+                       int(d["seed"]))
+        except (KeyError, TypeError, ValueError) as e:
+            raise BaltazarError(f"{source}: malformed discretizer ({type(e).__name__}: {e})"
+                                ) from None
+
+    def save(self, path: str | Path) -> None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_json(), indent=1))
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Discretizer":
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+        except OSError as e:
+            raise BaltazarError(f"{path}: cannot read the discretizer ({e})") from None
+        except json.JSONDecodeError as e:
+            raise BaltazarError(f"{path}: not JSON ({e})") from None
+        return cls.from_json(d, str(path))
+
+
+def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,
+                    seed: int = 0, k_min: int = 2, k_max: int = DEFAULT_K_MAX) -> dict:
+    """The whole `baltazar discretize` job: fit on a raw trial table, write the discrete table
+    and the discretizer, and return the summary the CLI prints."""
+    frame = read_frame(raw_path)
+    source = str(raw_path)
+    discretizer = Discretizer.fit(frame, seed, k_min, k_max, source=source)
+    data = discretizer.transform(frame, source)
+    Path(out_path).parent.mkdir(parents=True, exist_ok=True)
+    data.save(out_path)
+    discretizer.save(model_path)
+    return {"raw": source, "out": str(out_path), "model": str(model_path), "seed": seed,
+            "rows": int(frame.shape[0]), "ok_rows": data.n_rows,
+            "variables": discretizer.summary(data)}
+
+
+# --------------------------------------------------------------------------- Fig. 5.7
+
+_ACTION_MARKERS = {"grasp": "x", "tap": "^", "touch": "o"}
+_CLUSTER_MARKERS = "o+s^vDx*"
+
+
+def plot_clusters(frame, discretizer: Discretizer, path: str | Path,
+                  source: str = "<frame>") -> Path:
+    """Fig. 5.7: (a) shape descriptors by Shape cluster, (b) hue histograms by Color cluster,
+    (c) object velocity vs contact with the cluster boundaries, markers by action, (d) sizes."""
+    from matplotlib.figure import Figure
+    data = discretizer.transform(frame, source)
+    positions = _ok_positions(frame, source)
+    fig = Figure(figsize=(12, 9), layout="constrained")
+    (ax_shape, ax_hue), (ax_effect, ax_size) = fig.subplots(2, 2)
+
+    def states(name):
+        i = data.index(name)
+        return data.variables[i].states, data.codes[:, i]
+
+    def unavailable(ax, *names):
+        absent = [n for n in names if discretizer.group(n) is None]
+        if absent:
+            ax.text(0.5, 0.5, f"no {', '.join(absent)} variable", ha="center",
+                    transform=ax.transAxes)
+            ax.set_axis_off()
+        return bool(absent)
+
+    if not unavailable(ax_shape, "Shape"):
+        x = _numeric(frame, ("roundness", "eccentricity"), positions, source)
+        names, codes = states("Shape")
+        for s, name in enumerate(names):
+            ax_shape.scatter(*x[codes == s].T, marker=_CLUSTER_MARKERS[s % 8], label=name)
+        ax_shape.set(xlabel="roundness", ylabel="eccentricity", title="(a) Shape")
+        ax_shape.legend()
+
+    if not unavailable(ax_hue, "Color"):
+        group = discretizer.group("Color")
+        hist = _normalised_rows(_numeric(frame, group.columns, positions, source),
+                                group.columns[0], positions, source)
+        names, codes = states("Color")
+        for s, name in enumerate(names):
+            colour = name.rstrip("0123456789")
+            lines = ax_hue.plot(hist[codes == s].T, color=colour, alpha=0.3,
+                                linestyle=("-", "--", ":", "-.")[s % 4])
+            if lines:
+                lines[0].set_label(name)
+        ax_hue.set(xlabel="hue bin", ylabel="fraction of pixels", title="(b) Color")
+        ax_hue.legend()
+
+    if not unavailable(ax_effect, "ObjVel", "Contact"):
+        x = _numeric(frame, ("obj_vel", "contact"), positions, source)
+        actions = (_strings(frame, "action", positions, source) if "action" in frame.columns
+                   else np.full(len(positions), "trial", dtype=object))
+        for action in sorted(set(actions)):
+            ax_effect.scatter(*x[actions == action].T, label=action,
+                              marker=_ACTION_MARKERS.get(action, "."))
+        for cut in discretizer.group("ObjVel").boundaries():
+            ax_effect.axvline(cut, color="k", linestyle="--")
+        for cut in discretizer.group("Contact").boundaries():
+            ax_effect.axhline(cut, color="k", linestyle=":")
+        ax_effect.set(xlabel="object velocity (slope)", ylabel="contact (bias)",
+                      title="(c) ObjVel and Contact")
+        ax_effect.legend()
+
+    if not unavailable(ax_size, "Size"):
+        x = _numeric(frame, ("size",), positions, source)[:, 0]
+        names, codes = states("Size")
+        ax_size.hist([x[codes == s] for s in range(len(names))], bins=30, stacked=True,
+                     label=list(names))
+        for cut in discretizer.group("Size").boundaries():
+            ax_size.axvline(cut, color="k", linestyle="--")
+        ax_size.set(xlabel="size", ylabel="trials", title="(d) Size")
+        ax_size.legend()
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path

@@ -1,0 +1,134 @@
+"""The uses of affordances (Fig. 5.1) as queries on the network (§5.2.2, §5.5.2).
+
+Predict the effects of an action on an object, recognise an action from its effects, choose
+the action and object most likely to give desired effects (the one-step emulation of
+Table 5.3 / Fig. 5.12), and tune a controller parameter for a wanted effect (Fig. 5.8b).
+Variable names are arguments, defaulting to the chapter's, so any network can be asked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from baltazar_drake.affordances.inference import Distribution, InferenceEngine
+from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.variables import Role
+from baltazar_drake.errors import BaltazarError
+
+Model = InferenceEngine | BayesNet
+
+
+def _engine(model: Model) -> InferenceEngine:
+    return model if isinstance(model, InferenceEngine) else InferenceEngine(model)
+
+
+def _merge(*parts: Mapping[str, str] | None) -> dict[str, str]:
+    """One evidence dict from several; one variable given two different states is an error."""
+    merged: dict[str, str] = {}
+    for part in parts:
+        for name, state in (part or {}).items():
+            if merged.setdefault(name, state) != state:
+                raise BaltazarError(f"{name!r} is given two states, {merged[name]!r} and "
+                                    f"{state!r}")
+    return merged
+
+
+def predict_effects(engine: Model, action: str | None, features: Mapping[str, str],
+                    effects: Sequence[str] | None = None, action_variable: str = "Action",
+                    joint: bool = False) -> dict[str, Distribution]:
+    """P(E | A = action, F = features): one distribution per effect, or with `joint` one over
+    all `effects` (keyed by their names joined by ","). Effects default to the network's
+    effect variables that are not observed."""
+    engine = _engine(engine)
+    evidence = _merge(None if action is None else {action_variable: action}, features)
+    if effects is None:
+        effects = [v.name for v in engine.net.variables
+                   if v.role is Role.EFFECT and v.name not in evidence]
+        if not effects:
+            raise BaltazarError(f"nothing to predict: the network has no effect variable "
+                                f"outside the evidence {evidence}")
+    if joint:
+        return {",".join(effects): engine.query(effects, evidence)}
+    return {name: engine.query([name], evidence) for name in effects}
+
+
+def recognise_action(engine: Model, effects: Mapping[str, str],
+                     features: Mapping[str, str] | None = None,
+                     action_variable: str = "Action") -> Distribution:
+    """P(A | E = effects, F = features): which action produced what was seen (§5.5.2)."""
+    return _engine(engine).query([action_variable], _merge(features, effects))
+
+
+@dataclass(frozen=True, eq=False)
+class ChoiceResult:
+    """P(desired effects | action, object) for each candidate meeting the constraints."""
+
+    objects: tuple[int, ...]       # rows: indices into the candidates given
+    actions: tuple[str, ...]       # columns
+    probabilities: np.ndarray      # (len(objects), len(actions))
+    best_object: int               # index into the candidates given
+    best_action: str
+
+    @property
+    def best_probability(self) -> float:
+        return float(self.probabilities.max())
+
+    def to_dict(self) -> dict[int, dict[str, float]]:
+        return {k: dict(zip(self.actions, map(float, row)))
+                for k, row in zip(self.objects, self.probabilities)}
+
+
+def choose_action_object(engine: Model, desired_effects: Mapping[str, str],
+                         candidates: Sequence[Mapping[str, str]],
+                         actions: Sequence[str] | None = None,
+                         feature_constraints: Mapping[str, str] | None = None,
+                         action_variable: str = "Action") -> ChoiceResult:
+    """One-step emulation (Table 5.3, Fig. 5.12): the action and object most likely to
+    reproduce `desired_effects`, among the candidates whose features meet
+    `feature_constraints` (e.g. the demonstrated shape, Fig. 5.12d)."""
+    engine = _engine(engine)
+    if not desired_effects:
+        raise BaltazarError("no desired effects: say which effect states the choice must reach")
+    action_var = engine.variable(action_variable)
+    actions = tuple(action_var.states if actions is None else actions)
+    action_codes = np.array([action_var.code(a) for a in actions], dtype=np.int64)
+    desired = tuple(engine.variable(n).code(s) for n, s in desired_effects.items())
+    constraints = dict(feature_constraints or {})
+    for name, state in constraints.items():
+        engine.variable(name).code(state)
+    objects = [k for k, c in enumerate(candidates)
+               if all(c.get(n) == s for n, s in constraints.items())]
+    if not objects:
+        raise BaltazarError(f"no candidate object has the features {constraints}; the "
+                            f"candidates are {[dict(c) for c in candidates]}")
+    table = np.empty((len(objects), len(actions)))
+    for row, k in enumerate(objects):
+        features = candidates[k]
+        codes = np.column_stack([action_codes] + [
+            np.full(len(actions), engine.variable(n).code(s)) for n, s in features.items()])
+        effects = engine.query_batch(list(desired_effects), [action_variable, *features], codes)
+        table[row] = effects[(slice(None), *desired)]
+    best_row, best_col = np.unravel_index(int(np.argmax(table)), table.shape)
+    return ChoiceResult(tuple(objects), actions, table, objects[best_row], actions[best_col])
+
+
+def controller_optimisation(engine: Model, parameter: str = "Height",
+                            given: Mapping[str, str] | None = None, over: str = "Size"
+                            ) -> dict[str, Distribution]:
+    """Fig. 5.8b: for each state s of `over`, P(parameter | given, over = s), the controller
+    values most likely to give the effects in `given` (e.g. a long contact: a successful
+    grasp). States of `over` that cannot occur with `given` (big balls cannot be grasped)
+    are left out."""
+    engine = _engine(engine)
+    if parameter not in engine.net.names:
+        raise BaltazarError(f"the network has no parameter variable {parameter!r} (its "
+                            f"variables are {engine.net.names}); learn it from trials that "
+                            f"vary {parameter}")
+    joint = engine.query([over, parameter], given)   # P(over, parameter | given)
+    over_var, parameter_var = joint.variables
+    totals = joint.probabilities.sum(axis=1)
+    return {state: Distribution((parameter_var,), joint.probabilities[k] / totals[k])
+            for k, state in enumerate(over_var.states) if totals[k] > 0}

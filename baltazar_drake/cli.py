@@ -1,0 +1,237 @@
+"""The `baltazar` command. Every subcommand takes --json (one JSON object on stdout) and
+--seed; heavy modules are imported inside the subcommands so that `--help` is instant."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Callable
+
+from baltazar_drake.errors import BaltazarError
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _emit(args, result: dict, text: Callable[[dict], str]) -> None:
+    if args.json:
+        json.dump(result, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        print(text(result))
+
+
+def _roots(args, names) -> list[str]:
+    from baltazar_drake.affordances.variables import default_roots, parse_names
+    return parse_names(args.roots) if args.roots else default_roots(names)
+
+
+def _load_discrete(args):
+    from baltazar_drake.affordances.variables import load_table
+    data = load_table(args.table)
+    return data.with_roles(_roots(args, data.names))
+
+
+def _settings(args, data):
+    from baltazar_drake.affordances.model import LearnSettings, parse_edges
+    return LearnSettings(method=args.method, samples=args.samples, burn_in=args.burn_in,
+                         chains=args.chains, ess=args.ess, seed=args.seed, choose=args.choose,
+                         roots=tuple(v.name for v in data.variables if v.role.interventional),
+                         forbidden=parse_edges(args.forbid), required=parse_edges(args.require),
+                         max_indegree=args.max_indegree)
+
+
+def _format_table(rows: list[list], header: list[str]) -> str:
+    cells = [header] + [[str(c) for c in r] for r in rows]
+    widths = [max(len(r[k]) for r in cells) for k in range(len(header))]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in cells)
+
+
+# --------------------------------------------------------------------------- subcommands
+
+def cmd_learn(args) -> None:
+    from baltazar_drake.affordances.model import learn
+    data = _load_discrete(args)
+    model = learn(data, _settings(args, data))
+    if args.out:
+        model.save(args.out)
+    for path in args.export or []:
+        model.export(path)
+    result = {"edges": model.edge_list(), "structure": model.structure_edges(),
+              "method": model.posterior.method, "roots": list(model.settings.roots or ()),
+              "top_structures": model.top_structures(3),
+              "diagnostics": model.posterior.diagnostics, "rows": data.n_rows,
+              "model": args.out}
+
+    def text(r):
+        lines = [f"learned from {data.n_rows} trials of {args.table} ({r['method']}; roots "
+                 f"{', '.join(r['roots']) or 'none'})", "", "chosen structure:"]
+        lines += [f"  {a} -> {b}" for a, b in r["structure"]]
+        lines += ["", "edge posterior probabilities:"]
+        lines += [f"  {e['from']:>12} -> {e['to']:<12} {e['probability']:.3f}"
+                  for e in r["edges"] if e["probability"] >= 0.01]
+        unlinked = [n for n in data.names if model.variable_edge_probability(n) < 0.05]
+        if unlinked:
+            lines += ["", "no edge (P < 0.05): " + ", ".join(unlinked)]
+        if args.out:
+            lines += ["", f"model written to {args.out}"]
+        return "\n".join(lines)
+    _emit(args, result, text)
+
+
+def _parse_assignments(text: str | None, what: str) -> dict[str, str]:
+    out = {}
+    for item in (text or "").split(","):
+        item = item.strip()
+        if not item:
+            continue
+        if "=" not in item:
+            raise BaltazarError(f"{what} {item!r} is not of the form VARIABLE=state")
+        k, v = (s.strip() for s in item.split("=", 1))
+        out[k] = v
+    return out
+
+
+def _parse_soft(text: str | None) -> dict[str, list[float]]:
+    """`V=0.2:0.8,W=...` -> likelihood vectors."""
+    out = {}
+    for name, values in _parse_assignments(text, "soft evidence").items():
+        try:
+            out[name] = [float(x) for x in values.split(":")]
+        except ValueError:
+            raise BaltazarError(f"soft evidence {name}={values!r}: use numbers joined by ':' "
+                                "(one per state)") from None
+    return out
+
+
+def cmd_query(args) -> None:
+    from baltazar_drake.affordances.inference import InferenceEngine
+    from baltazar_drake.affordances.model import AffordanceModel
+    from baltazar_drake.affordances.variables import parse_names
+    model = AffordanceModel.load(args.model)
+    targets = parse_names(args.target)
+    if not targets:
+        raise BaltazarError("--target names at least one variable")
+    evidence = _parse_assignments(args.evidence, "evidence")
+    dist = InferenceEngine(model.network).query(targets, evidence, _parse_soft(args.soft))
+    result = {"targets": targets, "evidence": evidence, "distribution": dist.to_dict()}
+    _emit(args, result, lambda r: "P(" + ",".join(targets) + (" | " + ", ".join(
+        f"{k}={v}" for k, v in evidence.items()) if evidence else "") + ")\n" + "\n".join(
+        f"  {s:<24} {p:.4f}" for s, p in r["distribution"].items()))
+
+
+def cmd_evaluate(args) -> None:
+    from baltazar_drake.affordances.evaluation import convergence, leave_one_out
+    from baltazar_drake.affordances.variables import parse_names
+    data = _load_discrete(args)
+    settings = _settings(args, data)
+    if args.kind == "loo":
+        r = leave_one_out(data, args.target, parse_names(args.hide), settings, args.workers,
+                          args.scheduler)
+        _emit(args, r, lambda r: (
+            f"leave-one-out recognition of {r['target']} ({r['n']} folds, hidden: "
+            f"{', '.join(r['hidden']) or 'none'}): accuracy {100 * r['accuracy']:.1f}%\n" +
+            _format_table([[s] + row for s, row in zip(r["states"], r["confusion"])],
+                          ["true \\ predicted"] + r["states"])))
+    else:
+        lengths = [int(x) for x in parse_names(args.lengths)] if args.lengths else None
+        r = convergence(data, lengths, args.repeats, settings, args.seed, args.workers,
+                        args.scheduler)
+        if args.plot:
+            from baltazar_drake.experiments.figures import plot_convergence
+            plot_convergence(r, args.plot)
+            r["plot"] = args.plot
+        r_out = {k: v for k, v in r.items() if k != "log_likelihoods"} if not args.json else r
+        _emit(args, r_out, lambda r: _format_table(
+            [[L, f"{m:.2f}", f"{v:.2f}"] for L, m, v in zip(
+                r["lengths"], r["mean_log_likelihood"], r["variance_log_likelihood"])],
+            ["trials", "mean log P(D|G)", "variance"]))
+
+
+def cmd_discretize(args) -> None:
+    from baltazar_drake.affordances.discretize import discretize_file
+    r = discretize_file(args.raw, args.out, args.model, seed=args.seed)
+    _emit(args, r, lambda r: json.dumps(r, indent=1))
+
+
+# --------------------------------------------------------------------------- parser
+
+def _add_learning_options(p) -> None:
+    p.add_argument("--roots", help="interventional variables (no parents), comma separated; "
+                   "default: the catalogue's Action, Height, Color, Shape, Size present")
+    p.add_argument("--method", default="auto", choices=["auto", "mcmc", "exact"],
+                   help="auto: the exact posterior where enumeration is cheap, else MCMC")
+    p.add_argument("--samples", type=int, default=5000)
+    p.add_argument("--burn-in", type=int, default=500)
+    p.add_argument("--chains", type=int, default=2)
+    p.add_argument("--ess", type=float, default=1.0, help="BDeu equivalent sample size")
+    p.add_argument("--choose", default="map", choices=["map", "average"],
+                   help="chosen structure: MAP, or model averaging (edges with P >= 0.5)")
+    p.add_argument("--forbid", help="forbidden edges, e.g. Color->Contact,Size->HandVel")
+    p.add_argument("--require", help="required edges, e.g. Action->Contact")
+    p.add_argument("--max-indegree", type=int)
+
+
+def _add_common(p) -> None:
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="baltazar", description="Object affordances and affordance-based imitation on a "
+        "simulated Baltazar humanoid (Drake).")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("learn", help="learn the affordance network from a discrete table")
+    p.add_argument("table", help="discrete table (CSV/TSV/Parquet), one column per variable")
+    p.add_argument("--out", help="model file (JSON)")
+    p.add_argument("--export", action="append",
+                   help="also write the network as BIF (.bif) or XMLBIF (.xmlbif)")
+    _add_learning_options(p)
+    _add_common(p)
+    p.set_defaults(func=cmd_learn)
+
+    p = sub.add_parser("query", help="P(targets | evidence) from a model file")
+    p.add_argument("model")
+    p.add_argument("--target", required=True, help="X or X,Y (joint)")
+    p.add_argument("--evidence", help="V=v,W=w")
+    p.add_argument("--soft", help="soft evidence: V=l1:l2:..,W=.. (a likelihood per state)")
+    _add_common(p)
+    p.set_defaults(func=cmd_query)
+
+    p = sub.add_parser("evaluate", help="leave-one-out recognition, or convergence (Fig. 5.10)")
+    p.add_argument("kind", choices=["loo", "convergence"])
+    p.add_argument("table")
+    p.add_argument("--target", default="Action")
+    p.add_argument("--hide", help="variables not given as evidence, e.g. Contact,HandVel")
+    p.add_argument("--lengths", help="subset lengths, e.g. 10,20,50,100")
+    p.add_argument("--repeats", type=int, default=100)
+    p.add_argument("--plot", help="convergence: write the figure to this PNG")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    _add_learning_options(p)
+    _add_common(p)
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("discretize", help="X-means categories from a raw trial table")
+    p.add_argument("raw", help="raw trial table (CSV/Parquet) from `baltazar explore`")
+    p.add_argument("--out", required=True, help="discrete table to write (CSV)")
+    p.add_argument("--model", required=True, help="discretizer file to write (JSON)")
+    _add_common(p)
+    p.set_defaults(func=cmd_discretize)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except BaltazarError as e:
+        print(f"baltazar {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,96 @@
+"""The one executor for embarrassingly parallel work (trials, folds, sweeps, chains).
+
+Local processes by default; a Dask distributed cluster when the user names a scheduler
+(`pip install baltazar-drake[cluster]`). Results come back in the order of the items, and
+`on_result(index, result)` is called as each one finishes, so that long runs can append
+results to disk as they go and resume after a crash.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Callable, Iterable, Sequence
+
+from tqdm.auto import tqdm
+
+from baltazar_drake.errors import BaltazarError
+
+_worker_state: dict[str, Any] = {}
+
+
+def worker_state() -> dict[str, Any]:
+    """Per-process storage filled by the initializer (e.g. one Drake diagram per worker)."""
+    return _worker_state
+
+
+def _run_initializer(initializer, initargs):
+    if initializer is not None:
+        initializer(*initargs)
+
+
+def default_workers() -> int:
+    return max(1, min(os.cpu_count() or 1, 2))
+
+
+def parallel_map(fn: Callable, items: Sequence, workers: int | None = 1,
+                 scheduler: str | None = None, desc: str | None = None,
+                 on_result: Callable[[int, Any], None] | None = None,
+                 initializer: Callable | None = None, initargs: tuple = (),
+                 progress: bool = True) -> list:
+    """`[fn(item) for item in items]`, in parallel. `fn` (and `initializer`) must be
+    picklable top-level functions when workers > 1 or a scheduler is given."""
+    items = list(items)
+    results: list = [None] * len(items)
+    bar = tqdm(total=len(items), desc=desc, disable=not progress or not items, leave=False)
+
+    def done(index, result):
+        results[index] = result
+        if on_result is not None:
+            on_result(index, result)
+        bar.update(1)
+
+    try:
+        if scheduler:
+            _dask_map(fn, items, scheduler, done, initializer, initargs)
+        elif workers is None or workers <= 1 or len(items) <= 1:
+            _run_initializer(initializer, initargs)
+            for k, item in enumerate(items):
+                done(k, fn(item))
+        else:
+            _process_map(fn, items, workers, done, initializer, initargs)
+    finally:
+        bar.close()
+    return results
+
+
+def _process_map(fn, items, workers, done, initializer, initargs):
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # forkserver: children start clean (no inherited threads from pydrake or BLAS).
+    ctx = mp.get_context("forkserver")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                             initializer=_run_initializer,
+                             initargs=(initializer, initargs)) as pool:
+        futures = {pool.submit(fn, item): k for k, item in enumerate(items)}
+        for future in as_completed(futures):
+            done(futures[future], future.result())
+
+
+def _dask_map(fn, items, scheduler, done, initializer, initargs):
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise BaltazarError("a Dask scheduler was named but dask.distributed is not installed: "
+                            "pip install 'baltazar-drake[cluster]'") from None
+    client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
+    try:
+        if initializer is not None:
+            client.run(initializer, *initargs)
+        futures = client.map(fn, items, pure=False)
+        index = {f.key: k for k, f in enumerate(futures)}
+        for future in as_completed(futures):
+            done(index[future.key], future.result())
+    finally:
+        if isinstance(scheduler, str):
+            client.close()

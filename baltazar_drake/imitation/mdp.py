@@ -1,0 +1,293 @@
+"""Finite MDPs (§5.3.1): the MDP file, demonstrations, and dynamic programming for V_r, Q_r, π_r.
+
+The reward is a function of the state, r: X -> R, as in the chapter, so that
+Q_r(x, a) = r(x) + γ Σ_z P_a(x, z) V_r(z)  (eq. 5.5). Transitions are held as one (S, A, S)
+array, `P[x, a, z] = P_a(x, z)`, so that every backup is one matrix product over all states and
+actions. A terminal state ends the process: its value is its reward, V(x) = r(x), whatever its
+row of P says (the file still needs a row-stochastic row; a self-loop is the usual choice).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from baltazar_drake.errors import BaltazarError
+
+ROW_SUM_TOLERANCE = 1e-6
+# Q-values closer than this count as equal: greedy choices keep the current action on a tie, so
+# that policy iteration stops and symmetric states do not flip on rounding noise.
+TIE_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class MDP:
+    states: tuple[str, ...]
+    actions: tuple[str, ...]
+    transitions: np.ndarray          # (S, A, S), rows sum to 1 over the last axis
+    gamma: float
+    terminal: tuple[str, ...] = ()
+    source: str = "<memory>"
+
+    def __post_init__(self):
+        src = self.source
+        for kind, names in (("state", self.states), ("action", self.actions)):
+            if not names:
+                raise BaltazarError(f"{src}: the MDP has no {kind}s")
+            if len(set(names)) != len(names):
+                dup = sorted({n for n in names if list(names).count(n) > 1})
+                raise BaltazarError(f"{src}: {kind} name(s) {dup} appear more than once")
+        if not (isinstance(self.gamma, (int, float)) and 0.0 <= self.gamma < 1.0):
+            raise BaltazarError(f"{src}: gamma = {self.gamma!r}; the discount must be a number "
+                                "in [0, 1)")
+        n_s, n_a = len(self.states), len(self.actions)
+        p = np.asarray(self.transitions, dtype=float)
+        if p.shape != (n_s, n_a, n_s):
+            raise BaltazarError(f"{src}: transitions of shape {p.shape}; {n_s} states and "
+                                f"{n_a} actions need ({n_s}, {n_a}, {n_s})")
+        for a, action in enumerate(self.actions):
+            block = p[:, a, :]
+            if not np.isfinite(block).all() or (block < 0).any():
+                x = int(np.flatnonzero(~np.isfinite(block).all(axis=1) | (block < 0).any(axis=1))[0])
+                raise BaltazarError(f"{src}: action {action!r}, row {x} (state "
+                                    f"{self.states[x]!r}) has a negative or non-finite entry")
+            sums = block.sum(axis=1)
+            bad = np.flatnonzero(np.abs(sums - 1.0) > ROW_SUM_TOLERANCE)
+            if bad.size:
+                x = int(bad[0])
+                raise BaltazarError(f"{src}: action {action!r}, row {x} (state "
+                                    f"{self.states[x]!r}) sums to {sums[x]:.6g}, not 1")
+        unknown = [t for t in self.terminal if t not in self.states]
+        if unknown:
+            raise BaltazarError(f"{src}: terminal state(s) {unknown} are not among the states")
+        p.setflags(write=False)
+        object.__setattr__(self, "transitions", p)
+        object.__setattr__(self, "gamma", float(self.gamma))
+        object.__setattr__(self, "terminal", tuple(self.terminal))
+
+    # ----------------------------------------------------------------- names
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+    @property
+    def n_actions(self) -> int:
+        return len(self.actions)
+
+    def state_index(self, name: str) -> int:
+        try:
+            return self.states.index(name)
+        except ValueError:
+            raise BaltazarError(f"unknown state {name!r}; the MDP's states are "
+                                f"{list(self.states)}") from None
+
+    def action_index(self, name: str) -> int:
+        try:
+            return self.actions.index(name)
+        except ValueError:
+            raise BaltazarError(f"unknown action {name!r}; the MDP's actions are "
+                                f"{list(self.actions)}") from None
+
+    @cached_property
+    def continuation(self) -> np.ndarray:
+        """P with the rows of terminal states zeroed: the future that a backup sees."""
+        p = np.array(self.transitions)
+        for t in self.terminal:
+            p[self.states.index(t)] = 0.0
+        p.setflags(write=False)
+        return p
+
+    # ----------------------------------------------------------------- file
+    def to_json(self) -> dict:
+        out = {"states": list(self.states), "actions": list(self.actions),
+               "transitions": {a: self.transitions[:, k, :].tolist()
+                               for k, a in enumerate(self.actions)},
+               "gamma": self.gamma}
+        if self.terminal:
+            out["terminal"] = list(self.terminal)
+        return out
+
+    @staticmethod
+    def from_json(d: Mapping, source: str = "<json>") -> "MDP":
+        if not isinstance(d, Mapping):
+            raise BaltazarError(f"{source}: an MDP file holds a JSON object, not "
+                                f"{type(d).__name__}")
+        missing = [k for k in ("states", "actions", "transitions", "gamma") if k not in d]
+        if missing:
+            raise BaltazarError(f"{source}: missing key(s) {missing}")
+        extra = sorted(set(d) - {"states", "actions", "transitions", "gamma", "terminal"})
+        if extra:
+            raise BaltazarError(f"{source}: unknown key(s) {extra}; an MDP file has states, "
+                                "actions, transitions, gamma and optionally terminal")
+        for key in ("states", "actions", "terminal"):
+            names = d.get(key, [])
+            if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+                raise BaltazarError(f"{source}: {key!r} must be a list of names")
+        states, actions, trans = list(d["states"]), list(d["actions"]), d["transitions"]
+        if not isinstance(trans, Mapping):
+            raise BaltazarError(f"{source}: 'transitions' must map each action to an S x S matrix")
+        if set(trans) != set(actions):
+            raise BaltazarError(f"{source}: transitions are given for {sorted(trans)} but the "
+                                f"actions are {actions}")
+        n = len(states)
+        blocks = []
+        for a in actions:
+            try:
+                m = np.array(trans[a], dtype=float)
+            except (TypeError, ValueError):
+                raise BaltazarError(f"{source}: the matrix of action {a!r} is not a numeric "
+                                    "matrix") from None
+            if m.shape != (n, n):
+                raise BaltazarError(f"{source}: the matrix of action {a!r} has shape {m.shape}; "
+                                    f"{n} states need ({n}, {n})")
+            blocks.append(m)
+        gamma = d["gamma"]
+        if isinstance(gamma, bool) or not isinstance(gamma, (int, float)):
+            raise BaltazarError(f"{source}: gamma = {gamma!r}; the discount must be a number "
+                                "in [0, 1)")
+        return MDP(tuple(states), tuple(actions), np.stack(blocks, axis=1), gamma,
+                   tuple(d.get("terminal", [])), source)
+
+    @staticmethod
+    def load(path: str | Path) -> "MDP":
+        path = Path(path)
+        if not path.is_file():
+            raise BaltazarError(f"{path}: no such file")
+        try:
+            data = json.loads(path.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise BaltazarError(f"{path}: not a JSON file ({e})") from None
+        return MDP.from_json(data, str(path))
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_json(), indent=1) + "\n")
+
+
+# --------------------------------------------------------------------------- demonstrations
+
+@dataclass(frozen=True)
+class Demonstration:
+    """State-action pairs H = {(x_i, a_i)} as indices into an MDP; a state may repeat (several
+    actions shown for it) and states may be missing (§5.5.3, Table 5.4)."""
+
+    states: np.ndarray
+    actions: np.ndarray
+
+    @staticmethod
+    def from_pairs(mdp: MDP, pairs: Sequence[tuple[str, str]]) -> "Demonstration":
+        return Demonstration(np.array([mdp.state_index(x) for x, _ in pairs], dtype=np.int64),
+                             np.array([mdp.action_index(a) for _, a in pairs], dtype=np.int64))
+
+    def counts(self, mdp: MDP) -> np.ndarray:
+        """n[x, a]: how often action a was shown in state x (the likelihood's sufficient
+        statistic)."""
+        n = np.zeros((mdp.n_states, mdp.n_actions))
+        np.add.at(n, (self.states, self.actions), 1.0)
+        return n
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+
+def load_demonstration(path: str | Path, mdp: MDP) -> Demonstration:
+    """A demonstration CSV with columns `state,action` named as in the MDP."""
+    from baltazar_drake.affordances.variables import read_frame
+    frame = read_frame(path)
+    missing = [c for c in ("state", "action") if c not in frame.columns]
+    if missing:
+        raise BaltazarError(f"{path}: missing column(s) {missing}; a demonstration has columns "
+                            f"state,action (found {list(frame.columns)})")
+    if frame.shape[0] == 0:
+        raise BaltazarError(f"{path}: the demonstration has no rows")
+    states, actions = [], []
+    for row, (x, a) in enumerate(zip(frame["state"], frame["action"]), start=1):
+        x, a = str(x).strip(), str(a).strip()
+        if x not in mdp.states:
+            raise BaltazarError(f"{path}: row {row}: unknown state {x!r}; the MDP's states are "
+                                f"{list(mdp.states)}")
+        if a not in mdp.actions:
+            raise BaltazarError(f"{path}: row {row}: unknown action {a!r}; the MDP's actions "
+                                f"are {list(mdp.actions)}")
+        states.append(mdp.states.index(x))
+        actions.append(mdp.actions.index(a))
+    return Demonstration(np.array(states, dtype=np.int64), np.array(actions, dtype=np.int64))
+
+
+# --------------------------------------------------------------------------- dynamic programming
+
+@dataclass(frozen=True)
+class Solution:
+    values: np.ndarray     # V_r, (S,)
+    q: np.ndarray          # Q_r, (S, A)
+    policy: np.ndarray     # π_r, (S,) action indices
+
+
+def q_values(mdp: MDP, reward: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Q(x, a) = r(x) + γ Σ_z P_a(x, z) V(z), for all x and a at once."""
+    return reward[:, None] + mdp.gamma * (mdp.continuation @ values)
+
+
+def greedy(q: np.ndarray, current: np.ndarray | None = None) -> np.ndarray:
+    """argmax_a Q(x, a), keeping `current[x]` where it is within TIE_TOLERANCE of the best."""
+    best = q.argmax(axis=1)
+    if current is None:
+        return best
+    rows = np.arange(q.shape[0])
+    keep = q[rows, current] >= q[rows, best] - TIE_TOLERANCE
+    return np.where(keep, current, best)
+
+
+def _bellman_system(mdp: MDP, policy: np.ndarray) -> np.ndarray:
+    """I - γ P_π: V^π is the solution of (I - γ P_π) V = r."""
+    n = mdp.n_states
+    return np.eye(n) - mdp.gamma * mdp.continuation[np.arange(n), policy]
+
+
+def policy_matrix(mdp: MDP, policy: np.ndarray) -> np.ndarray:
+    """(I - γ P_π)^-1, so that V^π = M r for any reward r (policy evaluation is linear in r)."""
+    return np.linalg.inv(_bellman_system(mdp, policy))
+
+
+def evaluate_policy(mdp: MDP, reward: np.ndarray, policy: np.ndarray) -> np.ndarray:
+    return np.linalg.solve(_bellman_system(mdp, policy), reward)
+
+
+def policy_iteration(mdp: MDP, reward: np.ndarray, policy: np.ndarray | None = None
+                     ) -> Solution:
+    """Howard's policy iteration; a warm start from a nearby policy stops in a step or two."""
+    reward = np.asarray(reward, dtype=float)
+    policy = np.zeros(mdp.n_states, dtype=np.int64) if policy is None else np.asarray(policy)
+    while True:
+        values = evaluate_policy(mdp, reward, policy)
+        q = q_values(mdp, reward, values)
+        improved = greedy(q, policy)
+        if np.array_equal(improved, policy):
+            return Solution(values, q, policy)
+        policy = improved
+
+
+def value_iteration(mdp: MDP, reward: np.ndarray, tolerance: float = 1e-10,
+                    max_iterations: int = 100_000) -> Solution:
+    """Bellman backups V <- max_a Q until the change is below `tolerance` (then V is within
+    tolerance γ/(1-γ) of V_r)."""
+    reward = np.asarray(reward, dtype=float)
+    values = np.zeros(mdp.n_states)
+    for _ in range(max_iterations):
+        new = q_values(mdp, reward, values).max(axis=1)
+        if np.max(np.abs(new - values)) < tolerance:
+            q = q_values(mdp, reward, new)
+            return Solution(new, q, greedy(q))
+        values = new
+    raise BaltazarError(f"value iteration did not converge in {max_iterations} iterations "
+                        f"(gamma = {mdp.gamma})")
+
+
+def optimal_actions(q: np.ndarray, tolerance: float = 1e-6) -> list[list[int]]:
+    """Every action within `tolerance` of the best, per state (ties are part of a learned
+    policy: the chapter lists two actions where both are optimal)."""
+    return [[int(a) for a in np.flatnonzero(row >= row.max() - tolerance)] for row in q]
