@@ -57,11 +57,14 @@ def cmd_learn(args) -> None:
         model.save(args.out)
     for path in args.export or []:
         model.export(path)
+    if args.plot:
+        from baltazar_drake.experiments.figures import plot_structures
+        plot_structures(model, args.plot)
     result = {"edges": model.edge_list(), "structure": model.structure_edges(),
               "method": model.posterior.method, "roots": list(model.settings.roots or ()),
               "top_structures": model.top_structures(3),
               "diagnostics": model.posterior.diagnostics, "rows": data.n_rows,
-              "model": args.out}
+              "model": args.out, "plot": args.plot}
 
     def text(r):
         lines = [f"learned from {data.n_rows} trials of {args.table} ({r['method']}; roots "
@@ -73,6 +76,11 @@ def cmd_learn(args) -> None:
         unlinked = [n for n in data.names if model.variable_edge_probability(n) < 0.05]
         if unlinked:
             lines += ["", "no edge (P < 0.05): " + ", ".join(unlinked)]
+        disagreement = r["diagnostics"].get("max_edge_disagreement_between_chains", 0)
+        if disagreement > 0.1:
+            lines += ["", f"warning: the MCMC chains disagree on an edge probability by "
+                      f"{disagreement:.2f}; run more --samples or --chains, or --method exact "
+                      "when the roots leave few free variables"]
         if args.out:
             lines += ["", f"model written to {args.out}"]
         return "\n".join(lines)
@@ -154,6 +162,14 @@ def cmd_discretize(args) -> None:
     _emit(args, r, lambda r: json.dumps(r, indent=1))
 
 
+def cmd_synthetic(args) -> None:
+    from baltazar_drake.affordances.synthetic import playground_trials
+    data = playground_trials(args.trials, args.seed)
+    data.save(args.out)
+    _emit(args, {"out": args.out, "trials": data.n_rows, "variables": data.names},
+          lambda r: f"{r['trials']} trials of the known playground network written to {r['out']}")
+
+
 # --------------------------------------------------------------------------- parser
 
 def _add_learning_options(p) -> None:
@@ -188,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="model file (JSON)")
     p.add_argument("--export", action="append",
                    help="also write the network as BIF (.bif) or XMLBIF (.xmlbif)")
+    p.add_argument("--plot", help="write the top structures and the posterior (Fig. 5.9) here")
     _add_learning_options(p)
     _add_common(p)
     p.set_defaults(func=cmd_learn)
@@ -220,6 +237,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", required=True, help="discretizer file to write (JSON)")
     _add_common(p)
     p.set_defaults(func=cmd_discretize)
+
+    p = sub.add_parser("synthetic", help="sample a discrete trial table from the known "
+                       "playground network (a data set for users without a robot)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--trials", type=int, default=300)
+    _add_common(p)
+    p.set_defaults(func=cmd_synthetic)
     return parser
 
 

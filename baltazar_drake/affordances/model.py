@@ -9,7 +9,7 @@ structure and its Dirichlet counts. JSON only (no pickle); BIF and XMLBIF throug
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterable, Sequence
 
@@ -197,6 +197,7 @@ def learn(data: Dataset, settings: LearnSettings | None = None,
     settings = settings or LearnSettings()
     constraints = Constraints.for_data(data, settings.roots, settings.forbidden,
                                        settings.required, settings.max_indegree)
+    settings = replace(settings, roots=tuple(data.names[i] for i in sorted(constraints.roots)))
     scorer = BDeuScorer(data, settings.ess)
     method = settings.resolved_method(constraints)
     if method == "exact":

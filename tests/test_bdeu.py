@@ -1,0 +1,48 @@
+import warnings
+
+import numpy as np
+import pytest
+
+from baltazar_drake.affordances.bdeu import BDeuScorer
+from baltazar_drake.affordances.variables import Dataset, Variable
+from baltazar_drake.errors import BaltazarError
+
+
+def random_dataset(rng, n_vars=6, n_rows=200):
+    cards = rng.integers(2, 5, size=n_vars)
+    variables = tuple(Variable(f"V{i}", tuple(f"s{k}" for k in range(c)))
+                      for i, c in enumerate(cards))
+    return Dataset(variables, np.column_stack([rng.integers(0, c, n_rows) for c in cards]))
+
+
+@pytest.mark.parametrize("ess", [1.0, 10.0])
+def test_family_scores_match_pgmpy_bdeu(ess):
+    warnings.simplefilter("ignore", FutureWarning)
+    from pgmpy.structure_score import BDeu
+    rng = np.random.default_rng(7)
+    data = random_dataset(rng)
+    peer = BDeu(data.to_frame(), equivalent_sample_size=ess)
+    ours = BDeuScorer(data, ess)
+    for _ in range(25):
+        child = int(rng.integers(6))
+        others = [i for i in range(6) if i != child]
+        parents = sorted(rng.choice(others, size=int(rng.integers(0, 4)), replace=False))
+        mask = sum(1 << int(p) for p in parents)
+        expected = peer.local_score(data.names[child], tuple(data.names[p] for p in parents))
+        assert ours.family(child, mask) == pytest.approx(expected, rel=1e-10, abs=1e-9)
+
+
+def test_scores_are_cached_and_structure_is_the_sum():
+    data = random_dataset(np.random.default_rng(1))
+    s = BDeuScorer(data)
+    graph = (0, 1, 0b11, 0, 0b100, 0)
+    total = s.structure(graph)
+    assert total == pytest.approx(sum(s.family(i, m) for i, m in enumerate(graph)))
+    assert s.cache_size == 6
+    s.structure(graph)
+    assert s.cache_size == 6
+
+
+def test_bad_equivalent_sample_size():
+    with pytest.raises(BaltazarError, match="equivalent sample size"):
+        BDeuScorer(random_dataset(np.random.default_rng(0)), ess=0)

@@ -1,0 +1,86 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from baltazar_drake.affordances.synthetic import playground_trials
+from baltazar_drake.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def synthetic_csv(tmp_path_factory):
+    path = tmp_path_factory.mktemp("data") / "trials.csv"
+    playground_trials(300, seed=1).save(path)
+    return path
+
+
+def test_learn_end_to_end_on_the_real_trials(capsys, tmp_path, real_trials_path):
+    model = tmp_path / "model.json"
+    code, out, _ = run(capsys, "learn", str(real_trials_path), "--roots",
+                       "Action,Color,Shape,Size", "--out", str(model), "--json")
+    assert code == 0
+    r = json.loads(out)
+    edges = {(e["from"], e["to"]): e["probability"] for e in r["edges"]}
+    assert all(p > 0 for p in edges.values())
+    assert max((p for (a, b), p in edges.items() if "Color" in (a, b)), default=0) < 0.05
+    assert ["Action", "Contact"] in r["structure"] and model.is_file()
+
+    code, out, _ = run(capsys, "query", str(model), "--target", "Action", "--evidence",
+                       "ObjVel=fast,Shape=circle,Contact=short", "--json")
+    dist = json.loads(out)["distribution"]
+    assert code == 0 and max(dist, key=dist.get) == "tap"
+    assert sum(dist.values()) == pytest.approx(1)
+
+    code, out, _ = run(capsys, "query", str(model), "--target", "Action,Contact", "--json")
+    assert "grasp,long" in json.loads(out)["distribution"]
+
+
+def test_learn_defaults_the_roots_from_the_catalogue(capsys, synthetic_csv, tmp_path):
+    code, out, _ = run(capsys, "learn", str(synthetic_csv), "--json")
+    r = json.loads(out)
+    assert code == 0 and r["method"] == "exact"
+    assert set(r["roots"]) == {"Action", "Height", "Color", "Shape", "Size"}
+
+
+def test_evaluate_loo_and_convergence(capsys, synthetic_csv, tmp_path):
+    code, out, _ = run(capsys, "evaluate", "loo", str(synthetic_csv), "--hide", "Contact",
+                       "--json")
+    r = json.loads(out)
+    assert code == 0 and r["n"] == 300 and 0.5 < r["accuracy"] <= 1
+    plot = tmp_path / "conv.png"
+    code, out, _ = run(capsys, "evaluate", "convergence", str(synthetic_csv), "--lengths",
+                       "20,100", "--repeats", "3", "--plot", str(plot), "--json")
+    r = json.loads(out)
+    assert code == 0 and r["lengths"] == [20, 100] and plot.stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["learn", "/no/such.csv"], "no such file"),
+    (["learn", "{csv}", "--roots", "Nope"], "no variable 'Nope'"),
+    (["query", "{model}", "--target", "Action", "--evidence", "Contact=sideways"],
+     "unknown state 'sideways'"),
+    (["query", "{model}", "--target", "Action", "--evidence", "Contact"], "VARIABLE=state"),
+    (["learn", "{csv}", "--forbid", "Action-Contact"], "FROM->TO"),
+])
+def test_bad_input_is_one_clear_line(capsys, synthetic_csv, tmp_path, argv, message):
+    model = tmp_path / "m.json"
+    assert main(["learn", str(synthetic_csv), "--out", str(model), "--json"]) == 0
+    capsys.readouterr()
+    argv = [a.format(csv=synthetic_csv, model=model) for a in argv]
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and message in err and "Traceback" not in err
+
+
+def test_help_is_instant_and_imports_nothing_heavy():
+    code = ("import sys, baltazar_drake.cli as c; c.build_parser(); "
+            "print(any(m.split('.')[0] in ('pydrake', 'pgmpy', 'scipy', 'pandas') "
+            "for m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout
+    assert out.strip() == "False"

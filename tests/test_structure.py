@@ -1,0 +1,160 @@
+import itertools
+import math
+
+import numpy as np
+import pytest
+from scipy.special import logsumexp
+
+from baltazar_drake.affordances.bdeu import BDeuScorer, mask_members
+from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.structure import (
+    Constraints, exact_posterior, graph_edges, greedy_search, is_acyclic, mcmc_posterior,
+    structural_hamming_distance)
+from baltazar_drake.affordances.synthetic import playground_network, playground_trials
+from baltazar_drake.affordances.variables import Dataset, Role, Variable
+from baltazar_drake.errors import BaltazarError
+
+
+def small_problem(n_rows=150, seed=3):
+    """Two roots and three effects with real dependencies: R0 -> E2 -> E3, R1 -> E4."""
+    rng = np.random.default_rng(seed)
+    r0, r1 = rng.integers(0, 3, n_rows), rng.integers(0, 2, n_rows)
+    e2 = np.where(rng.random(n_rows) < 0.75, r0 % 2, rng.integers(0, 2, n_rows))
+    e3 = np.where(rng.random(n_rows) < 0.7, e2, rng.integers(0, 2, n_rows))
+    e4 = np.where(rng.random(n_rows) < 0.6, r1, rng.integers(0, 2, n_rows))
+    roles = [Role.ACTION, Role.FEATURE, Role.EFFECT, Role.EFFECT, Role.EFFECT]
+    cards = [3, 2, 2, 2, 2]
+    variables = tuple(Variable(f"V{i}", tuple(f"s{k}" for k in range(c)), r)
+                      for i, (c, r) in enumerate(zip(cards, roles)))
+    return Dataset(variables, np.column_stack([r0, r1, e2, e3, e4]))
+
+
+def brute_force(data, constraints):
+    """Edge marginals and log evidence by enumerating every admissible structure."""
+    n = constraints.n
+    scorer = BDeuScorer(data)
+    options = [[m for m in range(1 << n) if (m & ~constraints.allowed[j]) == 0]
+               for j in range(n)]
+    graphs, scores = [], []
+    for g in itertools.product(*options):
+        if constraints.admits(g):
+            graphs.append(g)
+            scores.append(scorer.structure(g))
+    scores = np.array(scores)
+    log_z = logsumexp(scores)
+    p = np.exp(scores - log_z)
+    edges = np.zeros((n, n))
+    for g, w in zip(graphs, p):
+        for i, j in graph_edges(g):
+            edges[i, j] += w
+    return edges, log_z, graphs[int(np.argmax(scores))]
+
+
+def test_exact_posterior_equals_brute_force_enumeration():
+    data = small_problem()
+    c = Constraints.for_data(data)
+    edges, log_z, best = brute_force(data, c)
+    post = exact_posterior(data, c)
+    np.testing.assert_allclose(post.edge_probabilities, edges, atol=1e-10)
+    assert post.diagnostics["log_evidence"] == pytest.approx(log_z, abs=1e-9)
+    assert post.map_graph == best
+    assert post.weights.sum() <= 1 + 1e-9 and post.weights[0] > 0
+
+
+def test_exact_posterior_with_forbidden_required_and_indegree():
+    data = small_problem()
+    c = Constraints(5, frozenset({0, 1}), forbidden=frozenset({(0, 2)}),
+                    required=frozenset({(1, 3)}), max_indegree=2)
+    edges, log_z, best = brute_force(data, c)
+    post = exact_posterior(data, c)
+    np.testing.assert_allclose(post.edge_probabilities, edges, atol=1e-10)
+    assert post.edge_probabilities[0, 2] == 0 and post.edge_probabilities[1, 3] == \
+        pytest.approx(1)
+
+
+def test_mcmc_edge_probabilities_match_the_exact_posterior():
+    """Tolerance 0.05 on every edge for 2 x 30000 samples of a 5-variable problem."""
+    data = small_problem()
+    c = Constraints.for_data(data)
+    exact = exact_posterior(data, c)
+    mcmc = mcmc_posterior(data, c, samples=30000, burn_in=1000, chains=2, seed=11)
+    assert np.abs(mcmc.edge_probabilities - exact.edge_probabilities).max() < 0.05
+    assert mcmc.diagnostics["max_edge_disagreement_between_chains"] < 0.1
+
+
+def test_chain_disagreement_flags_slow_mixing_on_the_real_trials(real_trials):
+    """On the real trials the effects' orientations are nearly score-equivalent and the
+    single-edge sampler mixes slowly: at the chapter's 5000 samples the chains disagree,
+    and the diagnostic must say so (the exact posterior is the answer there)."""
+    c = Constraints.for_data(real_trials)
+    mcmc = mcmc_posterior(real_trials, c, samples=5000, burn_in=500, chains=4, seed=5)
+    assert mcmc.diagnostics["max_edge_disagreement_between_chains"] > 0.2
+
+
+def test_mcmc_respects_constraints_and_seed():
+    data = small_problem()
+    c = Constraints(5, frozenset({0, 1}), forbidden=frozenset({(2, 3)}),
+                    required=frozenset({(0, 4)}), max_indegree=2)
+    a = mcmc_posterior(data, c, samples=2000, burn_in=100, seed=4)
+    b = mcmc_posterior(data, c, samples=2000, burn_in=100, seed=4)
+    assert a.graphs == b.graphs and np.array_equal(a.weights, b.weights)
+    for g in a.graphs:
+        assert c.admits(g)
+        assert g[0] == 0 and g[1] == 0                  # roots get no parents
+    assert a.edge_probabilities[2, 3] == 0 and a.edge_probabilities[0, 4] == 1
+
+
+def test_real_trials_colour_gets_no_edge(real_trials):
+    post = exact_posterior(real_trials, Constraints.for_data(real_trials))
+    color = real_trials.index("Color")
+    assert max(post.edge_probabilities[color].max(),
+               post.edge_probabilities[:, color].max()) < 0.05
+
+
+def test_recovers_a_known_network_from_its_own_data():
+    truth = playground_network()
+    true_graph = tuple(sum(1 << p for p in ps) for ps in truth.parents)
+    distances = []
+    for n in (300, 5000):
+        data = playground_trials(n, seed=2)
+        post = exact_posterior(data, Constraints.for_data(data))
+        distances.append(structural_hamming_distance(post.map_graph, true_graph))
+    # SHD reported by the assertion message; it shrinks with data and is small at 5000 rows.
+    assert distances[1] <= 2 and distances[1] < distances[0], f"SHD at 300, 5000 rows: {distances}"
+
+
+def test_greedy_search_reaches_a_local_optimum():
+    data = small_problem()
+    c = Constraints.for_data(data)
+    graph, score = greedy_search(data, c, seed=1, restarts=3)
+    scorer = BDeuScorer(data)
+    assert c.admits(graph) and score == pytest.approx(scorer.structure(graph))
+    exact = exact_posterior(data, c)
+    assert score >= scorer.structure(exact.map_graph) - 1e-9 or \
+        structural_hamming_distance(graph, exact.map_graph) > 0
+
+
+def test_model_averaging_gives_a_dag_of_probable_edges():
+    data = small_problem()
+    post = exact_posterior(data, Constraints.for_data(data))
+    g = post.chosen("average")
+    assert is_acyclic(g)
+    for i, j in graph_edges(g):
+        assert post.edge_probabilities[i, j] >= 0.5
+    with pytest.raises(BaltazarError, match="unknown structure choice"):
+        post.chosen("median")
+
+
+def test_bad_constraints_and_settings():
+    with pytest.raises(BaltazarError, match="impossible"):
+        Constraints(3, frozenset({1}), required=frozenset({(0, 1)}))
+    with pytest.raises(BaltazarError, match="cycle"):
+        Constraints(3, required=frozenset({(0, 1), (1, 0)}))
+    data = small_problem()
+    with pytest.raises(BaltazarError, match="samples >= 1"):
+        mcmc_posterior(data, Constraints.for_data(data), samples=0)
+    free = Constraints(5)
+    with pytest.raises(BaltazarError, match="exact enumeration needs"):
+        exact_posterior(Dataset(tuple(Variable(f"X{i}", ("a", "b")) for i in range(7)),
+                                np.zeros((5, 7), dtype=int) + np.arange(5)[:, None] % 2),
+                        Constraints(7))

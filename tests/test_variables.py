@@ -1,0 +1,72 @@
+import numpy as np
+import pytest
+
+from baltazar_drake.affordances.variables import (
+    Dataset, Role, Variable, default_roots, load_table, order_states)
+from baltazar_drake.errors import BaltazarError
+
+
+def write(tmp_path, text, name="t.csv"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_real_table_loads_as_it_is(real_trials):
+    assert real_trials.n_rows == 254
+    assert real_trials.names == ["Action", "Color", "Shape", "Size", "ObjVel", "ObjHandVel",
+                                 "HandVel", "Contact"]           # the Exp index is dropped
+    assert real_trials.variable("Action").role is Role.ACTION
+    assert real_trials.variable("Shape").role is Role.FEATURE
+    assert real_trials.variable("Contact").role is Role.EFFECT
+    assert real_trials.variable("Size").states == ("small", "medium", "big")
+    counts = np.bincount(real_trials.codes[:, 0])
+    assert dict(zip(real_trials.variable("Action").states, counts)) == \
+        {"grasp": 105, "tap": 107, "touch": 42}
+
+
+def test_states_ordered_by_magnitude_else_alphabetically():
+    assert order_states(["long", "short", "none"]) == ("none", "short", "long")
+    assert order_states(["fast", "slow", "medium"]) == ("slow", "medium", "fast")
+    assert order_states(["tap", "grasp", "touch"]) == ("grasp", "tap", "touch")
+
+
+def test_tsv_csv_parquet_give_the_same_dataset(tmp_path):
+    text = "A,E\ngrasp,long\ntap,short\ngrasp,short\n"
+    a = load_table(write(tmp_path, text), roots=["A"])
+    b = load_table(write(tmp_path, text.replace(",", "\t"), "t.tsv"), roots=["A"])
+    assert a.names == b.names and np.array_equal(a.codes, b.codes)
+    a.to_frame().to_parquet(tmp_path / "t.parquet")
+    c = load_table(tmp_path / "t.parquet", roots=["A"])
+    assert np.array_equal(a.codes, c.codes)
+
+
+@pytest.mark.parametrize("text, roots, message", [
+    ("A,E\ngrasp,long\ntap,short\n", ["Missing"], "missing column 'Missing'"),
+    ("A,E\n", [], "no rows"),
+    ("A,E\ngrasp,long\ntap,\ntap,short\n", [], "column 'E', row 2"),
+    ("A,E\ngrasp,long\ntap,long\n", [], "column 'E' has a single state 'long'"),
+])
+def test_bad_tables_give_clear_errors(tmp_path, text, roots, message):
+    with pytest.raises(BaltazarError, match=message):
+        load_table(write(tmp_path, text), roots=roots)
+
+
+def test_unknown_state_against_fixed_variables_names_row(tmp_path):
+    variables = [Variable("A", ("grasp", "tap"), Role.ACTION), Variable("E", ("short", "long"))]
+    path = write(tmp_path, "A,E\ngrasp,long\ntouch,short\n")
+    with pytest.raises(BaltazarError, match=r"column 'A', row 2: unknown state 'touch'"):
+        load_table(path, variables=variables)
+
+
+def test_missing_file_and_one_state_variable():
+    with pytest.raises(BaltazarError, match="no such file"):
+        load_table("/nonexistent/table.csv")
+    with pytest.raises(BaltazarError, match="at least two states"):
+        Variable("X", ("only",))
+
+
+def test_dataset_shape_mismatch_and_default_roots():
+    with pytest.raises(BaltazarError, match="do not match"):
+        Dataset((Variable("A", ("a", "b")),), np.zeros((3, 2), dtype=int))
+    assert default_roots(["Action", "Color", "ObjVel", "Contact", "H"]) == ["Action", "Color", "H"]
