@@ -74,7 +74,7 @@ def main():
     print("\n== MCMC cost as the network grows (300 rows, 5500 iterations incl. burn-in) ==")
     print(f"{'variables':>10} {'it/s':>10} {'distinct graphs':>16}")
     for n in ([9, 20, 30] if args.quick else [9, 15, 20, 30, 40]):
-        net = random_network(n, seed=n)
+        net = random_network(n, seed=n, n_roots=n // 3)
         d = net.sample(300, seed=1)
         cn = Constraints.for_data(d)
         t = time.perf_counter()

@@ -1,7 +1,7 @@
 """Exact inference on a discrete Bayesian network (§5.2.2), fast enough for the control loop.
 
 Every query belongs to a *kind*: (targets, evidence variables, soft-evidence variables). A kind
-is compiled once and cached, so that a repeated kind costs almost nothing but its evidence
+is compiled once and cached, so that a repeated kind costs little more than coding its evidence
 values. Two exact back ends compile kinds:
 
 - the joint path, for networks whose joint has at most `JOINT_LIMIT` entries (the affordance
@@ -9,7 +9,9 @@ values. Two exact back ends compile kinds:
   P(targets | evidence variables), so that a query is one array index;
 - the elimination path, for larger networks: variable elimination on the network pruned for
   the kind (barren nodes dropped; when no CPT entry is zero, also every factor the evidence
-  separates from the targets), along a greedy min-weight / min-fill order planned once.
+  separates from the targets), along a greedy min-weight / min-fill order planned once. A kind
+  with at most `TABULATE_ROWS` evidence configurations is then tabulated like a joint-path
+  kind, by one elimination batched over all of them.
 
 Both answer batches of evidence rows with the same vectorised code as single queries.
 """
@@ -29,6 +31,10 @@ from baltazar_drake.errors import BaltazarError
 
 # Largest joint (entries) the joint path builds: 16 MB of float64, a few ms to marginalise.
 JOINT_LIMIT = 2 ** 21
+# Evidence configurations up to which an elimination kind is tabulated (about a millisecond).
+TABULATE_ROWS = 1024
+# Entries of the largest factor over a chunk of evidence rows (32 MB) in batched elimination.
+_ELIMINATION_BUDGET = 2 ** 22
 _NO_EVIDENCE: Mapping = {}
 _BATCH = -1   # the label of the evidence-row axis in elimination plans
 
@@ -98,11 +104,13 @@ class _Kind:
         out = []
         for v, given in zip(self.soft, soft_evidence.values()):
             if isinstance(given, Mapping):
-                vector = np.zeros(v.cardinality)
-                for state, weight in given.items():
-                    vector[v.code(state)] = weight
-            else:
+                by_code = {v.code(state): weight for state, weight in given.items()}
+                given = [by_code.get(k, 0.0) for k in range(v.cardinality)]
+            try:
                 vector = np.asarray(given, dtype=float)
+            except (TypeError, ValueError):
+                raise BaltazarError(f"soft evidence on {v.name!r} must be numbers; got "
+                                    f"{given!r}") from None
             if vector.shape != (v.cardinality,):
                 raise BaltazarError(f"soft evidence on {v.name!r} needs {v.cardinality} "
                                     f"likelihoods (one per state {list(v.states)}); got "
@@ -114,20 +122,23 @@ class _Kind:
         return out
 
 
-class _JointKind(_Kind):
-    """A kind answered from the joint: `table` is P(hard, targets, soft-only) over its axes."""
+class _TableKind(_Kind):
+    """A kind answered from a table over (hard, targets, soft-only) axes, proportional to
+    P(hard, targets, soft-only) within each evidence configuration."""
 
     def __init__(self, targets, hard, soft, table: np.ndarray, soft_axes: Sequence[int]):
         super().__init__(targets, hard, soft)
-        self.table = table
-        trailing = table.ndim - len(hard)
-        self.soft_shapes = [(-1,) + (1,) * (trailing - a - 1) for a in soft_axes]
-        self.n_soft_only = trailing - len(targets)
-        if not soft:
+        if soft:
+            self.table = table
+            trailing = table.ndim - len(hard)
+            self.soft_shapes = [(-1,) + (1,) * (trailing - a - 1) for a in soft_axes]
+            self.n_soft_only = trailing - len(targets)
+        else:
             self.cond, self.p_evidence = (_read_only(a) for a in _normalise(table, len(targets)))
 
     def posterior(self, codes, likelihoods=()):
-        """(P(targets | e), P(e)) for one row of codes (ints) or a batch (arrays of codes)."""
+        """(P(targets | e), its normaliser: P(e), or a positive multiple of it after pruning)
+        for one row of codes (ints) or a batch (arrays of codes, one per evidence variable)."""
         if not self.soft:
             return self.cond[codes], self.p_evidence[codes]
         joint = self.table[codes]
@@ -143,15 +154,28 @@ class _EliminationKind(_Kind):
 
     `inputs` are (table with evidence axes first, evidence columns) per CPT factor; `steps` are
     (operand ids, their einsum sublists, output sublist); factor ids grow in creation order.
+    Batches go through in chunks small enough for the largest factor to fit the budget.
     """
 
-    def __init__(self, targets, hard, soft, inputs, soft_used, steps):
+    def __init__(self, targets, hard, soft, inputs, soft_used, steps, largest_factor: int):
         super().__init__(targets, hard, soft)
         self.inputs, self.soft_used, self.steps = inputs, soft_used, steps
+        self.rows_per_chunk = max(1, _ELIMINATION_BUDGET // largest_factor)
 
     def posterior(self, codes, likelihoods=()):
-        single = not (codes and isinstance(codes[0], np.ndarray))
-        columns = [np.atleast_1d(c) for c in codes]
+        return _normalise(self.joint(codes, likelihoods), len(self.targets))
+
+    def joint(self, codes, likelihoods=()) -> np.ndarray:
+        """P(targets, e), up to the positive factor of what was pruned, as `posterior` takes."""
+        if not codes:
+            return self._eliminate([], likelihoods)
+        if not isinstance(codes[0], np.ndarray):
+            return self._eliminate([np.array([c]) for c in codes], likelihoods)[0]
+        step = self.rows_per_chunk
+        return np.concatenate([self._eliminate([c[i:i + step] for c in codes], likelihoods)
+                               for i in range(0, max(len(codes[0]), 1), step)])
+
+    def _eliminate(self, columns, likelihoods) -> np.ndarray:
         values = [np.ones(len(columns[0])) if columns else np.ones(())]
         values += [table[tuple(columns[j] for j in cols)] for table, cols in self.inputs]
         values += [likelihoods[k] for k in self.soft_used]
@@ -161,13 +185,12 @@ class _EliminationKind(_Kind):
                 operands += (values[i], sublist)
                 values[i] = None   # free intermediate factors as soon as they are used
             values.append(np.einsum(*operands, output))
-        joint = values[-1]
-        return _normalise(joint[0] if single and columns else joint, len(self.targets))
+        return values[-1]
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
     """Cached tables are shared by every answer (answers are views): nobody may write them."""
-    a = np.ascontiguousarray(a)
+    a = np.array(a, order="C")
     a.flags.writeable = False
     return a
 
@@ -239,8 +262,10 @@ def _elimination_order(scopes: dict[int, frozenset], eliminate: set[int], cards)
 class InferenceEngine:
     """Exact P(targets | evidence, soft evidence) on `net`; see the module docstring."""
 
-    def __init__(self, net: BayesNet, joint_limit: int = JOINT_LIMIT):
+    def __init__(self, net: BayesNet, joint_limit: int = JOINT_LIMIT,
+                 tabulate_rows: int = TABULATE_ROWS):
         self.net = net
+        self._tabulate_rows = tabulate_rows
         self._position = {v.name: i for i, v in enumerate(net.variables)}
         self._positive = all(bool((cpt > 0).all()) for cpt in net.cpts)
         size = math.prod(int(c) for c in net.cardinalities)
@@ -339,16 +364,23 @@ class InferenceEngine:
         args = tuple(tuple(variables[i] for i in idx) for idx in (t, e, s))
         if self._joint is not None:
             return self._compile_joint(t, e, s, args)
-        return self._compile_elimination(t, e, s, args)
+        kind = self._compile_elimination(t, e, s, args)
+        grid = [v.cardinality for v in kind.hard]
+        if soft or math.prod(grid) > self._tabulate_rows:
+            return kind
+        every_configuration = tuple(axis.ravel() for axis in np.indices(grid))
+        table = kind.joint(every_configuration).reshape(
+            grid + [v.cardinality for v in kind.targets])
+        return _TableKind(*args, _read_only(table), ())
 
-    def _compile_joint(self, t, e, s, args) -> _JointKind:
+    def _compile_joint(self, t, e, s, args) -> _TableKind:
         soft_only = [v for v in s if v not in t]
         axes = e + t + soft_only
         kept = sorted(axes)
         others = tuple(v for v in range(self._joint.ndim) if v not in set(axes))
         table = self._joint.sum(axis=others).transpose([kept.index(v) for v in axes])
         soft_axes = [(t + soft_only).index(v) for v in s]
-        return _JointKind(*args, _read_only(table), soft_axes)
+        return _TableKind(*args, _read_only(table), soft_axes)
 
     def _compile_elimination(self, t, e, s, args) -> _EliminationKind:
         net, cards = self.net, [int(c) for c in self.net.cardinalities]
@@ -377,11 +409,16 @@ class InferenceEngine:
         for k in s_used:
             labels[len(labels)] = (s[k],)
 
+        def size(scope):
+            return math.prod(cards[u] for u in scope if u != _BATCH)
+
         steps, next_id = [], len(labels)
+        largest = max(size(t), *map(size, labels.values()))
         scopes = {i: frozenset(ls) - {_BATCH} for i, ls in labels.items()}
         for v, ids in _elimination_order(scopes, set().union(*scopes.values()) - set(t), cards):
             operand_labels = [labels.pop(i) for i in ids]
             union = set().union(*operand_labels) - {v}
+            largest = max(largest, size(union | {v}))
             output = tuple(sorted(union - {_BATCH}))
             labels[next_id] = ((_BATCH,) if _BATCH in union else ()) + output
             steps.append(_einsum_step(ids, operand_labels, labels[next_id]))
@@ -389,4 +426,4 @@ class InferenceEngine:
         remaining = sorted(labels)
         steps.append(_einsum_step(remaining, [labels[i] for i in remaining],
                                   ((_BATCH,) if e else ()) + tuple(t)))
-        return _EliminationKind(*args, inputs, s_used, steps)
+        return _EliminationKind(*args, inputs, s_used, steps, largest)

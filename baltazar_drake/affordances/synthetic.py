@@ -108,24 +108,30 @@ def playground_trials(n: int = 300, seed: int = 0) -> Dataset:
 TRUE_ROOTS = tuple(v.name for v in _variables() if v.role is not Role.EFFECT)
 
 
-def random_network(n_variables: int, seed: int, n_roots: int | None = None,
-                   max_parents: int = 3, max_states: int = 4,
-                   concentration: float = 0.5) -> BayesNet:
-    """A random network for scaling studies: the first `n_roots` variables are
-    interventional roots, every other node draws up to `max_parents` parents among earlier
-    nodes, CPT rows are Dirichlet(concentration) draws (small values: strong effects)."""
+def random_network(n_variables: int, seed: int, max_parents: int = 3, max_states: int = 4,
+                   zero_fraction: float = 0.0, n_roots: int = 0) -> BayesNet:
+    """A random network for tests and scaling studies: variables in a shuffled topological
+    order, each with up to `max_parents` parents among earlier ones, except the first
+    `n_roots` of the order, which are parentless interventional features. CPT rows are
+    Dirichlet(1) draws with `zero_fraction` of the entries set to zero (each row keeps one
+    positive entry)."""
     rng = np.random.default_rng(seed)
-    n_roots = max(1, n_variables // 3) if n_roots is None else n_roots
     cards = rng.integers(2, max_states + 1, size=n_variables)
-    variables = tuple(Variable(f"X{i}", tuple(f"s{k}" for k in range(c)),
-                               Role.FEATURE if i < n_roots else Role.EFFECT)
-                      for i, c in enumerate(cards))
-    parents, cpts = [], []
-    for i in range(n_variables):
-        ps = () if i < n_roots else tuple(sorted(rng.choice(
-            i, size=int(rng.integers(1, min(max_parents, i) + 1)), replace=False).tolist()))
-        shape = tuple(int(cards[p]) for p in ps) + (int(cards[i]),)
-        parents.append(ps)
-        cpts.append(rng.dirichlet(np.full(cards[i], concentration),
-                                  size=shape[:-1] or None).reshape(shape))
+    order = rng.permutation(n_variables)
+    roots = set(order[:n_roots].tolist())
+    variables = tuple(Variable(f"X{i}", tuple(f"s{k}" for k in range(card)),
+                               Role.FEATURE if i in roots else Role.EFFECT)
+                      for i, card in enumerate(cards))
+    parents = [()] * n_variables
+    for rank, v in enumerate(order):
+        k = 0 if v in roots else min(rank, int(rng.integers(0, max_parents + 1)))
+        parents[v] = tuple(sorted(int(p) for p in rng.choice(order[:rank], k, replace=False)))
+    cpts = []
+    for i, ps in enumerate(parents):
+        shape = tuple(variables[p].cardinality for p in ps) + (variables[i].cardinality,)
+        cpt = rng.dirichlet(np.ones(shape[-1]), size=shape[:-1])
+        cpt[rng.random(shape) < zero_fraction] = 0.0
+        keep = rng.integers(0, shape[-1], size=shape[:-1])[..., None]
+        np.put_along_axis(cpt, keep, np.take_along_axis(cpt, keep, -1) + 0.1, -1)
+        cpts.append(cpt / cpt.sum(axis=-1, keepdims=True))
     return BayesNet(variables, tuple(parents), tuple(cpts))
