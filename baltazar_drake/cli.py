@@ -27,8 +27,17 @@ def _roots(args, names) -> list[str]:
 
 
 def _load_discrete(args):
+    """The discrete table; with --discretizer its states are the discretizer's (so a state
+    that no row shows still exists) and the discretizer goes into the model file."""
     from baltazar_drake.affordances.variables import load_table
-    data = load_table(args.table)
+    discretizer = getattr(args, "discretizer", None)
+    if discretizer:
+        from baltazar_drake.affordances.discretize import Discretizer
+        disc = Discretizer.load(discretizer)
+        data = load_table(args.table, variables=disc.variables)
+        args.discretizer_json = disc.to_json()
+    else:
+        data = load_table(args.table)
     return data.with_roles(_roots(args, data.names))
 
 
@@ -52,7 +61,7 @@ def _format_table(rows: list[list], header: list[str]) -> str:
 def cmd_learn(args) -> None:
     from baltazar_drake.affordances.model import learn
     data = _load_discrete(args)
-    model = learn(data, _settings(args, data))
+    model = learn(data, _settings(args, data), getattr(args, "discretizer_json", None))
     if args.out:
         model.save(args.out)
     for path in args.export or []:
@@ -202,6 +211,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("learn", help="learn the affordance network from a discrete table")
     p.add_argument("table", help="discrete table (CSV/TSV/Parquet), one column per variable")
     p.add_argument("--out", help="model file (JSON)")
+    p.add_argument("--discretizer", help="the discretizer JSON that made the table (from "
+                   "`baltazar discretize`): fixes the states and is kept in the model file")
     p.add_argument("--export", action="append",
                    help="also write the network as BIF (.bif) or XMLBIF (.xmlbif)")
     p.add_argument("--plot", help="write the top structures and the posterior (Fig. 5.9) here")

@@ -84,3 +84,20 @@ def test_help_is_instant_and_imports_nothing_heavy():
             "for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout
     assert out.strip() == "False"
+
+
+def test_discretize_then_learn_keeps_the_discretizer(capsys, tmp_path):
+    from test_discretize import make_trials
+    raw = tmp_path / "raw.csv"
+    make_trials(200, seed=2).to_csv(raw, index=False)
+    disc, table, model = tmp_path / "disc.json", tmp_path / "discrete.csv", tmp_path / "m.json"
+    code, out, _ = run(capsys, "discretize", str(raw), "--out", str(table), "--model",
+                       str(disc), "--json")
+    assert code == 0 and json.loads(out)["ok_rows"] < 200
+    code, out, _ = run(capsys, "learn", str(table), "--discretizer", str(disc), "--out",
+                       str(model), "--json")
+    assert code == 0
+    saved = json.loads(model.read_text())
+    assert saved["discretizer"]["format"] == json.loads(disc.read_text())["format"]
+    shape = next(v for v in saved["variables"] if v["name"] == "Shape")
+    assert sorted(shape["states"]) == ["ball", "box"] and shape["role"] == "feature"

@@ -12,10 +12,14 @@ Decisions the chapter leaves open:
   row is normalised to sum 1 (colour should not depend on how many pixels the blob has) and
   all bins share one scale (the root of the mean per-bin variance), so that the distances
   between histograms keep their shape instead of blowing up the noise of near-empty bins.
-- BIC. Pelleg & Moore's (2000) spherical Gaussian with pooled variance, with the variance
-  taken per dimension, sigma^2 = RSS / (M (R - K)), so that the likelihood is consistent in
-  M dimensions; a tiny floor on sigma^2 keeps repeated identical values (say, contact 0 in
-  every tap) finite.
+- BIC. `xmeans` scores splits with Pelleg & Moore's (2000) spherical Gaussian and pooled
+  variance, the variance taken per dimension, sigma^2 = RSS / (M (R - K)), so that the
+  likelihood is consistent in M dimensions. The `Discretizer` uses the same BIC with one pooled
+  *full* covariance instead: in several dimensions the spherical test splits every cluster
+  whose spread is not isotropic (a split gains when the main axis holds more than ~40% of the
+  spread in 5-D, ~13% in 16-D), and z-scored shape descriptors or normalised hue histograms
+  never are; on synthetic balls and boxes in four colours it gave 8 shape and 8 colour
+  clusters, where the full covariance gives 2 and 4. For 1-D groups the two coincide.
 - Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
   to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
   clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°
@@ -39,26 +43,49 @@ from baltazar_drake.errors import BaltazarError
 FORMAT = "baltazar-drake/discretizer"
 VERSION = 1
 DEFAULT_K_MAX = 8
-# Guards log(0) when a cluster is one value repeated (in standardised units, so tiny).
-_VARIANCE_FLOOR = 1e-9
+COVARIANCES = ("spherical", "full")
+# Added to the variance (standardised units): keeps a cluster of one repeated value (contact 0
+# in every tap) and the null direction of a histogram (bins sum to 1) finite.
+_RIDGE = 1e-6
 
 
 # --------------------------------------------------------------------------- X-means
 
-def bic_score(points: np.ndarray, labels: np.ndarray, centres: np.ndarray) -> float:
-    """Pelleg-Moore BIC of a hard clustering: a spherical Gaussian mixture with pooled variance,
-    K-1 mixing weights, K*M means and one variance as free parameters."""
+def _covariance_dof(covariance: str, m: int) -> int:
+    """Rows a model needs beyond k to estimate its variance: none for one pooled variance,
+    m for a pooled m x m covariance."""
+    if covariance not in COVARIANCES:
+        raise BaltazarError(f"unknown covariance {covariance!r}; use one of {list(COVARIANCES)}")
+    return m if covariance == "full" else 0
+
+
+def bic_score(points: np.ndarray, labels: np.ndarray, centres: np.ndarray,
+              covariance: str = "spherical") -> float:
+    """BIC of a hard clustering as a Gaussian mixture with one pooled covariance (Pelleg & Moore
+    2000): "spherical" is their model, sigma^2 I with sigma^2 = RSS / (M (R - K)); "full" pools
+    an M x M covariance, which makes the score invariant to scaling and correlation of the
+    features. Free parameters: K-1 weights, K*M means and the covariance."""
     n, m = points.shape
     k = len(centres)
-    if n <= k:
+    dof = _covariance_dof(covariance, m)
+    if n - k <= dof:
         return -np.inf
+    residuals = points - centres[labels]
+    if covariance == "full":
+        scatter = residuals.T @ residuals
+        cov = scatter / (n - k) + _RIDGE * np.eye(m)
+        log_det = np.linalg.slogdet(cov)[1]
+        quadratic = float(np.trace(np.linalg.solve(cov, scatter)))
+        n_cov = m * (m + 1) // 2
+    else:
+        rss = float((residuals ** 2).sum())
+        variance = rss / (m * (n - k)) + _RIDGE
+        log_det, quadratic, n_cov = m * np.log(variance), rss / variance, 1
     counts = np.bincount(labels, minlength=k)
-    rss = float(((points - centres[labels]) ** 2).sum())
-    variance = max(rss / (m * (n - k)), _VARIANCE_FLOOR)
     used = counts[counts > 0]
     log_likelihood = (float((used * np.log(used / n)).sum())
-                      - 0.5 * n * m * np.log(2 * np.pi * variance) - rss / (2 * variance))
-    n_parameters = (k - 1) + k * m + 1
+                      - 0.5 * n * (m * np.log(2 * np.pi) + log_det) - 0.5 * quadratic)
+    n_parameters = (k - 1) + k * m + n_cov
     return log_likelihood - 0.5 * n_parameters * np.log(n)
 
 
@@ -81,24 +108,26 @@ def _kmeans(points, init, seed: int, n_init: int):
     return KMeans(len(init), init=init, n_init=1, random_state=seed).fit(points)
 
 
-def _improving_splits(points, labels, centres, seed: int, n_init: int):
+def _improving_splits(points, labels, centres, seed: int, n_init: int, covariance: str):
     """(BIC gain, cluster, two child centres) for each cluster whose region is better described
-    by two spherical Gaussians than by one (Pelleg & Moore's improve-structure step)."""
+    by two Gaussians than by one (Pelleg & Moore's improve-structure step). Regions smaller than
+    2 (M + 2) are kept whole: BIC splits a few points in M dimensions by chance."""
     splits = []
-    for j, centre in enumerate(centres):
+    for j in range(len(centres)):
         region = points[labels == j]
-        if len(region) < 3 or len(np.unique(region, axis=0)) < 2:
+        if len(region) < 2 * (points.shape[1] + 2) or len(np.unique(region, axis=0)) < 2:
             continue
         two = _kmeans(region, 2, seed, n_init)
-        one_bic = bic_score(region, np.zeros(len(region), dtype=np.int64), region.mean(0)[None])
-        gain = bic_score(region, two.labels_, two.cluster_centers_) - one_bic
+        whole = bic_score(region, np.zeros(len(region), dtype=np.int64), region.mean(0)[None],
+                          covariance)
+        gain = bic_score(region, two.labels_, two.cluster_centers_, covariance) - whole
         if gain > 0:
             splits.append((gain, j, two.cluster_centers_))
     return splits
 
 
 def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
-           n_init: int = 4) -> XMeansResult:
+           n_init: int = 4, covariance: str = "spherical") -> XMeansResult:
     """k-means with k chosen by BIC in [k_min, k_max] (Pelleg & Moore 2000): split every cluster
     whose local 2-split improves its BIC, refine globally, repeat until no split helps or k_max
     is reached, and keep the k with the best global BIC among those visited."""
@@ -109,25 +138,34 @@ def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
     if not 1 <= k_min <= k_max:
         raise BaltazarError(f"X-means needs 1 <= k_min <= k_max; got k_min={k_min}, "
                             f"k_max={k_max}")
+    n, m = points.shape
     n_distinct = len(np.unique(points, axis=0))
     if n_distinct < k_min:
-        raise BaltazarError(f"only {n_distinct} distinct value(s) in {len(points)} rows: too "
-                            f"few for {k_min} clusters")
-    k_max = min(k_max, n_distinct)
-    model = _kmeans(points, k_min, seed, n_init)
+        raise BaltazarError(f"only {n_distinct} distinct value(s) in {n} rows: too few for "
+                            f"{k_min} clusters")
+    k_max = min(k_max, n_distinct, n - 1 - _covariance_dof(covariance, m))
+    if k_max < k_min:
+        raise BaltazarError(f"{n} rows are too few for {k_min} clusters with a {covariance} "
+                            f"covariance in {m} dimensions")
+    # One thread: for hundreds of points OpenMP threads cost more than they save, several
+    # times more when other processes (the parallel executor's workers) share the cores.
+    from threadpoolctl import threadpool_limits
     visited = {}
-    while True:
-        centres, labels = model.cluster_centers_, model.labels_
-        k = len(centres)
-        visited[k] = (bic_score(points, labels, centres), centres, labels)
-        splits = [] if k >= k_max else _improving_splits(points, labels, centres, seed, n_init)
-        if not splits:
-            break
-        splits = sorted(splits, key=lambda s: (-s[0], s[1]))[:k_max - k]
-        split = {j for _, j, _ in splits}
-        init = np.vstack([centres[[j for j in range(k) if j not in split]]]
-                         + [children for _, _, children in splits])
-        model = _kmeans(points, init, seed, n_init)
+    with threadpool_limits(1):
+        model = _kmeans(points, k_min, seed, n_init)
+        while True:
+            centres, labels = model.cluster_centers_, model.labels_
+            k = len(centres)
+            visited[k] = (bic_score(points, labels, centres, covariance), centres, labels)
+            splits = ([] if k >= k_max else
+                      _improving_splits(points, labels, centres, seed, n_init, covariance))
+            if not splits:
+                break
+            splits = sorted(splits, key=lambda s: (-s[0], s[1]))[:k_max - k]
+            split = {j for _, j, _ in splits}
+            init = np.vstack([centres[[j for j in range(k) if j not in split]]]
+                             + [children for _, _, children in splits])
+            model = _kmeans(points, init, seed, n_init)
     best = max(visited, key=lambda kk: visited[kk][0])
     return XMeansResult(visited[best][1], visited[best][2],
                         {kk: float(v[0]) for kk, v in sorted(visited.items())})
@@ -151,7 +189,7 @@ def magnitude_names(names: Sequence[str], k: int) -> tuple[str, ...]:
     """Names of k ordered 1-D clusters: the catalogue's own when k matches them, else a ladder
     built from its lowest and highest words, very_low < low < medium < high < very_high
     (2: low/high, 4: very_low/low/high/very_high); a floor word such as "none" stays for the
-    lowest cluster and the ladder names the rest. Beyond five: level1..levelk."""
+    lowest cluster and the ladder names the rest. Beyond the ladder: level1..levelk."""
     if k == len(names):
         return tuple(names)
     low, high = names[0], names[-1]
@@ -245,6 +283,15 @@ def _numeric(frame, columns: Sequence[str], positions: np.ndarray, source: str) 
     return out
 
 
+def _strings(frame, column: str, positions, source: str) -> np.ndarray:
+    raw = frame[column].iloc[positions]
+    values = raw.fillna("").astype(str).str.strip().to_numpy(dtype=object)
+    bad = np.flatnonzero(values == "")
+    if len(bad):
+        raise BaltazarError(f"{_where(source, column, positions[bad[0]])}: empty or NaN value")
+    return values
+
+
 def _normalised_rows(values: np.ndarray, column: str, positions, source: str) -> np.ndarray:
     sums = values.sum(1)
     bad = np.flatnonzero(sums <= 0)
@@ -307,15 +354,6 @@ class _Categories(_Group):
         return {**super().describe(), "method": "categorical"}
 
 
-def _strings(frame, column: str, positions, source: str) -> np.ndarray:
-    raw = frame[column].iloc[positions]
-    values = raw.fillna("").astype(str).str.strip().to_numpy(dtype=object)
-    bad = np.flatnonzero(values == "")
-    if len(bad):
-        raise BaltazarError(f"{_where(source, column, positions[bad[0]])}: empty or NaN value")
-    return values
-
-
 @dataclass(frozen=True, eq=False)
 class _Grid(_Group):
     """A free parameter on equal-width bins over its fitted range ("a predefined resolution");
@@ -359,11 +397,12 @@ class _Clusters(_Group):
     scale: np.ndarray            # (M,)
     centres: np.ndarray          # (k, M) in the standardised space
     cluster_codes: np.ndarray    # (k,) state index of each cluster
+    covariance: str              # the BIC's model, for the record
     bic: dict[int, float]
 
     @staticmethod
     def fit(entry: CatalogueEntry, frame, positions, source: str, seed: int, k_min: int,
-            k_max: int, n_init: int) -> "_Clusters":
+            k_max: int, n_init: int, covariance: str) -> "_Clusters":
         columns = entry.raw_columns
         values = _numeric(frame, columns, positions, source)
         histogram = entry.name == "Color"
@@ -374,7 +413,7 @@ class _Clusters(_Group):
         scale = np.full_like(spread, np.sqrt((spread ** 2).mean())) if histogram else spread
         scale = np.where(scale > 0, scale, 1.0)
         try:
-            result = xmeans((values - offset) / scale, k_min, k_max, seed, n_init)
+            result = xmeans((values - offset) / scale, k_min, k_max, seed, n_init, covariance)
         except BaltazarError as e:
             raise BaltazarError(f"{source}: {entry.name} (columns {_span(columns)}): {e}") from None
         if result.k < 2:
@@ -385,16 +424,13 @@ class _Clusters(_Group):
         states = order_states(names)
         return _Clusters(Variable(entry.name, states, entry.role), columns, histogram, offset,
                          scale, result.centres, np.array([states.index(s) for s in names]),
-                         result.bic)
+                         covariance, result.bic)
 
-    def standardise(self, frame, positions, source: str) -> np.ndarray:
+    def encode(self, frame, positions, source: str) -> np.ndarray:
         values = _numeric(frame, self.columns, positions, source)
         if self.normalize_rows:
             values = _normalised_rows(values, self.columns[0], positions, source)
-        return (values - self.offset) / self.scale
-
-    def encode(self, frame, positions, source: str) -> np.ndarray:
-        z = self.standardise(frame, positions, source)
+        z = (values - self.offset) / self.scale
         distances = (self.centres ** 2).sum(1) - 2 * z @ self.centres.T
         return self.cluster_codes[distances.argmin(1)]
 
@@ -407,7 +443,7 @@ class _Clusters(_Group):
         return {**self._base_json("clusters"), "normalize_rows": self.normalize_rows,
                 "offset": self.offset.tolist(), "scale": self.scale.tolist(),
                 "centres": self.centres.tolist(), "cluster_codes": self.cluster_codes.tolist(),
-                "bic": [[k, v] for k, v in self.bic.items()]}
+                "covariance": self.covariance, "bic": [[k, v] for k, v in self.bic.items()]}
 
     @staticmethod
     def from_json(d) -> "_Clusters":
@@ -415,12 +451,12 @@ class _Clusters(_Group):
                          bool(d["normalize_rows"]), np.array(d["offset"], dtype=float),
                          np.array(d["scale"], dtype=float),
                          np.array(d["centres"], dtype=float).reshape(-1, len(d["offset"])),
-                         np.array(d["cluster_codes"], dtype=np.int64),
+                         np.array(d["cluster_codes"], dtype=np.int64), str(d["covariance"]),
                          {int(k): float(v) for k, v in d["bic"]})
 
     def describe(self) -> dict:
-        return {**super().describe(), "method": "xmeans", "k": len(self.centres),
-                "bic": dict(self.bic)}
+        return {**super().describe(), "method": "xmeans", "covariance": self.covariance,
+                "k": len(self.centres), "bic": dict(self.bic)}
 
 
 def _span(columns: Sequence[str]) -> str:
@@ -448,9 +484,12 @@ class Discretizer:
 
     @classmethod
     def fit(cls, frame, seed: int = 0, k_min: int = 2, k_max: int = DEFAULT_K_MAX,
-            n_init: int = 4, source: str = "<frame>") -> "Discretizer":
+            n_init: int = 4, covariance: str = "full", source: str = "<frame>"
+            ) -> "Discretizer":
         """Learn from the rows with status "ok"; groups with no columns in the table are
-        skipped, a group with only some of its columns is an error."""
+        skipped, a group with only some of its columns is an error. The full covariance is
+        the default because the object features' noise is neither isotropic nor independent
+        (see the module's docstring); for 1-D groups both models are the same."""
         positions = _ok_positions(frame, source)
         groups = []
         for entry in CATALOGUE:
@@ -467,7 +506,7 @@ class Discretizer:
                 groups.append(_Grid.fit(entry, frame, positions, source))
             else:
                 groups.append(_Clusters.fit(entry, frame, positions, source, seed, k_min,
-                                            k_max, n_init))
+                                            k_max, n_init, covariance))
         if not groups:
             raise BaltazarError(f"{source}: no columns of the variable catalogue; expected some "
                                 f"of {[c for e in CATALOGUE for c in e.raw_columns][:8]}...; "
@@ -490,8 +529,9 @@ class Discretizer:
     def summary(self, data: Dataset) -> dict:
         """Per variable: method, states and their counts in `data`, k and BIC per k visited."""
         out = {}
-        for i, g in enumerate(self.groups):
-            counts = np.bincount(data.codes[:, i], minlength=g.variable.cardinality)
+        for g in self.groups:
+            counts = np.bincount(data.codes[:, data.index(g.variable.name)],
+                                 minlength=g.variable.cardinality)
             out[g.variable.name] = {**g.describe(), "states": list(g.variable.states),
                                     "counts": dict(zip(g.variable.states, counts.tolist()))}
         return out
@@ -532,12 +572,14 @@ class Discretizer:
 
 
 def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,
-                    seed: int = 0, k_min: int = 2, k_max: int = DEFAULT_K_MAX) -> dict:
+                    seed: int = 0, k_min: int = 2, k_max: int = DEFAULT_K_MAX,
+                    covariance: str = "full") -> dict:
     """The whole `baltazar discretize` job: fit on a raw trial table, write the discrete table
     and the discretizer, and return the summary the CLI prints."""
     frame = read_frame(raw_path)
     source = str(raw_path)
-    discretizer = Discretizer.fit(frame, seed, k_min, k_max, source=source)
+    discretizer = Discretizer.fit(frame, seed, k_min, k_max, covariance=covariance,
+                                  source=source)
     data = discretizer.transform(frame, source)
     Path(out_path).parent.mkdir(parents=True, exist_ok=True)
     data.save(out_path)

@@ -1,0 +1,354 @@
+"""X-means and the discretization of raw trial tables (§5.4.4)."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from baltazar_drake.affordances.discretize import (
+    Discretizer, colour_names, colour_word, discretize_file, magnitude_names, plot_clusters,
+    xmeans)
+from baltazar_drake.affordances.variables import (
+    CATALOGUE, HUE_BINS, SHAPE_COLUMNS, Role, load_table, order_states)
+from baltazar_drake.errors import BaltazarError
+
+HUE_PEAKS = {"yellow": 2, "green1": 4, "green2": 6, "blue": 10}
+SIZES_M = (0.040, 0.045, 0.070, 0.075, 0.110)     # five sizes, three size classes
+SHAPE_MEANS = {"ball": [0.98, 0.10, 0.90, 0.92, 0.70], "box": [0.95, 0.45, 0.75, 0.70, 0.95]}
+
+
+def make_trials(n=300, seed=0, failed=0.05):
+    """A raw trial table as exploration writes it: balls and boxes in four colours and five
+    sizes, three actions with their effects, and some failed trials with missing values."""
+    rng = np.random.default_rng(seed)
+    shape = rng.choice(list(SHAPE_MEANS), n)
+    colour = rng.choice(list(HUE_PEAKS), n)
+    size_m = rng.choice(SIZES_M, n)
+    action = rng.choice(["grasp", "tap", "touch"], n)
+    rows = np.arange(n)
+    hist = np.abs(rng.normal(0, 0.01, (n, HUE_BINS)))
+    peak = np.array([HUE_PEAKS[c] for c in colour])
+    hist[rows, peak] += 0.7 + rng.normal(0, 0.03, n)
+    hist[rows, peak - 1] += 0.15
+    hist[rows, peak + 1] += 0.15
+    hist *= 500 / hist.sum(1, keepdims=True)       # pixel counts, not fractions
+
+    def effect(means, noise):
+        return np.array([means[a] for a in action]) + rng.normal(0, noise, n)
+
+    frame = pd.DataFrame({"trial": rows, "seed": seed, "status": "ok", "action": action,
+                          "height": rng.uniform(0.02, 0.12, n)})
+    frame[[f"hue_{i}" for i in range(HUE_BINS)]] = hist
+    frame[list(SHAPE_COLUMNS)] = (np.array([SHAPE_MEANS[s] for s in shape])
+                                  + rng.normal(0, 0.02, (n, 5)))
+    frame["size"] = 1000 * size_m + rng.normal(0, 3, n)
+    frame["obj_vel"] = effect({"touch": 0.2, "grasp": 1.0, "tap": 2.5}, 0.1)
+    frame["hand_vel"] = effect({"touch": 0.5, "grasp": 1.0, "tap": 1.8}, 0.1)
+    frame["obj_hand_vel"] = effect({"touch": 1.5, "grasp": 0.2, "tap": 3.0}, 0.1)
+    frame["contact"] = np.where(action == "tap", 0.0,
+                                effect({"tap": 0.0, "touch": 0.5, "grasp": 2.0}, 0.05))
+    frame["true_shape"], frame["true_color"], frame["true_size_m"] = shape, colour, size_m
+    bad = rng.random(n) < failed
+    frame.loc[bad, "status"] = "failed: unreachable"
+    frame.loc[bad, ["size", "roundness", "obj_vel", "hue_3"]] = np.nan
+    return frame
+
+
+@pytest.fixture(scope="module")
+def trials():
+    return make_trials()
+
+
+@pytest.fixture(scope="module")
+def fitted(trials):
+    return Discretizer.fit(trials, seed=0)
+
+
+def ok_rows(frame):
+    return frame[frame.status == "ok"].reset_index(drop=True)
+
+
+def states_by_truth(data, frame, variable, truth):
+    """Crosstab of a discretized variable against a ground-truth column."""
+    return pd.crosstab(data.to_frame()[variable], ok_rows(frame)[truth])
+
+
+# --------------------------------------------------------------------------- X-means
+
+def gaussian_blobs(means, n_per, noise, seed=0):
+    rng = np.random.default_rng(seed)
+    means = np.asarray(means, dtype=float)
+    points = np.repeat(means, n_per, axis=0) + rng.normal(0, noise, (len(means) * n_per,
+                                                                      means.shape[1]))
+    return points, np.repeat(np.arange(len(means)), n_per)
+
+
+def assert_recovers(result, truth):
+    """Each true cluster maps to exactly one found cluster and vice versa."""
+    table = pd.crosstab(result.labels, truth).to_numpy()
+    assert ((table > 0).sum(0) == 1).all() and ((table > 0).sum(1) == 1).all(), table
+
+
+@pytest.mark.parametrize("covariance", ["spherical", "full"])
+def test_xmeans_finds_three_clusters_in_1d(covariance):
+    points, truth = gaussian_blobs([[0.0], [5.0], [11.0]], 60, 1.0)
+    result = xmeans(points, k_min=2, k_max=8, seed=0, covariance=covariance)
+    assert result.k == 3
+    assert_recovers(result, truth)
+    assert set(result.bic) >= {2, 3} and max(result.bic, key=result.bic.get) == 3
+
+
+@pytest.mark.parametrize("covariance", ["spherical", "full"])
+def test_xmeans_finds_two_clusters_in_5d(covariance):
+    rng = np.random.default_rng(1)
+    points, truth = gaussian_blobs(rng.normal(0, 3, (2, 5)) + [[0, 0, 0, 0, 0], [6, 0, 0, 0, 0]],
+                                   80, 0.5)
+    result = xmeans(points, k_min=1, k_max=8, seed=0, covariance=covariance)
+    assert result.k == 2
+    assert_recovers(result, truth)
+
+
+@pytest.mark.parametrize("covariance", ["spherical", "full"])
+def test_xmeans_finds_four_histogram_clusters_in_16d(covariance):
+    profiles = np.zeros((4, HUE_BINS))
+    for row, peak in enumerate([2, 5, 9, 13]):
+        profiles[row, peak - 1:peak + 2] = [0.2, 0.6, 0.2]
+    points, truth = gaussian_blobs(profiles, 50, 0.02)
+    result = xmeans(points, k_min=2, k_max=8, seed=3, covariance=covariance)
+    assert result.k == 4
+    assert_recovers(result, truth)
+
+
+def test_xmeans_is_deterministic_for_a_seed():
+    points, _ = gaussian_blobs(np.random.default_rng(2).normal(0, 4, (5, 3)), 40, 1.0)
+    a, b = xmeans(points, seed=7), xmeans(points, seed=7)
+    assert a.bic == b.bic
+    np.testing.assert_array_equal(a.centres, b.centres)
+    np.testing.assert_array_equal(a.labels, b.labels)
+
+
+def test_xmeans_keeps_one_gaussian_whole_with_k_min_1():
+    points, _ = gaussian_blobs([[0.0, 0.0, 0.0]], 200, 1.0)
+    assert xmeans(points, k_min=1, seed=0).k == 1
+
+
+def test_spherical_bic_splits_an_elongated_gaussian_and_full_does_not():
+    """Why the Discretizer scores with a full covariance: one Gaussian, one long axis."""
+    rng = np.random.default_rng(4)
+    points = rng.normal(0, 1, (300, 5)) * [3.0, 0.3, 0.3, 0.3, 0.3]
+    assert xmeans(points, k_min=1, seed=0, covariance="spherical").k > 1
+    assert xmeans(points, k_min=1, seed=0, covariance="full").k == 1
+
+
+def test_xmeans_refuses_too_few_distinct_points_and_bad_arguments():
+    with pytest.raises(BaltazarError, match="distinct"):
+        xmeans(np.ones((20, 2)), k_min=2)
+    with pytest.raises(BaltazarError, match="k_min"):
+        xmeans(np.random.default_rng(0).normal(size=(20, 2)), k_min=3, k_max=2)
+    with pytest.raises(BaltazarError, match="covariance"):
+        xmeans(np.random.default_rng(0).normal(size=(20, 2)), covariance="diagonal")
+
+
+# --------------------------------------------------------------------------- names
+
+def test_magnitude_ladders_keep_magnitude_order():
+    assert magnitude_names(("small", "medium", "big"), 3) == ("small", "medium", "big")
+    assert magnitude_names(("small", "medium", "big"), 2) == ("small", "big")
+    assert magnitude_names(("slow", "medium", "fast"), 4) == (
+        "very_slow", "slow", "fast", "very_fast")
+    assert magnitude_names(("none", "short", "long"), 2) == ("none", "long")
+    assert magnitude_names(("none", "short", "long"), 4) == ("none", "short", "medium", "long")
+    assert magnitude_names(("small", "medium", "big"), 7) == tuple(f"level{i}" for i in range(1, 8))
+    for entry in CATALOGUE:
+        if entry.role is Role.EFFECT or entry.name == "Size":
+            for k in range(2, 9):
+                names = magnitude_names(entry.state_names, k)
+                assert len(set(names)) == k and order_states(names) == names, (entry.name, k)
+
+
+def test_colour_words_and_numbering():
+    assert [colour_word(b) for b in (0, 2, 5, 10, 15)] == [
+        "red", "yellow", "green", "blue", "red"]
+    centres = np.zeros((3, HUE_BINS))
+    centres[[0, 1, 2], [6, 4, 10]] = 1.0
+    assert colour_names(centres) == ["green2", "green1", "blue"]
+
+
+# --------------------------------------------------------------------------- Discretizer
+
+def test_discretizer_finds_the_objects_categories(trials, fitted):
+    data = fitted.transform(trials)
+    assert data.names == ["Action", "Height", "Color", "Shape", "Size", "ObjVel", "HandVel",
+                          "ObjHandVel", "Contact"]
+    assert [v.role for v in data.variables[:3]] == [Role.ACTION, Role.PARAMETER, Role.FEATURE]
+    shape = states_by_truth(data, trials, "Shape", "true_shape")
+    assert shape.loc["ball", "ball"] + shape.loc["box", "box"] == data.n_rows
+    colour = states_by_truth(data, trials, "Color", "true_color")
+    assert sorted(colour.index) == sorted(HUE_PEAKS)
+    assert all(colour.loc[name, name] == colour[name].sum() for name in HUE_PEAKS)
+    size = states_by_truth(data, trials, "Size", "true_size_m")
+    assert list(size.idxmax()) == ["small", "small", "medium", "medium", "big"]
+    assert data.variable("Size").states == ("small", "medium", "big")
+
+
+def test_effects_are_named_by_magnitude(trials, fitted):
+    frame = fitted.transform(trials).to_frame()
+    by_action = pd.crosstab(frame["ObjVel"], frame["Action"]).idxmax()
+    assert by_action.to_dict() == {"grasp": "medium", "tap": "fast", "touch": "slow"}
+    contact = pd.crosstab(frame["Contact"], frame["Action"]).idxmax()
+    assert contact.to_dict() == {"grasp": "long", "tap": "none", "touch": "short"}
+
+
+def test_height_on_a_fixed_grid(trials, fitted):
+    data = fitted.transform(trials)
+    height = ok_rows(trials)["height"].to_numpy()
+    expected = np.minimum(((height - height.min()) / np.ptp(height) * 10).astype(int), 9)
+    np.testing.assert_array_equal(data.codes[:, data.index("Height")], expected)
+    assert data.variable("Height").states == tuple(f"h{i}" for i in range(10))
+
+
+def test_failed_trials_are_ignored(trials, fitted):
+    assert (trials.status != "ok").sum() > 0
+    data = fitted.transform(trials)
+    assert data.n_rows == (trials.status == "ok").sum()
+    garbage = trials.copy()
+    garbage.loc[garbage.status != "ok", "size"] = 1e9
+    assert Discretizer.fit(garbage, seed=0).to_json() == fitted.to_json()
+
+
+def test_json_round_trip_gives_the_same_transform(trials, fitted, tmp_path):
+    restored = Discretizer.from_json(json.loads(json.dumps(fitted.to_json())))
+    np.testing.assert_array_equal(restored.transform(trials).codes, fitted.transform(trials).codes)
+    path = tmp_path / "disc.json"
+    fitted.save(path)
+    text = path.read_text()
+    assert '"version": 1' in text and "NaN" not in text and "Infinity" not in text
+    loaded = Discretizer.load(path)
+    assert loaded.variables == fitted.variables
+    np.testing.assert_array_equal(loaded.transform(trials).codes, fitted.transform(trials).codes)
+
+
+def test_bad_model_files(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text("{not json")
+    with pytest.raises(BaltazarError, match="not JSON"):
+        Discretizer.load(path)
+    with pytest.raises(BaltazarError, match="version"):
+        Discretizer.from_json({"format": "baltazar-drake/discretizer", "version": 99})
+    with pytest.raises(BaltazarError, match="malformed"):
+        Discretizer.from_json({"format": "baltazar-drake/discretizer", "version": 1,
+                               "groups": [{"kind": "grid"}], "seed": 0})
+
+
+def test_transform_of_new_trials(fitted):
+    new = make_trials(120, seed=11)
+    data = fitted.transform(new)
+    shape = states_by_truth(data, new, "Shape", "true_shape")
+    assert shape.loc["ball", "ball"] + shape.loc["box", "box"] >= 0.95 * data.n_rows
+    colour = states_by_truth(data, new, "Color", "true_color")
+    assert sum(colour.loc[name, name] for name in HUE_PEAKS) >= 0.95 * data.n_rows
+
+
+def test_groups_without_columns_are_skipped(trials):
+    partial = trials.drop(columns=["height", "hand_vel"])
+    assert "Height" not in Discretizer.fit(partial, seed=0).transform(partial).names
+    assert "HandVel" not in Discretizer.fit(partial, seed=0).transform(partial).names
+
+
+def test_two_clusters_get_ladder_names():
+    frame = make_trials(200, seed=5)
+    noise = np.random.default_rng(5).normal(0, 0.05, len(frame))
+    frame["contact"] = np.where(frame.action == "tap", 0.0, 1.0) + noise
+    frame["size"] = np.where(frame.true_size_m < 0.06, 40.0, 90.0) + 10 * noise
+    data = Discretizer.fit(frame, seed=0).transform(frame)
+    assert data.variable("Contact").states == ("none", "long")
+    assert data.variable("Size").states == ("small", "big")
+
+
+# --------------------------------------------------------------------------- bad input
+
+def with_value(frame, column, row, value):
+    frame = frame.copy().astype({column: object})
+    frame.loc[row, column] = value
+    return frame
+
+
+@pytest.mark.parametrize("value, what", [("abc", "non-numeric value 'abc'"),
+                                         (np.nan, "empty or NaN"), (np.inf, "non-finite")])
+def test_bad_numeric_cells_name_column_and_row(trials, fitted, value, what):
+    row = int(np.flatnonzero(trials.status == "ok")[4])
+    bad = with_value(trials, "roundness", row, value)
+    for call in (lambda: fitted.transform(bad), lambda: Discretizer.fit(bad)):
+        with pytest.raises(BaltazarError, match=rf"'roundness', row {row + 1}\b.*{what}"):
+            call()
+
+
+def test_missing_column_at_transform(trials, fitted):
+    with pytest.raises(BaltazarError, match="'eccentricity'.*Shape"):
+        fitted.transform(trials.drop(columns=["eccentricity"]))
+
+
+def test_partial_group_at_fit(trials):
+    with pytest.raises(BaltazarError, match="Color needs columns \\['hue_15'\\]"):
+        Discretizer.fit(trials.drop(columns=["hue_15"]))
+
+
+def test_empty_table_and_no_ok_rows(trials):
+    with pytest.raises(BaltazarError, match="no rows"):
+        Discretizer.fit(trials.iloc[:0])
+    with pytest.raises(BaltazarError, match="status 'ok'"):
+        Discretizer.fit(trials.assign(status="failed: timeout"))
+    with pytest.raises(BaltazarError, match="no columns of the variable catalogue"):
+        Discretizer.fit(trials[["trial", "status"]])
+
+
+def test_unknown_action_and_zero_histogram(trials, fitted):
+    row = int(np.flatnonzero(trials.status == "ok")[0])
+    with pytest.raises(BaltazarError, match=rf"'action', row {row + 1}.*'push'"):
+        fitted.transform(with_value(trials, "action", row, "push"))
+    zero = trials.copy()
+    zero.loc[row, [f"hue_{i}" for i in range(HUE_BINS)]] = 0.0
+    with pytest.raises(BaltazarError, match=rf"row {row + 1}.*sums to 0"):
+        fitted.transform(zero)
+
+
+def test_degenerate_groups_name_the_variable(trials):
+    with pytest.raises(BaltazarError, match="Size.*distinct"):
+        Discretizer.fit(trials.assign(size=50.0))
+    with pytest.raises(BaltazarError, match="'height' has the single value"):
+        Discretizer.fit(trials.assign(height=0.05))
+    one_blob = trials.assign(size=np.random.default_rng(0).normal(50, 3, len(trials)))
+    with pytest.raises(BaltazarError, match="Size.*single cluster"):
+        Discretizer.fit(one_blob, k_min=1)
+
+
+# --------------------------------------------------------------------------- file job, figure
+
+def test_discretize_file_writes_table_and_model(trials, tmp_path):
+    raw = tmp_path / "raw.csv"
+    trials.to_csv(raw, index=False)
+    summary = discretize_file(raw, tmp_path / "out" / "discrete.csv", tmp_path / "disc.json")
+    json.dumps(summary)
+    assert summary["ok_rows"] == (trials.status == "ok").sum()
+    shape = summary["variables"]["Shape"]
+    assert shape["states"] == ["ball", "box"] and shape["k"] == 2 and 2 in shape["bic"]
+    assert sum(shape["counts"].values()) == summary["ok_rows"]
+    expected = Discretizer.load(tmp_path / "disc.json").transform(trials)
+    assert all(len(np.unique(column)) == card    # every state is seen, so the table reloads
+               for column, card in zip(expected.codes.T, expected.cardinalities))
+    reloaded = load_table(tmp_path / "out" / "discrete.csv")
+    assert [(v.name, v.states) for v in reloaded.variables] == [
+        (v.name, v.states) for v in expected.variables]
+    np.testing.assert_array_equal(reloaded.codes, expected.codes)
+    parquet = tmp_path / "raw.parquet"
+    trials.to_parquet(parquet)
+    again = discretize_file(parquet, tmp_path / "d2.csv", tmp_path / "m2.json")
+    assert again["variables"] == summary["variables"]
+
+
+def test_plot_clusters_writes_a_figure(trials, fitted, tmp_path):
+    path = plot_clusters(trials, fitted, tmp_path / "fig" / "clusters.png")
+    assert path.stat().st_size > 10_000
+    partial = trials.drop(columns=list(SHAPE_COLUMNS))
+    plot_clusters(partial, Discretizer.fit(partial), tmp_path / "partial.png")
