@@ -97,16 +97,8 @@ def cmd_learn(args) -> None:
 
 
 def _parse_assignments(text: str | None, what: str) -> dict[str, str]:
-    out = {}
-    for item in (text or "").split(","):
-        item = item.strip()
-        if not item:
-            continue
-        if "=" not in item:
-            raise BaltazarError(f"{what} {item!r} is not of the form VARIABLE=state")
-        k, v = (s.strip() for s in item.split("=", 1))
-        out[k] = v
-    return out
+    from baltazar_drake.affordances.variables import parse_pairs
+    return dict(parse_pairs(text, "=", what, "VARIABLE=state"))
 
 
 def _parse_soft(text: str | None) -> dict[str, list[float]]:

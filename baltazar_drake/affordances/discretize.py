@@ -28,7 +28,6 @@ Decisions the chapter leaves open:
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -39,6 +38,7 @@ from baltazar_drake.affordances.variables import (
     CATALOGUE, HUE_BINS, SHAPE_COLUMNS, CatalogueEntry, Dataset, Role, Variable, order_states,
     read_frame)
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.jsonfile import check_format, read_json, write_json
 
 FORMAT = "baltazar-drake/discretizer"
 VERSION = 1
@@ -542,11 +542,7 @@ class Discretizer:
 
     @classmethod
     def from_json(cls, d, source: str = "<json>") -> "Discretizer":
-        if not isinstance(d, dict) or d.get("format") != FORMAT:
-            raise BaltazarError(f"{source}: not a discretizer (expected format {FORMAT!r})")
-        if d.get("version") != VERSION:
-            raise BaltazarError(f"{source}: discretizer version {d.get('version')!r} is not "
-                                f"supported (this is version {VERSION})")
+        check_format(d, source, FORMAT, VERSION, "discretizer")
         try:
             return cls(tuple(_GROUP_KINDS[g["kind"]].from_json(g) for g in d["groups"]),
                        int(d["seed"]))
@@ -555,20 +551,11 @@ class Discretizer:
                                 ) from None
 
     def save(self, path: str | Path) -> None:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.to_json(), indent=1))
+        write_json(path, self.to_json())
 
     @classmethod
     def load(cls, path: str | Path) -> "Discretizer":
-        path = Path(path)
-        try:
-            d = json.loads(path.read_text())
-        except OSError as e:
-            raise BaltazarError(f"{path}: cannot read the discretizer ({e})") from None
-        except json.JSONDecodeError as e:
-            raise BaltazarError(f"{path}: not JSON ({e})") from None
-        return cls.from_json(d, str(path))
+        return cls.from_json(read_json(path, "discretizer"), str(path))
 
 
 def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,

@@ -8,7 +8,6 @@ structure and its Dirichlet counts. JSON only (no pickle); BIF and XMLBIF throug
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -20,8 +19,9 @@ from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.structure import (
     EXACT_MAX_FREE, Constraints, Graph, StructurePosterior, exact_posterior, graph_edges,
     graph_from_edges, mcmc_posterior)
-from baltazar_drake.affordances.variables import Dataset, Variable
+from baltazar_drake.affordances.variables import Dataset, Variable, parse_pairs
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.jsonfile import read_versioned, write_json
 
 FORMAT = "baltazar-affordance-model"
 VERSION = 1
@@ -122,22 +122,11 @@ class AffordanceModel:
         }
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_json(), indent=1))
+        write_json(path, self.to_json())
 
     @staticmethod
     def load(path: str | Path) -> "AffordanceModel":
-        path = Path(path)
-        if not path.is_file():
-            raise BaltazarError(f"{path}: no such model file")
-        try:
-            d = json.loads(path.read_text())
-        except json.JSONDecodeError as e:
-            raise BaltazarError(f"{path}: not JSON ({e})") from None
-        if not isinstance(d, dict) or d.get("format") != FORMAT:
-            raise BaltazarError(f"{path}: not a baltazar affordance model file")
-        if d.get("version") != VERSION:
-            raise BaltazarError(f"{path}: model file version {d.get('version')} is not "
-                                f"supported (this is version {VERSION})")
+        d = read_versioned(path, FORMAT, VERSION, "baltazar affordance model")
         try:
             return AffordanceModel._from_json(d)
         except (KeyError, TypeError, ValueError) as e:
@@ -214,13 +203,4 @@ def learn(data: Dataset, settings: LearnSettings | None = None,
 
 def parse_edges(text: str | None) -> tuple[tuple[str, str], ...]:
     """`"A->B,C->D"` -> `(("A","B"), ("C","D"))`."""
-    out = []
-    for item in (text or "").split(","):
-        item = item.strip()
-        if not item:
-            continue
-        if "->" not in item:
-            raise BaltazarError(f"edge {item!r} is not of the form FROM->TO")
-        a, b = (s.strip() for s in item.split("->", 1))
-        out.append((a, b))
-    return tuple(out)
+    return tuple(parse_pairs(text, "->", "edge", "FROM->TO"))

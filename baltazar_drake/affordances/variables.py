@@ -304,6 +304,19 @@ def parse_names(text: str | None) -> list[str]:
     return [t.strip() for t in (text or "").split(",") if t.strip()]
 
 
+def parse_pairs(text: str | None, separator: str, what: str, form: str
+                ) -> list[tuple[str, str]]:
+    """`"A=a, B=b"` (separator "=") -> `[("A", "a"), ("B", "b")]`, an error naming the item
+    that is not of the `form`."""
+    out = []
+    for item in parse_names(text):
+        if separator not in item:
+            raise BaltazarError(f"{what} {item!r} is not of the form {form}")
+        a, b = (part.strip() for part in item.split(separator, 1))
+        out.append((a, b))
+    return out
+
+
 def default_roots(names: Iterable[str]) -> list[str]:
     """The catalogue's interventional variables among `names` (Action, Height, Color, Shape,
     Size): the roots used when the user names none."""
