@@ -1,0 +1,461 @@
+"""The Baltazar station: MultibodyPlant + SceneGraph with the robot, the playground,
+the objects and two eye cameras, as one Diagram with named ports (design.md, the box
+at the top of the closed loop).
+
+    station = MakeBaltazarStation(load_scenario(DEFAULT_SCENARIO), meshcat=None)
+
+Ports (vectors are numpy arrays; joint orders are HEAD_JOINTS, ARM_JOINTS, HAND_JOINTS
+and ROBOT_JOINTS = head + arm + hand, see systems.scenario):
+
+  inputs   "head.position"  4   desired neck pan, neck tilt, left/right eye vergence
+           "arm.position"   6   desired arm joint angles
+           "hand.position"  4   desired thumb / finger joint angles
+           (all three must be connected or fixed; `fix_commands` fixes them)
+  outputs  "head.state" 8, "arm.state" 12, "hand.state" 8   [q; v] of that group
+           "robot.state"  28  [q; v] over ROBOT_JOINTS
+           "left_eye.rgb", "right_eye.rgb"       ImageRgba8U, 240 x 320 (x 4 channels)
+           "left_eye.label", "right_eye.label"   ImageLabel16I; the label of a pixel is
+                                                 the BodyIndex of the body it shows
+           "left_eye.depth", "right_eye.depth"   ImageDepth32F, only if the camera's
+                                                 config has depth: true
+           "left_eye.X_WC", "right_eye.X_WC"     RigidTransform: camera pose in world
+                                                 (Drake camera frame: +z forward, +x
+                                                 right, +y down)
+           "contact_results"   ContactResults (point pairs and hydroelastic surfaces)
+           "body_poses"        list of RigidTransform, indexed by BodyIndex
+           "body_spatial_velocities"  list of SpatialVelocity, indexed by BodyIndex
+           "query_object"      QueryObject of the SceneGraph
+           "plant.state"       the plant's full state (robot + free objects)
+
+Control: the actuators are position controlled by the discrete (SAP-family) plant's
+own PD controllers, u = clamp(-kp (q - q_d) - kd v + u_g, +-effort limit), with the
+desired velocity 0 and u_g the robot's own gravity torques (when
+`robot.gravity_compensation`), computed on a controller plant holding the robot
+alone. The PD solve is implicit, so stiff gains are stable at a 2 ms step.
+
+Cameras: an RgbdSensor on each eye's camera frame (it moves with neck and vergence),
+rendered by one RenderEngineVtk. Images are rendered lazily, when a port is
+evaluated, so a consumer's own rate (e.g. a perception system's periodic update at
+the camera config's `fps`) is the camera rate, and unused ports cost nothing.
+Intrinsics: `station.camera_info(eye)` (CameraInfo: width, height, focal_x/y,
+center_x/y, intrinsic_matrix()); pose: the "<eye>.X_WC" port or
+`station.camera_pose(context, eye)`.
+
+Objects, the pool and trials: the station builds every object of
+`expand_objects(scenario)` once, as a free body. Objects not in use are *parked*: put
+at rest in a grid 1 m below the floor and 2.5 m behind the robot, outside the eyes'
+view frustums (so VTK culls them) and touching nothing; from there they fall freely,
+which costs the contact solver nothing (each free body still costs kinematics: the
+40-object default pool halves the physics rate, about 11x -> 5.5x realtime; trim
+`object_pool` where fewer objects will do). A trial takes a fresh context
+(`station.CreateDefaultContext()`: the scenario's objects stand where the scenario
+says, the rest is parked) and chooses what is on the table by setting free-body poses
+in it: `park_all_objects`, `place_object_on_table`, `place_object_in_slot`,
+`place_object_randomly`, `set_object_pose`. No rebuild: build the diagram once per
+worker process and reuse it across trials (it holds no per-trial state).
+
+Context helpers return copies (never views of the context's cache), so values can be
+kept across steps.
+"""
+
+import copy
+import dataclasses
+import typing
+
+import numpy as np
+
+from pydrake.geometry import (MakeRenderEngineVtk, MeshcatVisualizer,
+                              MeshcatVisualizerParams, RenderEngineVtkParams, Role)
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+from pydrake.multibody.parsing import ModelDirectives, Parser, ProcessModelDirectives
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.tree import PdControllerGains, ScopedName
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import MatrixGain, Multiplexer
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
+from pydrake.multibody.math import SpatialVelocity
+
+from baltazar_drake.errors import BaltazarError
+from systems import objects as catalogue
+from systems.scenario import (JOINT_GROUPS, PACKAGE_XML, ROBOT_JOINTS,
+                              TACTILE_PADS, ObjectSpec, Scenario, expand_objects,
+                              check_scenario)
+
+PARK_X = -2.5         # m: behind the robot, outside the eyes' view frustums
+PARK_DEPTH = 1.0      # m below the floor's surface
+PARK_SPACING = 0.25   # m between parked objects
+PARK_COLUMNS = 16
+
+
+@dataclasses.dataclass(frozen=True)
+class StationObject:
+    """One object instance of the station."""
+
+    spec: ObjectSpec
+    body_index: object       # BodyIndex
+    model_instance: object   # ModelInstanceIndex
+    X_W_park: RigidTransform
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def shape(self) -> str:
+        return self.spec.shape
+
+    @property
+    def color(self) -> str:
+        return self.spec.color
+
+    @property
+    def size(self) -> str:
+        return self.spec.size
+
+
+def MakeBaltazarStation(scenario: Scenario, meshcat=None) -> "BaltazarStation":
+    """Builds the station Diagram for `scenario`; adds a MeshcatVisualizer (and contact
+    visualisation) when `meshcat` is given."""
+    return BaltazarStation(scenario, meshcat)
+
+
+def _frame(plant, scoped_name: str):
+    if not scoped_name or scoped_name == "world":
+        return plant.world_frame()
+    name = ScopedName.Parse(scoped_name)
+    if not name.get_namespace():
+        return plant.GetFrameByName(name.get_element())
+    instance = plant.GetModelInstanceByName(name.get_namespace())
+    return plant.GetFrameByName(name.get_element(), instance)
+
+
+def _add_robot_plant(scenario: Scenario) -> MultibodyPlant:
+    """The robot alone (for gravity compensation), welded as in the scenario."""
+    plant = MultibodyPlant(time_step=scenario.plant_config.time_step)
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(PACKAGE_XML))
+    parser.AddModels(url="package://baltazar/baltazar/baltazar.urdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("torso"))
+    plant.Finalize()
+    return plant
+
+
+class BaltazarStation(Diagram):
+    """The station Diagram (see the module docstring); also holds the plant, the
+    object table and the cameras' intrinsics, and helpers that act on a context."""
+
+    def __init__(self, scenario: Scenario, meshcat=None):
+        super().__init__()
+        check_scenario(scenario)
+        self.scenario = copy.deepcopy(scenario)  # later edits of `scenario` don't leak in
+        scenario = self.scenario
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+        self.plant = plant
+        self.scene_graph = scene_graph
+
+        parser = Parser(plant)
+        parser.package_map().AddPackageXml(str(PACKAGE_XML))
+        ProcessModelDirectives(ModelDirectives(directives=scenario.directives), plant,
+                               parser)
+        try:
+            robot = plant.GetModelInstanceByName(scenario.robot.model_instance)
+        except RuntimeError as e:
+            raise BaltazarError(
+                f"scenario: the directives add no model named "
+                f"{scenario.robot.model_instance!r} (robot.model_instance)") from e
+        self.robot = robot
+
+        specs = expand_objects(scenario)
+        object_instances = []
+        for spec in specs:
+            sdf = catalogue.object_sdf(spec.name, spec.shape, spec.color, spec.size)
+            (instance,) = parser.AddModelsFromString(sdf, "sdf")
+            object_instances.append(instance)
+
+        # Position-controlled actuators: the plant's own PD controllers.
+        actuators = {}
+        for group, joints in JOINT_GROUPS.items():
+            gains = scenario.robot.gains(group)
+            for name, kp, kd in zip(joints, gains.kp, gains.kd):
+                actuator = plant.GetJointActuatorByName(name, robot)
+                actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
+                actuators[name] = actuator
+        plant.Finalize()
+
+        # Default robot posture and object poses.
+        joints = [plant.GetJointByName(name, robot) for name in ROBOT_JOINTS]
+        q0 = np.concatenate([scenario.robot.initial(g) for g in JOINT_GROUPS])
+        for joint, q in zip(joints, q0):
+            joint.set_default_positions([q])
+        context = plant.CreateDefaultContext()
+        self._X_WT = plant.CalcRelativeTransform(
+            context, plant.world_frame(), _frame(plant, scenario.table_frame))
+        self._objects = {}
+        for k, (spec, instance) in enumerate(zip(specs, object_instances)):
+            body = plant.GetBodyByName("body", instance)
+            X_park = RigidTransform([
+                PARK_X - PARK_SPACING * (k // PARK_COLUMNS),
+                PARK_SPACING * (k % PARK_COLUMNS - PARK_COLUMNS / 2), -PARK_DEPTH])
+            obj = StationObject(spec, body.index(), instance, X_park)
+            self._objects[spec.name] = obj
+            plant.SetDefaultFloatingBaseBodyPose(body, self._initial_pose(obj, context))
+
+        # Commands -> desired state of the PD controllers (actuator order, v_d = 0).
+        nu = plant.num_actuators(robot)
+        robot_actuators = [plant.get_joint_actuator(i)
+                           for i in plant.GetJointActuatorIndices(robot)]
+        order = {a.joint().name(): i for i, a in enumerate(robot_actuators)}
+        D = np.zeros((2 * nu, len(ROBOT_JOINTS)))
+        for k, name in enumerate(ROBOT_JOINTS):
+            D[order[name], k] = 1.0
+        mux = builder.AddNamedSystem(
+            "commands", Multiplexer([len(j) for j in JOINT_GROUPS.values()]))
+        to_desired = builder.AddNamedSystem("desired_state", MatrixGain(D))
+        builder.Connect(mux.get_output_port(), to_desired.get_input_port())
+        builder.Connect(to_desired.get_output_port(),
+                        plant.get_desired_state_input_port(robot))
+        for k, group in enumerate(JOINT_GROUPS):
+            builder.ExportInput(mux.get_input_port(k), f"{group}.position")
+
+        # Joint-state outputs.
+        state = plant.get_state_output_port()
+        for group, names in list(JOINT_GROUPS.items()) + [("robot", ROBOT_JOINTS)]:
+            indices = [plant.GetJointByName(n, robot).index() for n in names]
+            S = plant.MakeStateSelectorMatrix(indices)
+            selector = builder.AddNamedSystem(f"{group}_state", MatrixGain(S))
+            builder.Connect(state, selector.get_input_port())
+            builder.ExportOutput(selector.get_output_port(), f"{group}.state")
+            if group == "robot":
+                robot_state = selector.get_output_port()
+
+        # Gravity compensation of the robot's own weight.
+        if scenario.robot.gravity_compensation:
+            robot_plant = _add_robot_plant(scenario)
+            self._robot_plant = robot_plant  # keep alive: InverseDynamics refers to it
+            ctrl_joints = [robot_plant.GetJointByName(n).index() for n in ROBOT_JOINTS]
+            S_ctrl = robot_plant.MakeStateSelectorMatrix(ctrl_joints)  # x_sel = S x_ctrl
+            to_ctrl = builder.AddNamedSystem("to_controller_state", MatrixGain(S_ctrl.T))
+            gravity = builder.AddNamedSystem(
+                "gravity_compensation",
+                InverseDynamics(robot_plant, InverseDynamics.InverseDynamicsMode
+                                .kGravityCompensation))
+            G = np.zeros((nu, robot_plant.num_velocities()))
+            for i, actuator in enumerate(robot_actuators):
+                G[i, robot_plant.GetJointByName(actuator.joint().name())
+                  .velocity_start()] = 1.0
+            to_u = builder.AddNamedSystem("gravity_torques", MatrixGain(G))
+            builder.Connect(robot_state, to_ctrl.get_input_port())
+            builder.Connect(to_ctrl.get_output_port(),
+                            gravity.get_input_port_estimated_state())
+            builder.Connect(gravity.get_output_port_generalized_force(),
+                            to_u.get_input_port())
+            builder.Connect(to_u.get_output_port(), plant.get_actuation_input_port(robot))
+
+        # Eye cameras.
+        self._camera_info = {}
+        for name, config in scenario.cameras.items():
+            if not scene_graph.HasRenderer(config.renderer_name):
+                params = config.renderer_class
+                if not isinstance(params, RenderEngineVtkParams):
+                    params = RenderEngineVtkParams()
+                    params.default_clear_color = [config.background.r(), config.background.g(),
+                                                  config.background.b()]
+                scene_graph.AddRenderer(config.renderer_name, MakeRenderEngineVtk(params))
+            color_camera, depth_camera = config.MakeCameras()
+            parent = _frame(plant, config.X_PB.base_frame)
+            X_PB = parent.GetFixedPoseInBodyFrame() @ config.X_PB.GetDeterministicValue()
+            sensor = builder.AddNamedSystem(name, RgbdSensor(
+                parent_id=plant.GetBodyFrameIdOrThrow(parent.body().index()),
+                X_PB=X_PB, color_camera=color_camera, depth_camera=depth_camera))
+            builder.Connect(scene_graph.get_query_output_port(),
+                            sensor.query_object_input_port())
+            if config.rgb:
+                builder.ExportOutput(sensor.color_image_output_port(), f"{name}.rgb")
+            if config.label:
+                builder.ExportOutput(sensor.label_image_output_port(), f"{name}.label")
+            if config.depth:
+                builder.ExportOutput(sensor.depth_image_32F_output_port(),
+                                     f"{name}.depth")
+            builder.ExportOutput(sensor.body_pose_in_world_output_port(), f"{name}.X_WC")
+            self._camera_info[name] = color_camera.core().intrinsics()
+
+        builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+        builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+        builder.ExportOutput(plant.get_body_spatial_velocities_output_port(),
+                             "body_spatial_velocities")
+        builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+        builder.ExportOutput(state, "plant.state")
+
+        if meshcat is not None:
+            vis = scenario.visualization
+            MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                           MeshcatVisualizerParams(
+                                               publish_period=vis.publish_period,
+                                               delete_on_initialization_event=vis
+                                               .delete_on_initialization_event))
+            if vis.show_proximity:
+                MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                               MeshcatVisualizerParams(
+                                                   publish_period=vis.publish_period,
+                                                   role=Role.kProximity,
+                                                   prefix="proximity",
+                                                   visible_by_default=False))
+            if vis.show_contacts:
+                ContactVisualizer.AddToBuilder(builder, plant, meshcat,
+                                               ContactVisualizerParams(
+                                                   publish_period=vis.publish_period))
+        builder.BuildInto(self)
+        self.set_name("baltazar_station")
+
+    # ------------------------------------------------------------------ objects
+    def _initial_pose(self, obj: StationObject, plant_context) -> RigidTransform:
+        spec = obj.spec
+        if spec.slot:
+            return self._resting_pose(obj, self.scenario.slots[spec.slot], spec.yaw_deg)
+        if spec.table_xy:
+            return self._resting_pose(obj, spec.table_xy, spec.yaw_deg)
+        if spec.pose is not None:
+            X_BO = spec.pose.GetDeterministicValue()
+            X_WB = self.plant.CalcRelativeTransform(
+                plant_context, self.plant.world_frame(),
+                _frame(self.plant, spec.pose.base_frame))
+            return X_WB @ X_BO
+        return obj.X_W_park
+
+    def _resting_pose(self, obj, xy, yaw_deg) -> RigidTransform:
+        z = catalogue.object_half_height(obj.shape, obj.size) + 0.0005
+        X_TO = RigidTransform(RollPitchYaw(0, 0, np.radians(yaw_deg)),
+                              [xy[0], xy[1], z])
+        return self._X_WT @ X_TO
+
+    @property
+    def objects(self) -> typing.Dict[str, StationObject]:
+        """Every object instance, by name (scenario objects first, then the pool)."""
+        return dict(self._objects)
+
+    def object_names(self) -> typing.List[str]:
+        return list(self._objects)
+
+    def find_objects(self, shape=None, color=None, size=None) -> typing.List[str]:
+        """Names of the objects with these properties (None matches any)."""
+        return [o.name for o in self._objects.values()
+                if (shape is None or o.shape == shape) and (color is None or o.color == color)
+                and (size is None or o.size == size)]
+
+    def _object(self, name) -> StationObject:
+        try:
+            return self._objects[name]
+        except KeyError:
+            raise BaltazarError(f"the station has no object {name!r}; it has "
+                                f"{sorted(self._objects)}") from None
+
+    def object_body(self, name):
+        return self.plant.get_body(self._object(name).body_index)
+
+    def X_WT(self) -> RigidTransform:
+        """Pose of the table-top frame (centre of the top surface, z up) in world."""
+        return self._X_WT
+
+    def slot_position(self, slot: str) -> np.ndarray:
+        """World position of a slot's centre on the table surface."""
+        if slot not in self.scenario.slots:
+            raise BaltazarError(f"no slot {slot!r}; slots are {sorted(self.scenario.slots)}")
+        xy = self.scenario.slots[slot]
+        return self._X_WT @ np.array([xy[0], xy[1], 0.0])
+
+    def set_object_pose(self, context, name, X_WO: RigidTransform) -> None:
+        """Puts object `name` at pose X_WO, at rest, in the (root) `context`."""
+        body = self.object_body(name)
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        self.plant.SetFreeBodyPose(plant_context, body, X_WO)
+        self.plant.SetFreeBodySpatialVelocity(plant_context, body, SpatialVelocity.Zero())
+
+    def object_pose(self, context, name) -> RigidTransform:
+        plant_context = self.plant.GetMyContextFromRoot(context)
+        return RigidTransform(  # a copy, not a view of the context's cache
+            self.plant.EvalBodyPoseInWorld(plant_context, self.object_body(name)))
+
+    def place_object_on_table(self, context, name, xy, yaw_deg: float = 0.0) -> None:
+        """Object `name` at rest on the table at (x, y) of the table-top frame."""
+        self.set_object_pose(context, name,
+                             self._resting_pose(self._object(name), xy, yaw_deg))
+
+    def place_object_in_slot(self, context, name, slot: str, yaw_deg: float = 0.0):
+        if slot not in self.scenario.slots:
+            raise BaltazarError(f"no slot {slot!r}; slots are {sorted(self.scenario.slots)}")
+        self.place_object_on_table(context, name, self.scenario.slots[slot], yaw_deg)
+
+    def random_table_placement(self, rng: np.random.Generator):
+        """(xy, yaw_deg) drawn uniformly in the scenario's table_region."""
+        region = self.scenario.table_region
+        xy = np.asarray(region.center) + rng.uniform(-1, 1, 2) * np.asarray(
+            region.half_extents)
+        yaw = rng.uniform(-1, 1) * region.yaw_range_deg
+        return xy, float(yaw)
+
+    def place_object_randomly(self, context, name, rng: np.random.Generator):
+        """Object `name` at rest at a random place of the table_region; returns it."""
+        xy, yaw = self.random_table_placement(rng)
+        self.place_object_on_table(context, name, xy, yaw)
+        return xy, yaw
+
+    def park_object(self, context, name) -> None:
+        """Object `name` back to its parking place below the floor, at rest."""
+        self.set_object_pose(context, name, self._object(name).X_W_park)
+
+    def park_all_objects(self, context) -> None:
+        for name in self._objects:
+            self.park_object(context, name)
+
+    def objects_above_floor(self, context) -> typing.List[str]:
+        """Objects not parked (above the floor's surface), e.g. to check a trial."""
+        return [n for n in self._objects if self.object_pose(context, n).translation()[2]
+                > -0.05]
+
+    # ------------------------------------------------------------------ robot
+    def initial_positions(self, group: str = "robot") -> np.ndarray:
+        if group == "robot":
+            return np.concatenate([self.scenario.robot.initial(g) for g in JOINT_GROUPS])
+        return np.array(self.scenario.robot.initial(group))
+
+    def fix_commands(self, context, head=None, arm=None, hand=None) -> None:
+        """Fixes the three position inputs (default: the scenario's initial posture)."""
+        for group, value in (("head", head), ("arm", arm), ("hand", hand)):
+            value = self.initial_positions(group) if value is None else value
+            self.GetInputPort(f"{group}.position").FixValue(context,
+                                                            np.asarray(value, float))
+
+    def robot_positions(self, context) -> np.ndarray:
+        """Joint positions over ROBOT_JOINTS."""
+        return self.GetOutputPort("robot.state").Eval(context)[:len(ROBOT_JOINTS)].copy()
+
+    def set_robot_positions(self, context, q) -> None:
+        """Sets the robot's joint positions (ROBOT_JOINTS order) at rest."""
+        plant_context = self.plant.GetMyMutableContextFromRoot(context)
+        for name, value in zip(ROBOT_JOINTS, q):
+            joint = self.plant.GetJointByName(name, self.robot)
+            joint.set_angle(plant_context, float(value))
+            joint.set_angular_rate(plant_context, 0.0)
+
+    def tactile_geometry_ids(self) -> typing.Dict[str, object]:
+        """GeometryId of each tactile pad (TACTILE_PADS), to read contact_results."""
+        inspector = self.scene_graph.model_inspector()
+        result = {}
+        for index in self.plant.GetBodyIndices(self.robot):
+            for gid in self.plant.GetCollisionGeometriesForBody(self.plant.get_body(index)):
+                name = inspector.GetName(gid).split("::")[-1]
+                if name in TACTILE_PADS:
+                    result[name] = gid
+        return {name: result[name] for name in TACTILE_PADS}
+
+    # ------------------------------------------------------------------ cameras
+    def camera_info(self, eye: str) -> CameraInfo:
+        """Intrinsics of camera `eye` (CameraInfo)."""
+        return self._camera_info[eye]
+
+    def camera_pose(self, context, eye: str) -> RigidTransform:
+        """World pose X_WC of camera `eye` in the (root) context."""
+        return RigidTransform(self.GetOutputPort(f"{eye}.X_WC").Eval(context))  # a copy
