@@ -158,3 +158,12 @@ def test_bad_constraints_and_settings():
         exact_posterior(Dataset(tuple(Variable(f"X{i}", ("a", "b")) for i in range(7)),
                                 np.zeros((5, 7), dtype=int) + np.arange(5)[:, None] % 2),
                         Constraints(7))
+
+
+def test_parallel_chains_equal_serial_chains():
+    data = small_problem()
+    c = Constraints.for_data(data)
+    serial = mcmc_posterior(data, c, samples=1000, burn_in=100, chains=2, seed=9)
+    parallel = mcmc_posterior(data, c, samples=1000, burn_in=100, chains=2, seed=9, workers=2)
+    assert serial.graphs == parallel.graphs
+    np.testing.assert_array_equal(serial.edge_probabilities, parallel.edge_probabilities)

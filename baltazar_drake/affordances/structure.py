@@ -26,6 +26,7 @@ from scipy.special import logsumexp
 from baltazar_drake.affordances.bdeu import BDeuScorer, mask_members
 from baltazar_drake.affordances.variables import Dataset
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.executor import parallel_map
 
 Graph = tuple[int, ...]
 
@@ -304,11 +305,16 @@ def _run_chain(scorer: BDeuScorer, c: Constraints, n_samples: int, burn_in: int,
     return samples, accepted / max(total, 1)
 
 
+def _chain_job(job) -> tuple[list[Graph], float]:
+    return _run_chain(*job)
+
+
 def mcmc_posterior(data: Dataset, constraints: Constraints, samples: int = 5000,
                    burn_in: int = 500, chains: int = 2, thin: int = 1, ess: float = 1.0,
                    seed: int = 0, scorer: BDeuScorer | None = None,
-                   start: Graph | None = None) -> StructurePosterior:
+                   start: Graph | None = None, workers: int | None = 1) -> StructurePosterior:
     """Structure MCMC with several chains from random starts; samples pooled after burn-in.
+    Chains run on the project's executor (in parallel with `workers` > 1, for long runs).
 
     Diagnostics: acceptance rate per chain and the largest disagreement of an edge
     probability between any two chains (near 0 when the chains agree)."""
@@ -318,9 +324,10 @@ def mcmc_posterior(data: Dataset, constraints: Constraints, samples: int = 5000,
     scorer = scorer or BDeuScorer(data, ess)
     n = constraints.n
     seeds = np.random.SeedSequence(seed).generate_state(chains)
+    jobs = [(scorer, constraints, samples, burn_in, thin, int(s), start) for s in seeds]
     pooled, per_chain_edges, acceptance = [], [], []
-    for s in seeds:
-        chain, rate = _run_chain(scorer, constraints, samples, burn_in, thin, int(s), start)
+    for chain, rate in parallel_map(_chain_job, jobs, workers, desc="MCMC chains",
+                                    progress=False):
         pooled.extend(chain)
         acceptance.append(rate)
         e = np.zeros((n, n))
