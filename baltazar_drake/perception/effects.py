@@ -1,0 +1,109 @@
+"""Effect descriptors from the time series recorded over an action window (§5.4.3).
+
+"We fit a linear model to the recorded temporal information associated with each observed
+effect and use the corresponding inclination and bias parameters as a compact
+representation of this effect." Here, for samples at times t_k (seconds) of an action
+window:
+
+- Velocities. From image positions p_k (pixels; NaN when the thing was not seen) the image
+  velocity between consecutive valid samples is v = (p_k' - p_k) / (t_k' - t_k), placed at
+  the midpoint time. `obj_vel`, `hand_vel` and `obj_hand_vel` are the *inclination*
+  (slope) a of the least-squares line |v|(t) ~ a t + b fitted to the velocity norms of the
+  object, of the hand, and of the object-hand pair (the relative position
+  p_object - p_hand), in pixels/s^2. (Divide by the frame rate squared for
+  pixels/frame^2.) The bias b only reflects where in the image things were, so it is not
+  kept.
+- Contact. From the tactile signal c_k (1 when a contact pad touches, 0 otherwise, or a
+  value in between), the line c(t) ~ a (t - t_mid) + b is fitted with time measured from
+  the middle t_mid of the window (the mean sample time; the midpoint for even sampling). Its *bias* b is then the mean contact level over the
+  window (the least-squares intercept at the centre of the regressor is the mean), and the
+  descriptor `contact` = b T, with T = N dt the duration of the window (N samples of
+  period dt), is the total contact time in seconds: 0 for no contact, T for contact
+  throughout, and larger for longer contact wherever in the window it happens (the slope a
+  only says whether contact came early or late and is not kept).
+
+Undefined values are NaN: a velocity slope needs at least two velocity samples (three
+valid positions at distinct times); the contact needs at least one sample.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from baltazar_drake.errors import BaltazarError
+
+# Order of the EffectMonitor's "effects" vector; names are the trial table's columns.
+EFFECT_NAMES: tuple[str, ...] = ("obj_vel", "hand_vel", "obj_hand_vel", "contact")
+
+
+def fit_line(t, y) -> tuple[float, float]:
+    """Least-squares (slope, bias) of y ~ slope t + bias; NaNs with < 2 distinct times."""
+    t = np.asarray(t, float)
+    y = np.asarray(y, float)
+    if t.shape != y.shape or t.ndim != 1:
+        raise BaltazarError(f"fit_line needs two 1-D series of one length, got {t.shape}, {y.shape}")
+    ok = np.isfinite(t) & np.isfinite(y)
+    t, y = t[ok], y[ok]
+    if len(t) < 2:
+        return float("nan"), float("nan")
+    tm, ym = t.mean(), y.mean()
+    stt = float(((t - tm) ** 2).sum())
+    if stt <= 1e-300:
+        return float("nan"), float("nan")
+    slope = float(((t - tm) * (y - ym)).sum() / stt)
+    return slope, float(ym - slope * tm)
+
+
+def velocity_norms(t, p) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoint times and norms of the finite-difference velocity of positions p (N, d)
+    between consecutive valid samples (rows with a NaN are skipped)."""
+    t = np.asarray(t, float)
+    p = np.asarray(p, float).reshape(len(t), -1)
+    ok = np.isfinite(t) & np.all(np.isfinite(p), axis=1)
+    t, p = t[ok], p[ok]
+    if len(t) < 2:
+        return np.zeros(0), np.zeros(0)
+    dt = np.diff(t)
+    good = dt > 0
+    v = np.diff(p, axis=0)[good] / dt[good, None]
+    tm = 0.5 * (t[1:] + t[:-1])[good]
+    return tm, np.linalg.norm(v, axis=1)
+
+
+def velocity_slope(t, p) -> float:
+    """Inclination of the line fitted to the velocity norms of positions p over times t."""
+    tm, speed = velocity_norms(t, p)
+    return fit_line(tm, speed)[0]
+
+
+def contact_duration(t, c, dt: float | None = None) -> float:
+    """`contact`: bias of the contact signal's line (time centred on the window) times the
+    window duration N dt, i.e. the total contact time. `dt` defaults to the median sample
+    interval (1 for a single sample)."""
+    t = np.asarray(t, float)
+    c = np.asarray(c, float)
+    ok = np.isfinite(t) & np.isfinite(c)
+    t, c = t[ok], c[ok]
+    if len(c) == 0:
+        return float("nan")
+    if dt is None:
+        dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    if len(t) >= 2 and np.ptp(t) > 0:
+        _, bias = fit_line(t - t.mean(), c)
+    else:
+        bias = float(c.mean())
+    return float(bias * len(c) * dt)
+
+
+def effect_descriptors(t, obj_uv, hand_uv, contact, dt: float | None = None
+                       ) -> dict[str, float]:
+    """The four effect descriptors (EFFECT_NAMES) of one recorded window."""
+    t = np.asarray(t, float)
+    obj = np.asarray(obj_uv, float).reshape(len(t), 2)
+    hand = np.asarray(hand_uv, float).reshape(len(t), 2)
+    return {
+        "obj_vel": velocity_slope(t, obj),
+        "hand_vel": velocity_slope(t, hand),
+        "obj_hand_vel": velocity_slope(t, obj - hand),
+        "contact": contact_duration(t, contact, dt),
+    }

@@ -1,0 +1,109 @@
+"""Stereo: blob correspondence between the two eyes and triangulation of 3-D positions.
+
+Triangulation is the midpoint method: the point halfway between the closest points of the
+two viewing rays through the blob centroids; the distance between those closest points
+(the *gap*, metres) measures how well the rays meet.
+
+Correspondence: a left blob i and a right blob j may match when
+
+- their hue histograms are similar: Hellinger distance sqrt(1 - sum_k sqrt(h_i,k h_j,k))
+  <= `max_hue_distance` (0 identical, 1 disjoint), and
+- they are consistent with the epipolar geometry: the symmetric epipolar distance of the
+  centroids (the mean distance, in pixels, of each centroid to the epipolar line of the
+  other) <= `max_epipolar_px`, and the triangulated point lies in front of both cameras.
+
+Among the admissible pairs the assignment minimising
+hue_distance / max_hue_distance + epipolar_distance / max_epipolar_px is chosen
+(Hungarian algorithm), each blob matched at most once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from baltazar_drake.perception.camera import PinholeCamera
+
+
+@dataclass(frozen=True)
+class StereoParams:
+    max_hue_distance: float = 0.5
+    max_epipolar_px: float = 8.0
+
+
+def triangulate_midpoint(cam_a: PinholeCamera, uv_a, cam_b: PinholeCamera, uv_b
+                         ) -> tuple[np.ndarray, float]:
+    """World point (3,) halfway between the closest points of the two rays, and the gap
+    between the rays (m). NaNs for (near-)parallel rays or points behind a camera."""
+    o1, d1 = cam_a.rays(uv_a)
+    o2, d2 = cam_b.rays(uv_b)
+    d1, d2 = d1[0], d2[0]
+    w0 = o1 - o2
+    b = float(d1 @ d2)
+    d = float(d1 @ w0)
+    e = float(d2 @ w0)
+    denom = 1.0 - b * b                    # unit directions: a = c = 1
+    if denom < 1e-12:
+        return np.full(3, np.nan), float("nan")
+    s = (b * e - d) / denom
+    t = (e - b * d) / denom
+    if s <= 0 or t <= 0:
+        return np.full(3, np.nan), float("nan")
+    p1 = o1 + s * d1
+    p2 = o2 + t * d2
+    return 0.5 * (p1 + p2), float(np.linalg.norm(p1 - p2))
+
+
+def fundamental_matrix(cam_a: PinholeCamera, cam_b: PinholeCamera) -> np.ndarray:
+    """F with x_b^T F x_a = 0 for homogeneous pixels x_a, x_b of the same world point."""
+    X_BA = np.linalg.inv(cam_b.X_WC) @ cam_a.X_WC
+    R, t = X_BA[:3, :3], X_BA[:3, 3]
+    tx = np.array([[0.0, -t[2], t[1]], [t[2], 0.0, -t[0]], [-t[1], t[0], 0.0]])
+    E = tx @ R
+    Ka_inv = np.linalg.inv(cam_a.intrinsics.K)
+    Kb_inv = np.linalg.inv(cam_b.intrinsics.K)
+    return Kb_inv.T @ E @ Ka_inv
+
+
+def epipolar_distances(F: np.ndarray, uv_a, uv_b) -> np.ndarray:
+    """(Na, Nb) symmetric epipolar distances in pixels between all pairs of points."""
+    xa = np.column_stack([np.atleast_2d(uv_a), np.ones(len(np.atleast_2d(uv_a)))])
+    xb = np.column_stack([np.atleast_2d(uv_b), np.ones(len(np.atleast_2d(uv_b)))])
+    la = xa @ F.T            # epipolar lines in image b of the points of a, (Na, 3)
+    lb = xb @ F              # epipolar lines in image a of the points of b, (Nb, 3)
+    num = np.abs(la @ xb.T)  # |x_b^T F x_a|, (Na, Nb)
+    na = np.hypot(la[:, 0], la[:, 1])[:, None]
+    nb = np.hypot(lb[:, 0], lb[:, 1])[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 0.5 * (num / na + num / nb)
+
+
+def hellinger_distance(hists_a, hists_b) -> np.ndarray:
+    """(Na, Nb) Hellinger distances between normalised histograms (rows)."""
+    ha = np.sqrt(np.clip(np.atleast_2d(hists_a), 0.0, None))
+    hb = np.sqrt(np.clip(np.atleast_2d(hists_b), 0.0, None))
+    return np.sqrt(np.clip(1.0 - ha @ hb.T, 0.0, 1.0))
+
+
+def match_stereo(uv_left, hists_left, uv_right, hists_right, cam_left: PinholeCamera,
+                 cam_right: PinholeCamera, params: StereoParams = StereoParams()
+                 ) -> list[tuple[int, int]]:
+    """Pairs (i_left, j_right) of corresponding blobs (see the module docstring)."""
+    uv_left = np.asarray(uv_left, float).reshape(-1, 2)
+    uv_right = np.asarray(uv_right, float).reshape(-1, 2)
+    if len(uv_left) == 0 or len(uv_right) == 0:
+        return []
+    hue = hellinger_distance(hists_left, hists_right)
+    epi = epipolar_distances(fundamental_matrix(cam_left, cam_right), uv_left, uv_right)
+    ok = (hue <= params.max_hue_distance) & (epi <= params.max_epipolar_px)
+    for i, j in zip(*np.nonzero(ok)):
+        p, _ = triangulate_midpoint(cam_left, uv_left[i], cam_right, uv_right[j])
+        if not np.all(np.isfinite(p)):
+            ok[i, j] = False
+    if not ok.any():
+        return []
+    cost = np.where(ok, hue / params.max_hue_distance + epi / params.max_epipolar_px, 1e6)
+    rows, cols = linear_sum_assignment(cost)
+    return [(int(i), int(j)) for i, j in zip(rows, cols) if ok[i, j]]

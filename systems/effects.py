@@ -1,0 +1,123 @@
+"""EffectMonitor: records what happens during an action window and summarises it (§5.4.3).
+
+Input ports (all vectors)
+- "object_image_position" (2): the target object's image position (px), NaN when not
+  seen; e.g. ObjectPerception's "target_image_position".
+- "hand_image_position" (2): the hand's image position (px), e.g. ObjectPerception's
+  "hand_image_position" (the forward-kinematics hand position projected into the eye).
+- "contact" (1): the tactile signal, 1 when a hand contact pad touches the object, 0
+  otherwise (values in between are used as they are; see `contact_threshold`).
+- "window" (1): > 0.5 while the action window is open.
+
+Output port
+- "effects" (4): [obj_vel, hand_vel, obj_hand_vel, contact] of the last (or the current)
+  window, the trial table's effect columns, as defined in `perception.effects`:
+  velocity-norm slopes in px/s^2 and the contact duration in s. NaN where undefined (no
+  window yet, or too few samples).
+
+State: one abstract state holding an `EffectRecord` (the samples of the current or last
+window). A periodic unrestricted update every `period_sec` samples the inputs: when the
+window opens (closed at the previous sample) the record restarts; while it is open each
+sample is appended; while it is closed the record is kept, so "effects" describes the last
+window until the next one opens. The update is also declared as a forced event.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.systems.framework import LeafSystem
+
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.perception.effects import EFFECT_NAMES, effect_descriptors
+
+
+@dataclass(frozen=True, eq=False)
+class EffectRecord:
+    """Samples of one action window: times (N,), positions (N, 2), contact (N,)."""
+
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    obj_uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    hand_uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    contact: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    open: bool = False
+    windows: int = 0          # number of windows opened so far
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def appended(self, t, obj_uv, hand_uv, contact) -> "EffectRecord":
+        return EffectRecord(np.append(self.t, t), np.vstack([self.obj_uv, obj_uv]),
+                            np.vstack([self.hand_uv, hand_uv]),
+                            np.append(self.contact, contact), True, self.windows)
+
+
+class EffectMonitor(LeafSystem):
+    """Records object, hand and contact signals over the action window; outputs effects."""
+
+    def __init__(self, period_sec: float = 1.0 / 30.0, contact_threshold: float | None = None,
+                 max_samples: int = 10_000):
+        LeafSystem.__init__(self)
+        if not period_sec > 0:
+            raise BaltazarError(f"period_sec must be positive, got {period_sec}")
+        self._period = float(period_sec)
+        self._threshold = contact_threshold
+        self._max_samples = int(max_samples)
+        self._obj_port = self.DeclareVectorInputPort("object_image_position", 2)
+        self._hand_port = self.DeclareVectorInputPort("hand_image_position", 2)
+        self._contact_port = self.DeclareVectorInputPort("contact", 1)
+        self._window_port = self.DeclareVectorInputPort("window", 1)
+        self._state_index = self.DeclareAbstractState(Value[object](EffectRecord()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
+        self.DeclareVectorOutputPort(
+            "effects", len(EFFECT_NAMES), self._calc_effects,
+            prerequisites_of_calc={self.abstract_state_ticket(self._state_index)})
+
+    @property
+    def effect_names(self) -> tuple[str, ...]:
+        return EFFECT_NAMES
+
+    @property
+    def period_sec(self) -> float:
+        return self._period
+
+    def record(self, context) -> EffectRecord:
+        """The EffectRecord in a context of this system."""
+        return context.get_abstract_state(self._state_index).get_value()
+
+    def _eval(self, port, context, size):
+        if not port.HasValue(context):
+            raise BaltazarError(f"EffectMonitor: input port {port.get_name()!r} is not connected")
+        return np.asarray(port.Eval(context), float).reshape(size)
+
+    def _update(self, context, state):
+        rec: EffectRecord = context.get_abstract_state(self._state_index).get_value()
+        is_open = bool(self._eval(self._window_port, context, 1)[0] > 0.5)
+        if not is_open:
+            if rec.open:
+                state.get_mutable_abstract_state(self._state_index).set_value(
+                    EffectRecord(rec.t, rec.obj_uv, rec.hand_uv, rec.contact, False,
+                                 rec.windows))
+            return
+        if not rec.open:
+            rec = EffectRecord(windows=rec.windows + 1)
+        if len(rec) >= self._max_samples:
+            raise BaltazarError(f"EffectMonitor: the action window exceeded {self._max_samples}"
+                                " samples; close the window or raise max_samples")
+        c = float(self._eval(self._contact_port, context, 1)[0])
+        if self._threshold is not None:
+            c = 1.0 if c > self._threshold else 0.0
+        rec = rec.appended(context.get_time(), self._eval(self._obj_port, context, 2),
+                           self._eval(self._hand_port, context, 2), c)
+        state.get_mutable_abstract_state(self._state_index).set_value(rec)
+
+    def _calc_effects(self, context, output):
+        rec = self.record(context)
+        if len(rec) == 0:
+            output.SetFromVector(np.full(len(EFFECT_NAMES), np.nan))
+            return
+        eff = effect_descriptors(rec.t, rec.obj_uv, rec.hand_uv, rec.contact, dt=self._period)
+        output.SetFromVector([eff[name] for name in EFFECT_NAMES])

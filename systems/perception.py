@@ -1,0 +1,188 @@
+"""ObjectPerception: the robot's stereo object perception as a Drake LeafSystem (§5.4.2).
+
+Input ports
+- "left_eye.rgb", "right_eye.rgb": abstract `ImageRgba8U` (width x height), e.g. the
+  RgbdSensor "color_image" outputs.
+- "left_eye.X_WC", "right_eye.X_WC": abstract `RigidTransform`, the world pose of each
+  colour camera (Drake camera frame: +z forward, +x right, +y down). An RgbdSensor's
+  "body_pose_in_world" output is X_WB; it is X_WC when the render camera's X_BC is the
+  identity (the default), otherwise compose X_WB * X_BC before connecting.
+- "hand_position" (optional, 3-vector): the hand's world position from forward kinematics;
+  when connected it is projected into the left eye ("hand_image_position").
+- "target_id" (optional, 1-vector): the track id of the object to servo to; unconnected or
+  negative selects automatically (see `perception.pipeline.select_target`).
+
+Output ports (all computed from the state, so none is direct-feedthrough: they describe the
+last processed frame, one camera period old at most, like a real camera pipeline)
+- "objects": abstract Python tuple of `perception.pipeline.PerceivedObject` (track id,
+  descriptors dict keyed by hue_0..hue_15, convexity, eccentricity, compactness, roundness,
+  squareness, size; p_W; left/right centroids; image velocity; ...).
+- "target_position": 3-vector, the target's triangulated world position (m). NaN until the
+  target has been triangulated once; the last estimate is held while the target is briefly
+  out of view (e.g. occluded by the hand).
+- "target_image_position": 2-vector, the target's left-eye centroid (px); NaN when it is
+  not in view in the last frame.
+- "hand_image_position": 2-vector, the projection of "hand_position" into the left eye (px);
+  NaN when the port is not connected or the hand is behind the camera.
+
+State: one abstract state holding a `PerceptionState` (tracker, last objects, target),
+updated by a periodic unrestricted update every `period_sec` (the camera rate); the same
+update is declared as a forced event, so `ExecuteForcedEvents(context)` processes one
+frame. Nothing is kept on `self` beyond the constructor's parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue, Value
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
+
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.perception.camera import CameraIntrinsics, PinholeCamera
+from baltazar_drake.perception.pipeline import (PerceivedObject, PerceptionParams,
+                                                perceive_stereo, select_target)
+from baltazar_drake.perception.tracking import TrackerState
+
+
+@dataclass(frozen=True, eq=False)
+class PerceptionState:
+    """Everything ObjectPerception remembers between frames."""
+
+    tracker: TrackerState = field(default_factory=TrackerState)
+    objects: tuple[PerceivedObject, ...] = ()
+    target_id: int = -1
+    target_p_W: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    target_uv: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    hand_uv: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    frames: int = 0
+    last_time: float = float("nan")
+
+
+class ObjectPerception(LeafSystem):
+    """Segment, describe, match, triangulate and track the objects seen by the two eyes."""
+
+    def __init__(self, fx: float, fy: float, cx: float, cy: float, width: int, height: int,
+                 period_sec: float = 1.0 / 30.0, params: PerceptionParams | None = None,
+                 right_intrinsics: CameraIntrinsics | None = None):
+        LeafSystem.__init__(self)
+        if not period_sec > 0:
+            raise BaltazarError(f"period_sec must be positive, got {period_sec}")
+        self._intrinsics_left = CameraIntrinsics(fx, fy, cx, cy, int(width), int(height))
+        self._intrinsics_right = right_intrinsics or self._intrinsics_left
+        self._period = float(period_sec)
+        self._params = params or PerceptionParams()
+
+        self._rgb = {}
+        self._pose = {}
+        for eye, intr in (("left_eye", self._intrinsics_left),
+                          ("right_eye", self._intrinsics_right)):
+            self._rgb[eye] = self.DeclareAbstractInputPort(
+                f"{eye}.rgb", AbstractValue.Make(ImageRgba8U(intr.width, intr.height)))
+            self._pose[eye] = self.DeclareAbstractInputPort(
+                f"{eye}.X_WC", AbstractValue.Make(RigidTransform()))
+        self._hand_port = self.DeclareVectorInputPort("hand_position", 3)
+        self._target_port = self.DeclareVectorInputPort("target_id", 1)
+
+        self._state_index = self.DeclareAbstractState(Value[object](PerceptionState()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
+
+        state_only = {self.abstract_state_ticket(self._state_index)}
+        self.DeclareAbstractOutputPort("objects", lambda: Value[object](()),
+                                       self._calc_objects, prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("target_position", 3, self._calc_target_position,
+                                     prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("target_image_position", 2, self._calc_target_uv,
+                                     prerequisites_of_calc=state_only)
+        self.DeclareVectorOutputPort("hand_image_position", 2, self._calc_hand_uv,
+                                     prerequisites_of_calc=state_only)
+
+    @staticmethod
+    def FromCameraInfo(info, period_sec: float = 1.0 / 30.0,
+                       params: PerceptionParams | None = None) -> "ObjectPerception":
+        """From a Drake `CameraInfo` (both eyes share it)."""
+        return ObjectPerception(info.focal_x(), info.focal_y(), info.center_x(),
+                                info.center_y(), info.width(), info.height(),
+                                period_sec=period_sec, params=params)
+
+    @property
+    def period_sec(self) -> float:
+        return self._period
+
+    def perception_state(self, context) -> PerceptionState:
+        """The PerceptionState in a context of this system."""
+        return context.get_abstract_state(self._state_index).get_value()
+
+    # ------------------------------------------------------------------ update
+    def _image(self, eye: str, context) -> np.ndarray:
+        port = self._rgb[eye]
+        if not port.HasValue(context):
+            raise BaltazarError(f"ObjectPerception: input port {port.get_name()!r} is not "
+                                "connected (connect the eye camera's color image)")
+        image = port.Eval(context)
+        intr = self._intrinsics_left if eye == "left_eye" else self._intrinsics_right
+        if image.width() != intr.width or image.height() != intr.height:
+            raise BaltazarError(
+                f"ObjectPerception: {port.get_name()!r} is {image.width()}x{image.height()}, "
+                f"the intrinsics are for {intr.width}x{intr.height}")
+        return image.data
+
+    def _camera(self, eye: str, context) -> PinholeCamera:
+        port = self._pose[eye]
+        if not port.HasValue(context):
+            raise BaltazarError(f"ObjectPerception: input port {port.get_name()!r} is not "
+                                "connected (connect the eye camera's world pose)")
+        intr = self._intrinsics_left if eye == "left_eye" else self._intrinsics_right
+        return PinholeCamera(intr, port.Eval(context).GetAsMatrix4())
+
+    def _update(self, context, state):
+        prev: PerceptionState = context.get_abstract_state(self._state_index).get_value()
+        t = context.get_time()
+        dt = t - prev.last_time if prev.frames > 0 else self._period
+        if not dt > 0:
+            dt = self._period
+        cam_l = self._camera("left_eye", context)
+        cam_r = self._camera("right_eye", context)
+        objects, tracker = perceive_stereo(self._image("left_eye", context),
+                                           self._image("right_eye", context),
+                                           cam_l, cam_r, prev.tracker, dt, self._params)
+        requested = -1
+        if self._target_port.HasValue(context):
+            value = float(self._target_port.Eval(context)[0])
+            requested = int(round(value)) if np.isfinite(value) else -1
+        target_id = select_target(objects, prev.target_id, requested,
+                                  alive_ids=[t.id for t in tracker.tracks])
+        target = next((o for o in objects if o.track_id == target_id), None)
+        target_p_W = prev.target_p_W
+        target_uv = np.full(2, np.nan)
+        if target is not None:
+            target_uv = target.uv_left.copy()
+            if target.has_position:
+                target_p_W = target.p_W.copy()
+        if target_id != prev.target_id and (target is None or not target.has_position):
+            target_p_W = np.full(3, np.nan)     # never report another object's position
+        hand_uv = np.full(2, np.nan)
+        if self._hand_port.HasValue(context):
+            uv, _ = cam_l.project(self._hand_port.Eval(context))
+            hand_uv = uv[0]
+        new = PerceptionState(tracker=tracker, objects=objects, target_id=target_id,
+                              target_p_W=target_p_W, target_uv=target_uv, hand_uv=hand_uv,
+                              frames=prev.frames + 1, last_time=t)
+        state.get_mutable_abstract_state(self._state_index).set_value(new)
+
+    # ------------------------------------------------------------------ outputs
+    def _calc_objects(self, context, output):
+        output.set_value(self.perception_state(context).objects)
+
+    def _calc_target_position(self, context, output):
+        output.SetFromVector(self.perception_state(context).target_p_W)
+
+    def _calc_target_uv(self, context, output):
+        output.SetFromVector(self.perception_state(context).target_uv)
+
+    def _calc_hand_uv(self, context, output):
+        output.SetFromVector(self.perception_state(context).hand_uv)

@@ -1,0 +1,349 @@
+"""Perception algorithms (numpy only): segmentation, descriptors, cameras, stereo, tracking."""
+
+import sys
+
+import numpy as np
+import pytest
+
+from baltazar_drake.affordances.variables import CATALOGUE
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.perception.camera import CameraIntrinsics, PinholeCamera, look_at
+from baltazar_drake.perception.descriptors import (DESCRIPTOR_NAMES, blob_descriptors,
+                                                   shape_descriptors)
+from baltazar_drake.perception.pipeline import perceive_stereo, select_target
+from baltazar_drake.perception.segmentation import (SegmentationParams, chromatic_mask,
+                                                    hue_degrees, segment)
+from baltazar_drake.perception.stereo import (epipolar_distances, fundamental_matrix,
+                                              match_stereo, triangulate_midpoint)
+from baltazar_drake.perception.synthetic import (COLOURS, Scene, SceneObject, iou,
+                                                 project_ball, render)
+from baltazar_drake.perception.tracking import TrackerState, update_tracks
+
+SIZES = (6, 9, 13, 18, 25)          # five object sizes, image radius / half-side in px
+KINDS = ("ball", "box", "cube")
+
+
+def _best_iou(blob, masks):
+    full = blob.full_mask()
+    return max(iou(full, m) for m in masks)
+
+
+# --------------------------------------------------------------------------- segmentation
+
+def test_perception_layer_does_not_import_pydrake():
+    import subprocess
+    code = ("import sys\n"
+            "import baltazar_drake.perception.pipeline, baltazar_drake.perception.effects, "
+            "baltazar_drake.perception.synthetic\n"
+            "assert not [m for m in sys.modules if m.startswith('pydrake')]\n")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("colour", sorted(COLOURS))
+def test_segmentation_iou_every_kind_colour_and_size(kind, colour):
+    rng = np.random.default_rng(hash((kind, colour)) % 2**32)
+    for r in SIZES:
+        obj = SceneObject(kind, colour, (160 + rng.uniform(-3, 3), 100 + rng.uniform(-3, 3)),
+                          r, angle=rng.uniform(0, np.pi / 2),
+                          aspect=1.0 if kind != "box" else rng.uniform(1.0, 1.4))
+        img, masks = render(Scene(objects=[obj]), rng=int(rng.integers(1 << 30)))
+        blobs = segment(img)
+        assert len(blobs) == 1, (kind, colour, r, [b.area for b in blobs])
+        assert iou(blobs[0].full_mask(), masks[0]) >= 0.9, (kind, colour, r)
+
+
+def test_segmentation_several_objects_next_to_the_robot_and_touching():
+    objs = [SceneObject("ball", "yellow", (60, 60), 12),
+            SceneObject("box", "blue", (160, 70), 10, angle=0.3),
+            SceneObject("cube", "green1", (250, 150), 14, angle=np.pi / 4),
+            SceneObject("ball", "green2", (100, 165), 8),        # touches the robot
+            SceneObject("ball", "blue", (200, 60), 9),
+            SceneObject("box", "yellow", (219, 60), 9)]               # touches the blue ball
+    img, masks = render(Scene(objects=objs), rng=3)
+    for coarse in (1, 2):
+        blobs = segment(img, coarse=coarse)
+        assert len(blobs) == len(objs)
+        for b in blobs:
+            assert _best_iou(b, masks) >= 0.9
+    # the dark robot region and the white table are background
+    bare, _ = render(Scene(objects=[]), rng=4)
+    assert segment(bare) == []
+    assert chromatic_mask(bare).mean() < 1e-3         # a few isolated noise pixels at most
+
+
+def test_blob_fields_and_contour():
+    img, masks = render(Scene(objects=[SceneObject("ball", "blue", (80.3, 90.7), 10)]), rng=1)
+    (b,) = segment(img)
+    ys, xs = np.nonzero(b.full_mask())
+    assert b.area == len(xs)
+    np.testing.assert_allclose(b.centroid, [80.3, 90.7], atol=0.3)
+    r0, c0, r1, c1 = b.bbox
+    assert (r0, c0) == (ys.min(), xs.min()) and (r1, c1) == (ys.max() + 1, xs.max() + 1)
+    assert not b.touches_border
+    c = b.contour
+    assert c.shape[1] == 2 and 40 < len(c) < 120
+    np.testing.assert_allclose(np.linalg.norm(c - b.centroid, axis=1), 10, atol=1.5)
+    assert b.hue_hist.sum() == pytest.approx(1.0)
+
+
+def test_holes_are_filled_and_tiny_blobs_dropped():
+    img, masks = render(Scene(objects=[SceneObject("box", "yellow", (100, 100), 15)]), rng=2)
+    img[98:103, 98:103, :3] = 250            # a white highlight inside the box
+    img[20:23, 20:23, :3] = (0, 0, 255)      # a 9-pixel blue speck
+    (b,) = segment(img)
+    assert iou(b.full_mask(), masks[0]) >= 0.97
+    assert len(segment(img, SegmentationParams(min_area=5))) == 2
+
+
+def test_hue_and_histogram():
+    px = np.array([[255, 0, 0], [255, 255, 0], [0, 255, 0], [0, 255, 255], [0, 0, 255],
+                   [255, 0, 255], [128, 128, 128]], dtype=np.uint8)
+    np.testing.assert_allclose(hue_degrees(px), [0, 60, 120, 180, 240, 300, 0], atol=1e-4)
+    expected_bin = {"yellow": 2, "green1": 4, "green2": 6, "blue": 9}
+    for colour, k in expected_bin.items():
+        img, _ = render(Scene(objects=[SceneObject("ball", colour, (160, 120), 15)]), rng=5)
+        (b,) = segment(img)
+        d = blob_descriptors(b)
+        h = np.array([d[f"hue_{i}"] for i in range(16)])
+        assert int(np.argmax(h)) == k, colour
+        # one salient peak (uniform colour): the peak bin and a neighbour hold nearly all
+        assert h[k] + max(h[k - 1], h[(k + 1) % 16]) > 0.97, colour
+
+
+def test_bad_images_are_rejected():
+    with pytest.raises(BaltazarError):
+        segment(np.zeros((10, 10), dtype=np.uint8))
+    with pytest.raises(BaltazarError):
+        segment(np.zeros((10, 10, 3), dtype=np.float32))
+
+
+# --------------------------------------------------------------------------- descriptors
+
+def test_descriptor_names_are_the_trial_table_columns():
+    cols = [c for e in CATALOGUE if e.name in ("Color", "Shape", "Size") for c in e.raw_columns]
+    assert list(DESCRIPTOR_NAMES) == cols
+
+
+def test_descriptors_of_ideal_shapes():
+    yy, xx = np.mgrid[0:201, 0:201]
+    disc = (xx - 100) ** 2 + (yy - 100) ** 2 <= 80 ** 2
+    d = shape_descriptors(disc)
+    assert d["roundness"] == pytest.approx(1.0, abs=0.03)
+    assert d["compactness"] == pytest.approx(1.0, abs=0.03)
+    assert d["squareness"] == pytest.approx(np.pi / 4, abs=0.02)
+    assert d["eccentricity"] < 0.05 and d["convexity"] > 0.97
+    assert d["size"] == pytest.approx(160, rel=0.01)
+    square = np.zeros((120, 120), bool)
+    square[10:110, 10:110] = True
+    d = shape_descriptors(square)
+    assert d["squareness"] == pytest.approx(1.0, abs=1e-4) and d["convexity"] == 1.0
+    assert d["roundness"] == pytest.approx(2 / np.pi, abs=0.01)
+    assert d["compactness"] == pytest.approx(np.pi / 4, abs=0.01)
+    assert d["eccentricity"] < 1e-6
+    rect = np.zeros((120, 220), bool)
+    rect[10:110, 10:210] = True            # 2:1
+    d = shape_descriptors(rect)
+    assert d["eccentricity"] == pytest.approx(np.sqrt(1 - 0.25), abs=0.01)
+    assert d["roundness"] == pytest.approx(4 * 2 / (np.pi * 5), abs=0.01)
+    assert d["compactness"] == pytest.approx(4 * np.pi * 2 / 36, abs=0.01)
+    hexagon = np.zeros((201, 201), bool)     # regular, circumradius 90
+    ang = np.deg2rad(np.arange(6) * 60)
+    normals = np.column_stack([np.cos(ang + np.pi / 6), np.sin(ang + np.pi / 6)])
+    hexagon[:] = np.all(np.stack([xx - 100, yy - 100], -1) @ normals.T <= 90 * np.sqrt(3) / 2, -1)
+    d = shape_descriptors(hexagon)
+    assert d["compactness"] == pytest.approx(0.907, abs=0.01)
+    assert d["roundness"] == pytest.approx(0.827, abs=0.01)
+    assert d["squareness"] == pytest.approx(0.75, abs=0.015)
+    line = np.zeros((5, 40), bool)
+    line[2, 3:30] = True                     # collinear centres
+    d = shape_descriptors(line)
+    assert d["eccentricity"] > 0.99 and d["convexity"] == pytest.approx(1.0)
+    ring = disc & ~((xx - 100) ** 2 + (yy - 100) ** 2 <= 40 ** 2)
+    cshape = ring & (xx < 120)              # concave
+    assert shape_descriptors(cshape)["convexity"] < 0.8
+
+
+def _shape_samples(rng, n_per_size=4):
+    rows = []
+    for kind in KINDS:
+        for r in SIZES:
+            for _ in range(n_per_size):
+                obj = SceneObject(
+                    kind, str(rng.choice(sorted(COLOURS))),
+                    (160 + rng.uniform(-2, 2), 110 + rng.uniform(-2, 2)), r,
+                    angle=rng.uniform(0, np.pi / 2),
+                    aspect=rng.uniform(0.95, 1.0) if kind == "ball" else
+                    (rng.uniform(1.0, 1.4) if kind == "box" else 1.0),
+                    elevation=np.deg2rad(rng.uniform(35, 65)))
+                img, _ = render(Scene(objects=[obj]), rng=int(rng.integers(1 << 30)))
+                (b,) = segment(img)
+                rows.append((kind, r, blob_descriptors(b)))
+    return rows
+
+
+def test_descriptors_separate_balls_from_boxes_at_every_size():
+    rows = _shape_samples(np.random.default_rng(7))
+
+    def values(kinds, name):
+        return np.array([d[name] for k, _, d in rows if k in kinds])
+
+    balls = ("ball",)
+    # roundness separates balls from boxes seen in any pose
+    assert values(balls, "roundness").min() > 0.845 > values(("box", "cube"), "roundness").max()
+    # squareness separates balls from box faces
+    assert values(balls, "squareness").max() < 0.92 < values(("box",), "squareness").min()
+    # compactness: balls are ~1, box faces far lower
+    assert values(balls, "compactness").min() > 0.94 > values(("box",), "compactness").max()
+    # the size grows with the object size, for each kind
+    for kind in KINDS:
+        sizes = [np.mean([d["size"] for k, r, d in rows if k == kind and r == s]) for s in SIZES]
+        assert np.all(np.diff(sizes) > 0)
+    # a linear rule on the five shape descriptors classifies all of them
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import LinearSVC
+    names = ["convexity", "eccentricity", "compactness", "roundness", "squareness"]
+    X = StandardScaler().fit_transform([[d[n] for n in names] for _, _, d in rows])
+    y = np.array([k == "ball" for k, _, _ in rows])
+    assert LinearSVC(C=10.0, max_iter=20000).fit(X, y).score(X, y) == 1.0
+
+
+# --------------------------------------------------------------------------- cameras
+
+INTR = CameraIntrinsics.from_fov_y(320, 240, np.deg2rad(45))
+
+
+def _eyes(baseline=0.07, fixation=(0.45, 0.0, 0.0)):
+    """Two verging eyes 0.4 m above the table looking at `fixation`."""
+    left = PinholeCamera(INTR, look_at([0.0, baseline / 2, 0.4], fixation))
+    right = PinholeCamera(INTR, look_at([0.0, -baseline / 2, 0.4], fixation))
+    return left, right
+
+
+def test_camera_projection_convention_and_rays():
+    cam = PinholeCamera(INTR, look_at([0, 0, 0], [1, 0, 0]))    # looking along +x, up +z
+    uv, z = cam.project([[2.0, 0, 0], [2.0, -0.5, 0], [2.0, 0, 0.5], [-1.0, 0, 0]])
+    np.testing.assert_allclose(uv[0], [INTR.cx, INTR.cy])
+    assert uv[1, 0] > INTR.cx            # world -y is to the right
+    assert uv[2, 1] < INTR.cy            # world +z is up in the image (smaller v)
+    assert np.all(np.isnan(uv[3])) and z[3] < 0
+    pts = np.random.default_rng(0).uniform([1, -0.5, -0.5], [3, 0.5, 0.5], (20, 3))
+    uv, z = cam.project(pts)
+    o, d = cam.rays(uv)
+    np.testing.assert_allclose(o + d * (np.linalg.norm(pts - o, axis=1))[:, None], pts,
+                               atol=1e-9)
+    with pytest.raises(BaltazarError):
+        PinholeCamera(INTR, np.eye(3))
+
+
+def test_triangulation_within_a_millimetre():
+    left, right = _eyes()
+    rng = np.random.default_rng(1)
+    for p in rng.uniform([0.3, -0.15, 0.0], [0.6, 0.15, 0.1], (25, 3)):
+        uv_l, _ = left.project(p)
+        uv_r, _ = right.project(p)
+        q, gap = triangulate_midpoint(left, uv_l[0], right, uv_r[0])
+        assert np.linalg.norm(q - p) < 1e-3 and gap < 1e-6
+    # noisy pixels: the midpoint lies between the rays, the gap reports the mismatch
+    uv_l, _ = left.project([0.45, 0.05, 0.02])
+    uv_r, _ = right.project([0.45, 0.05, 0.02])
+    q, gap = triangulate_midpoint(left, uv_l[0] + [0, 2.0], right, uv_r[0])
+    assert 0 < gap < 0.01 and np.linalg.norm(q - [0.45, 0.05, 0.02]) < 0.01
+    # parallel rays do not meet
+    q, gap = triangulate_midpoint(left, uv_l[0], left, uv_l[0])
+    assert np.all(np.isnan(q))
+
+
+def test_epipolar_geometry_and_matching():
+    left, right = _eyes()
+    pts = np.array([[0.4, 0.1, 0.02], [0.5, -0.1, 0.03], [0.45, 0.0, 0.05]])
+    uv_l, _ = left.project(pts)
+    uv_r, _ = right.project(pts)
+    F = fundamental_matrix(left, right)
+    D = epipolar_distances(F, uv_l, uv_r)
+    assert np.all(np.diag(D) < 1e-6)
+    hists = np.eye(16)[[2, 10, 5]]
+    order = [2, 0, 1]                     # shuffled right blobs
+    pairs = match_stereo(uv_l, hists, uv_r[order], hists[order], left, right)
+    assert sorted(pairs) == [(0, 1), (1, 2), (2, 0)]
+    # same colour everywhere: the epipolar constraint alone still pairs them
+    same = np.tile(np.eye(16)[2], (3, 1))
+    pairs = match_stereo(uv_l, same, uv_r[order], same, left, right)
+    assert sorted(pairs) == [(0, 1), (1, 2), (2, 0)]
+    # different colours do not match
+    assert match_stereo(uv_l[:1], hists[:1], uv_r[1:2], hists[1:2], left, right) == []
+
+
+def test_stereo_pipeline_on_rendered_balls():
+    left, right = _eyes()
+    balls = [("yellow", [0.42, 0.08, 0.025]), ("blue", [0.50, -0.06, 0.03]),
+             ("green1", [0.46, 0.0, 0.02])]
+    imgs = []
+    for cam in (left, right):
+        objs = [project_ball(c, p, 0.025, cam) for c, p in balls]
+        img, _ = render(Scene(objects=objs, robot_region=None), rng=len(imgs))
+        imgs.append(img)
+    objects, tracker = perceive_stereo(imgs[0], imgs[1], left, right, TrackerState(), 1 / 30)
+    assert len(objects) == 3 and len(tracker.tracks) == 3
+    for colour, p in balls:
+        hue_bin = {"yellow": 2, "blue": 9, "green1": 4}[colour]
+        (o,) = [o for o in objects if o.descriptors[f"hue_{hue_bin}"] > 0.5]
+        assert np.linalg.norm(o.p_W - p) < 0.005, (colour, o.p_W, p)
+        assert o.stereo_gap < 0.002
+    assert select_target(objects, -1) == max(objects, key=lambda o: o.area).track_id
+    assert select_target(objects, objects[1].track_id) == objects[1].track_id
+    assert select_target(objects, 99, requested_id=7) == 7
+    assert select_target((), -1) == -1
+    # an occluded target (not in view, track alive) stays the target
+    assert select_target(objects[:1], objects[2].track_id,
+                         alive_ids=[o.track_id for o in objects]) == objects[2].track_id
+    assert select_target(objects[:1], objects[2].track_id) == objects[0].track_id
+
+
+# --------------------------------------------------------------------------- tracking
+
+def test_tracking_keeps_ids_through_motion():
+    yellow, blue = np.eye(16)[2], np.eye(16)[10]
+    state = TrackerState()
+    a, b = np.array([50.0, 100.0]), np.array([250.0, 100.0])
+    va, vb = np.array([12.0, 2.0]), np.array([-12.0, 0.0])     # px/frame: they cross
+    ids0 = None
+    for k in range(20):
+        pa, pb = a + k * va, b + k * vb
+        order = [1, 0] if k % 2 else [0, 1]                     # observation order varies
+        cents = np.array([pa, pb])[order]
+        hists = np.array([yellow, blue])[order]
+        upd = update_tracks(state, cents, hists, dt=1.0)
+        ids = dict(zip(order, upd.ids))
+        if ids0 is None:
+            ids0 = ids
+            assert sorted(ids.values()) == [0, 1]
+        assert ids == ids0, k
+        if k > 0:
+            vel = dict(zip(order, upd.velocities))
+            np.testing.assert_allclose(vel[0], va)
+            np.testing.assert_allclose(vel[1], vb)
+        state = upd.state
+    assert state.next_id == 2 and state.frame == 20
+
+
+def test_tracking_misses_new_tracks_and_immutability():
+    h = np.eye(16)[5]
+    s0 = TrackerState()
+    s1 = update_tracks(s0, [[100, 100]], [h], dt=0.1).state
+    assert s0.tracks == () and len(s1.tracks) == 1
+    s2 = update_tracks(s1, np.zeros((0, 2)), np.zeros((0, 16)), dt=0.1).state  # not seen
+    assert s2.tracks[0].misses == 1
+    u3 = update_tracks(s2, [[104, 100]], [h], dt=0.1)           # seen again, 2 frames later
+    assert u3.ids[0] == 0
+    np.testing.assert_allclose(u3.velocities[0], [20.0, 0.0])   # 4 px over 0.2 s
+    far = update_tracks(u3.state, [[300, 200]], [h], dt=0.1)    # beyond the gate: new id
+    assert far.ids[0] == 1
+    s = far.state
+    for _ in range(6):
+        s = update_tracks(s, np.zeros((0, 2)), np.zeros((0, 16)), dt=0.1).state
+    assert s.tracks == () and s.next_id == 2                    # ended, ids never reused
+
+
+if __name__ == "__main__":
+    sys.exit(pytest.main([__file__]))
