@@ -10,7 +10,7 @@ system-deps:
 	bash scripts/install-system-deps.sh
 
 install: system-deps
-	$(PYTHON) -m pip install --quiet -e '.[test]'
+	$(PYTHON) -m pip install --quiet -e '.[test,cluster]'
 
 demo: install
 	mkdir -p $(OUT)

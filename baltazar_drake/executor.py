@@ -33,12 +33,14 @@ def default_workers() -> int:
 
 
 def parallel_map(fn: Callable, items: Sequence, workers: int | None = 1,
-                 scheduler: str | None = None, desc: str | None = None,
+                 scheduler=None, desc: str | None = None,
                  on_result: Callable[[int, Any], None] | None = None,
                  initializer: Callable | None = None, initargs: tuple = (),
                  progress: bool = True) -> list:
     """`[fn(item) for item in items]`, in parallel. `fn` (and `initializer`) must be
-    picklable top-level functions when workers > 1 or a scheduler is given."""
+    picklable top-level functions when workers > 1 or a scheduler is given. `scheduler` is a
+    Dask scheduler address, or a `dask.distributed.Client`; the initializer runs on the
+    cluster's workers present at the start."""
     items = list(items)
     results: list = [None] * len(items)
     bar = tqdm(total=len(items), desc=desc, disable=not progress or not items, leave=False)
