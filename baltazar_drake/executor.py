@@ -43,7 +43,8 @@ def parallel_map(fn: Callable, items: Sequence, workers: int | None = 1,
     cluster's workers present at the start."""
     items = list(items)
     results: list = [None] * len(items)
-    bar = tqdm(total=len(items), desc=desc, disable=not progress or not items, leave=False)
+    bar = tqdm(total=len(items), desc=desc, disable=not progress or not items, leave=False,
+               mininterval=0.5)
 
     def done(index, result):
         results[index] = result

@@ -233,42 +233,49 @@ def q_values(mdp: MDP, reward: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def greedy(q: np.ndarray, current: np.ndarray | None = None) -> np.ndarray:
-    """argmax_a Q(x, a), keeping `current[x]` where it is within TIE_TOLERANCE of the best."""
-    best = q.argmax(axis=1)
+    """argmax_a Q(x, a) over the last axis, keeping `current[x]` where it is within
+    TIE_TOLERANCE of the best (so that policy iteration stops on ties)."""
+    best = q.argmax(axis=-1)
     if current is None:
         return best
-    rows = np.arange(q.shape[0])
-    keep = q[rows, current] >= q[rows, best] - TIE_TOLERANCE
-    return np.where(keep, current, best)
+    chosen = np.take_along_axis(q, current[..., None], axis=-1)[..., 0]
+    return np.where(chosen >= q.max(axis=-1) - TIE_TOLERANCE, current, best)
 
 
-def _bellman_system(mdp: MDP, policy: np.ndarray) -> np.ndarray:
-    """I - γ P_π: V^π is the solution of (I - γ P_π) V = r."""
+def bellman_system(mdp: MDP, policy: np.ndarray) -> np.ndarray:
+    """I - γ P_π, whose solution V of (I - γ P_π) V = r is V^π; a (B, S) batch of policies
+    gives (B, S, S)."""
     n = mdp.n_states
     return np.eye(n) - mdp.gamma * mdp.continuation[np.arange(n), policy]
 
 
-def policy_matrix(mdp: MDP, policy: np.ndarray) -> np.ndarray:
-    """(I - γ P_π)^-1, so that V^π = M r for any reward r (policy evaluation is linear in r)."""
-    return np.linalg.inv(_bellman_system(mdp, policy))
-
-
-def evaluate_policy(mdp: MDP, reward: np.ndarray, policy: np.ndarray) -> np.ndarray:
-    return np.linalg.solve(_bellman_system(mdp, policy), reward)
+def policy_iteration_batch(mdp: MDP, rewards: np.ndarray, policies: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """Howard's policy iteration for a (B, S) batch of rewards, each warm-started from its own
+    policy (a nearby policy stops in a step or two): the (B, S) optimal policies and their
+    (B, S, A) Q-values. Each reward's result does not depend on the rest of the batch."""
+    n, n_a = mdp.n_states, mdp.n_actions
+    p = mdp.continuation.reshape(n * n_a, n)
+    q = np.empty(rewards.shape + (n_a,))
+    policies = np.array(policies, dtype=np.int64)
+    todo = np.arange(len(rewards))
+    while todo.size:
+        values = np.linalg.solve(bellman_system(mdp, policies[todo]), rewards[todo][:, :, None])
+        q[todo] = rewards[todo][:, :, None] + mdp.gamma * (p @ values).reshape(-1, n, n_a)
+        current = policies[todo]
+        improved = greedy(q[todo], current)
+        policies[todo] = improved
+        todo = todo[np.any(improved != current, axis=1)]
+    return policies, q
 
 
 def policy_iteration(mdp: MDP, reward: np.ndarray, policy: np.ndarray | None = None
                      ) -> Solution:
-    """Howard's policy iteration; a warm start from a nearby policy stops in a step or two."""
+    """V_r, Q_r and π_r by policy iteration, from `policy` (default: the first action)."""
     reward = np.asarray(reward, dtype=float)
-    policy = np.zeros(mdp.n_states, dtype=np.int64) if policy is None else np.asarray(policy)
-    while True:
-        values = evaluate_policy(mdp, reward, policy)
-        q = q_values(mdp, reward, values)
-        improved = greedy(q, policy)
-        if np.array_equal(improved, policy):
-            return Solution(values, q, policy)
-        policy = improved
+    start = np.zeros(mdp.n_states, dtype=np.int64) if policy is None else np.asarray(policy)
+    policies, q = policy_iteration_batch(mdp, reward[None], start[None])
+    return Solution(q[0].max(axis=1), q[0], policies[0])
 
 
 def value_iteration(mdp: MDP, reward: np.ndarray, tolerance: float = 1e-10,
