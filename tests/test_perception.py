@@ -347,3 +347,16 @@ def test_tracking_misses_new_tracks_and_immutability():
 
 if __name__ == "__main__":
     sys.exit(pytest.main([__file__]))
+
+
+
+def test_an_eye_that_sees_nothing_gives_no_stereo_position():
+    """An object that leaves one eye's view (a tapped ball) must not stop the pipeline."""
+    left, right = _eyes()
+    seen, _ = render(Scene(objects=[project_ball("yellow", [0.45, 0.0, 0.025], 0.025, left)],
+                           robot_region=None), rng=0)
+    empty, _ = render(Scene(objects=[], robot_region=None), rng=1)
+    objects, _ = perceive_stereo(seen, empty, left, right, TrackerState(), 1 / 30)
+    assert len(objects) == 1 and np.isnan(objects[0].p_W).all()
+    objects, _ = perceive_stereo(empty, empty, left, right, TrackerState(), 1 / 30)
+    assert objects == ()

@@ -13,7 +13,7 @@ import numpy as np
 
 from baltazar_drake.perception.camera import PinholeCamera
 from baltazar_drake.perception.descriptors import blob_descriptors
-from baltazar_drake.perception.segmentation import Blob, SegmentationParams, segment
+from baltazar_drake.perception.segmentation import HUE_BINS, Blob, SegmentationParams, segment
 from baltazar_drake.perception.stereo import StereoParams, match_stereo, triangulate_midpoint
 from baltazar_drake.perception.tracking import TrackerParams, TrackerState, update_tracks
 
@@ -69,8 +69,8 @@ def objects_from_blobs(left: list[Blob], right: list[Blob], cam_left: PinholeCam
                        ) -> tuple[tuple[PerceivedObject, ...], TrackerState]:
     uv_l = np.array([b.centroid for b in left]).reshape(-1, 2)
     uv_r = np.array([b.centroid for b in right]).reshape(-1, 2)
-    h_l = np.array([b.hue_hist for b in left]).reshape(len(left), -1)
-    h_r = np.array([b.hue_hist for b in right]).reshape(len(right), -1)
+    h_l = np.array([b.hue_hist for b in left]).reshape(len(left), HUE_BINS)
+    h_r = np.array([b.hue_hist for b in right]).reshape(len(right), HUE_BINS)
     pairs = dict(match_stereo(uv_l, h_l, uv_r, h_r, cam_left, cam_right, params.stereo))
     upd = update_tracks(tracker, uv_l, h_l, dt, params.tracker)
     objects = []
