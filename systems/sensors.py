@@ -1,0 +1,280 @@
+"""The robot's own senses as Drake LeafSystems: touch (TactileSensor) and where its hand
+is (HandTracker), each one concern, testable alone (design.md).
+
+TactileSensor (§5.4.3, the contact effect)
+  input   "contact_results"  abstract ContactResults (the station's "contact_results")
+  outputs "tactile"        1  1.0 while the hand's pads touch anything that is not the
+                              robot with a total force above `threshold` (N), else 0.0
+          "contact_force"  1  the summed magnitude (N) of those pad contact forces
+          "pad_forces"     5  the same per pad, in TACTILE_PADS order (palm_pad,
+                              thumb_proximal_pad, thumb_distal_pad, fingers_proximal_pad,
+                              fingers_distal_pad)
+  Only the pads are tactile: a contact of the phalanges' backs or of the arm's links
+  does not count. The force of a point contact is its contact force, of a
+  hydroelastic contact the resultant force of its contact surface (normal and
+  friction together). No state: the outputs are functions of the input.
+
+HandTracker (proprioception: forward kinematics of the arm)
+  inputs  "arm.state"          12  [q; v] over ARM_JOINTS (the station's "arm.state")
+          "left_eye.X_WC",     abstract RigidTransform, world pose of each eye camera
+          "right_eye.X_WC"     (the station's "<eye>.X_WC"); optional
+  outputs "hand_position"       3  world position (m) of the hand point
+          "hand_velocity"       3  its world velocity (m/s)
+          "left_eye.hand_image_position",  2  pixel (u, v) of the hand point in that eye
+          "right_eye.hand_image_position"     (u right, v down, CameraInfo intrinsics);
+                                              NaN when the eye's X_WC input is not
+                                              connected or the point is behind it
+  The hand point is HAND_POINT on the hand link (between the jaws, where the thumb and
+  the fingers meet when they close): the point the VisualServoController brings to the
+  object and the point the EffectMonitor follows in the image. No state: the
+  kinematics are a cache entry of the context (a robot-only plant context computed
+  from "arm.state").
+
+`make_robot_plant` builds the robot-only MultibodyPlant that the HandTracker and the
+VisualServoController use for kinematics.
+"""
+
+from __future__ import annotations
+
+import typing
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue, Value
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from baltazar_drake.errors import BaltazarError
+from systems.scenario import ARM_JOINTS, EYES, PACKAGE_XML
+
+HAND_FRAME = "hand"
+# The hand point, in the hand link's frame: on the palm's axis, 3.5 cm beyond the
+# palm's distal face (where the thumb and finger pads meet when the hand closes).
+HAND_POINT = np.array([0.0, 0.0, -0.115])
+ROBOT_URL = "package://baltazar/baltazar/baltazar.urdf"
+ROBOT_BASE = "torso"
+
+
+def make_robot_plant(X_WB: RigidTransform = None) -> MultibodyPlant:
+    """The robot alone (no table, no objects), its base `torso` welded at X_WB (default:
+    the world origin, as the playground's directives do), continuous, finalized."""
+    plant = MultibodyPlant(time_step=0.0)
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(PACKAGE_XML))
+    parser.AddModels(url=ROBOT_URL)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(ROBOT_BASE),
+                     RigidTransform() if X_WB is None else X_WB)
+    plant.Finalize()
+    return plant
+
+
+def robot_base_pose(station) -> RigidTransform:
+    """World pose of the robot's base in a station (from its default context)."""
+    plant = station.plant
+    context = plant.CreateDefaultContext()
+    return RigidTransform(plant.EvalBodyPoseInWorld(
+        context, plant.GetBodyByName(ROBOT_BASE, station.robot)))
+
+
+def arm_indices(plant: MultibodyPlant) -> typing.Tuple[np.ndarray, np.ndarray]:
+    """Position and velocity indices of ARM_JOINTS in a robot plant."""
+    joints = [plant.GetJointByName(name) for name in ARM_JOINTS]
+    return (np.array([j.position_start() for j in joints]),
+            np.array([j.velocity_start() for j in joints]))
+
+
+def project_point(X_WC: RigidTransform, K: np.ndarray, p_W) -> np.ndarray:
+    """Pixel (u, v) of world point p_W in a camera at X_WC (Drake camera frame, +z
+    forward) with intrinsic matrix K; NaN when the point is not in front of it."""
+    p_C = X_WC.inverse() @ np.asarray(p_W, float)
+    if not p_C[2] > 1e-6:
+        return np.full(2, np.nan)
+    uvw = K @ p_C
+    return uvw[:2] / uvw[2]
+
+
+# ------------------------------------------------------------------------- touch
+class TactileSensor(LeafSystem):
+    """Contact results -> the hand's tactile signal (see the module docstring)."""
+
+    def __init__(self, pad_geometry_ids: typing.Mapping[str, object],
+                 robot_geometry_ids: typing.Iterable[object] = (),
+                 threshold: float = 0.05):
+        """`pad_geometry_ids`: pad name -> GeometryId (e.g. the station's
+        `tactile_geometry_ids()`; the order is the order of "pad_forces");
+        `robot_geometry_ids`: geometries whose contacts with a pad do not count (the
+        robot's own); `threshold`: total pad force (N) above which "tactile" is 1."""
+        LeafSystem.__init__(self)
+        if not threshold >= 0:
+            raise BaltazarError(f"TactileSensor: threshold must be >= 0, got {threshold}")
+        self._pad_names = tuple(pad_geometry_ids)
+        if not self._pad_names:
+            raise BaltazarError("TactileSensor needs at least one pad geometry")
+        self._pad_index = {gid: k for k, gid in enumerate(pad_geometry_ids.values())}
+        self._ignored = frozenset(robot_geometry_ids)
+        self._threshold = float(threshold)
+        self._contact_port = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults()))
+        n = len(self._pad_names)
+        forces = self.DeclareCacheEntry(
+            "pad forces", ValueProducer(allocate=lambda: Value[object](np.zeros(n)),
+                                        calc=self._calc_pad_forces),
+            prerequisites_of_calc={self._contact_port.ticket()})
+        self._forces = forces
+        ticket = {forces.ticket()}
+        self.DeclareVectorOutputPort("tactile", 1, self._calc_tactile,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("contact_force", 1, self._calc_total,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("pad_forces", n, self._calc_pads,
+                                     prerequisites_of_calc=ticket)
+
+    @staticmethod
+    def FromStation(station, threshold: float = 0.05) -> "TactileSensor":
+        """The pads of a BaltazarStation; contacts with its robot's geometries ignored."""
+        robot = []
+        plant = station.plant
+        for index in plant.GetBodyIndices(station.robot):
+            robot += plant.GetCollisionGeometriesForBody(plant.get_body(index))
+        return TactileSensor(station.tactile_geometry_ids(), robot, threshold)
+
+    @property
+    def pad_names(self) -> typing.Tuple[str, ...]:
+        return self._pad_names
+
+    @property
+    def threshold(self) -> float:
+        return self._threshold
+
+    def _pad_of(self, id_a, id_b):
+        """Index of the pad in the pair (a, b) when the other one counts, else None."""
+        for pad, other in ((id_a, id_b), (id_b, id_a)):
+            k = self._pad_index.get(pad)
+            if k is not None and other not in self._ignored and other not in self._pad_index:
+                return k
+        return None
+
+    def _calc_pad_forces(self, context, value):
+        results = self._contact_port.Eval(context)
+        forces = np.zeros(len(self._pad_names))
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            k = self._pad_of(pair.id_A, pair.id_B)
+            if k is not None:
+                forces[k] += np.linalg.norm(info.contact_force())
+        for i in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(i)
+            surface = info.contact_surface()
+            k = self._pad_of(surface.id_M(), surface.id_N())
+            if k is not None:
+                forces[k] += np.linalg.norm(info.F_Ac_W().translational())
+        value.set_value(forces)
+
+    def _pad_forces(self, context) -> np.ndarray:
+        return self.get_cache_entry(self._forces.cache_index()).Eval(context)
+
+    def _calc_tactile(self, context, output):
+        total = float(np.sum(self._pad_forces(context)))
+        output.SetAtIndex(0, 1.0 if total > self._threshold else 0.0)
+
+    def _calc_total(self, context, output):
+        output.SetAtIndex(0, float(np.sum(self._pad_forces(context))))
+
+    def _calc_pads(self, context, output):
+        output.SetFromVector(self._pad_forces(context))
+
+
+# ------------------------------------------------------------------------- hand
+class HandTracker(LeafSystem):
+    """Arm state -> the hand point's world position, velocity and image positions
+    (see the module docstring)."""
+
+    def __init__(self, camera_infos: typing.Mapping[str, object] = None,
+                 X_WB: RigidTransform = None, hand_point=HAND_POINT):
+        """`camera_infos`: eye name ("left_eye", "right_eye") -> CameraInfo, the
+        intrinsics used to project into that eye (eyes left out output NaN);
+        `X_WB`: world pose of the robot's base (default: the origin)."""
+        LeafSystem.__init__(self)
+        camera_infos = dict(camera_infos or {})
+        unknown = set(camera_infos) - set(EYES)
+        if unknown:
+            raise BaltazarError(f"HandTracker: unknown eyes {sorted(unknown)}; the eyes are "
+                                f"{list(EYES)}")
+        self._K = {eye: np.asarray(info.intrinsic_matrix(), float)
+                   for eye, info in camera_infos.items()}
+        self._plant = make_robot_plant(X_WB)
+        self._hand = self._plant.GetFrameByName(HAND_FRAME)
+        self._q_index, self._v_index = arm_indices(self._plant)
+        self._p_HP = np.asarray(hand_point, float).reshape(3)
+
+        n = len(ARM_JOINTS)
+        self._state_port = self.DeclareVectorInputPort("arm.state", 2 * n)
+        self._pose_ports = {eye: self.DeclareAbstractInputPort(
+            f"{eye}.X_WC", AbstractValue.Make(RigidTransform())) for eye in EYES}
+        plant_context = self._plant.CreateDefaultContext()
+        self._kinematics = self.DeclareCacheEntry(
+            "robot kinematics", ValueProducer(
+                allocate=lambda: Value[object](plant_context.Clone()),
+                calc=self._calc_kinematics),
+            prerequisites_of_calc={self._state_port.ticket()})
+        kin = {self._kinematics.ticket()}
+        self.DeclareVectorOutputPort("hand_position", 3, self._calc_position,
+                                     prerequisites_of_calc=kin)
+        self.DeclareVectorOutputPort("hand_velocity", 3, self._calc_velocity,
+                                     prerequisites_of_calc=kin)
+        for eye in EYES:
+            self.DeclareVectorOutputPort(
+                f"{eye}.hand_image_position", 2,
+                lambda context, output, eye=eye: self._calc_image(context, output, eye),
+                prerequisites_of_calc=kin | {self._pose_ports[eye].ticket()})
+
+    @staticmethod
+    def FromStation(station) -> "HandTracker":
+        """Both eyes of a BaltazarStation, its robot's base pose."""
+        return HandTracker({eye: station.camera_info(eye) for eye in EYES},
+                           robot_base_pose(station))
+
+    @property
+    def hand_point(self) -> np.ndarray:
+        return self._p_HP.copy()
+
+    def _calc_kinematics(self, context, value):
+        x = self._state_port.Eval(context)
+        n = len(ARM_JOINTS)
+        plant_context = value.get_mutable_value()
+        q = self._plant.GetPositions(plant_context)
+        v = np.zeros(self._plant.num_velocities())
+        q[self._q_index] = x[:n]
+        v[self._v_index] = x[n:]
+        self._plant.SetPositions(plant_context, q)
+        self._plant.SetVelocities(plant_context, v)
+
+    def _plant_context(self, context):
+        return self.get_cache_entry(self._kinematics.cache_index()).Eval(context)
+
+    def hand_position(self, context) -> np.ndarray:
+        plant_context = self._plant_context(context)
+        return self._plant.CalcPointsPositions(plant_context, self._hand, self._p_HP,
+                                               self._plant.world_frame()).reshape(3)
+
+    def _calc_position(self, context, output):
+        output.SetFromVector(self.hand_position(context))
+
+    def _calc_velocity(self, context, output):
+        plant_context = self._plant_context(context)
+        J = self._plant.CalcJacobianTranslationalVelocity(
+            plant_context, JacobianWrtVariable.kV, self._hand, self._p_HP,
+            self._plant.world_frame(), self._plant.world_frame())
+        output.SetFromVector(J @ self._plant.GetVelocities(plant_context))
+
+    def _calc_image(self, context, output, eye):
+        port = self._pose_ports[eye]
+        if eye not in self._K or not port.HasValue(context):
+            output.SetFromVector(np.full(2, np.nan))
+            return
+        output.SetFromVector(project_point(port.Eval(context), self._K[eye],
+                                           self.hand_position(context)))
