@@ -163,6 +163,57 @@ def cmd_discretize(args) -> None:
     _emit(args, r, lambda r: json.dumps(r, indent=1))
 
 
+def _network(path):
+    from baltazar_drake.affordances.model import AffordanceModel
+    return AffordanceModel.load(path).network
+
+
+def cmd_task(args) -> None:
+    from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
+    spec = load_task_spec(args.spec or args.name)
+    mdp = build_task_mdp(spec, _network(args.model))
+    mdp.save(args.out)
+    result = {"task": args.name, "out": args.out, "states": list(mdp.states),
+              "actions": list(mdp.actions), "gamma": mdp.gamma}
+    _emit(args, result, lambda r: f"{r['task']}: {len(r['states'])} states, actions "
+          f"{' '.join(r['actions'])}, gamma {r['gamma']}; MDP written to {r['out']}")
+
+
+def cmd_imitate(args) -> None:
+    from baltazar_drake.imitation.birl import birl
+    from baltazar_drake.imitation.mdp import MDP, load_demonstration
+    mdp = MDP.load(args.mdp)
+    demo = load_demonstration(args.demo, mdp)
+    result = birl(mdp, demo, eta=args.eta, steps=args.steps, seed=args.seed,
+                  chains=args.chains)
+    if args.out:
+        from baltazar_drake.jsonfile import write_json
+        write_json(args.out, result.to_json(mdp))
+    if args.json:
+        _emit(args, result.to_json(mdp), str)
+    else:
+        print(result.format(mdp))
+
+
+def cmd_games(args) -> None:
+    from baltazar_drake.imitation.games import format_games, interaction_games, load_games_spec
+    spec = load_games_spec(args.spec) if args.spec else None
+    results = interaction_games(_network(args.model), spec)
+    _emit(args, {"games": results}, lambda r: format_games(r["games"]))
+
+
+def cmd_imitation_experiments(args) -> None:
+    from baltazar_drake.imitation.experiments import (
+        figure_5_16, format_figure_5_16, format_table_5_4, table_5_4)
+    from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
+    mdp = build_task_mdp(load_task_spec("recycling"), _network(args.model))
+    table = table_5_4(mdp, seed=args.seed)
+    figure = figure_5_16(mdp, trials=args.trials, seed=args.seed, workers=args.workers,
+                         scheduler=args.scheduler, out=args.plot)
+    _emit(args, {"table54": table, "fig516": figure},
+          lambda r: format_table_5_4(r["table54"]) + "\n\n" + format_figure_5_16(r["fig516"]))
+
+
 def cmd_synthetic(args) -> None:
     from baltazar_drake.affordances.synthetic import playground_trials
     data = playground_trials(args.trials, args.seed)
@@ -240,6 +291,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", required=True, help="discretizer file to write (JSON)")
     _add_common(p)
     p.set_defaults(func=cmd_discretize)
+
+    p = sub.add_parser("task", help="build a task's MDP from an affordance model (§5.5.3)")
+    p.add_argument("name", help="a packaged task spec (recycling) or a YAML file")
+    p.add_argument("--model", required=True, help="affordance model file (JSON)")
+    p.add_argument("--out", required=True, help="MDP file to write (JSON)")
+    p.add_argument("--spec", help="a task spec YAML to use instead of the packaged one")
+    _add_common(p)
+    p.set_defaults(func=cmd_task)
+
+    p = sub.add_parser("imitate", help="learn a task from a demonstration by BIRL (§5.3.2)")
+    p.add_argument("--mdp", required=True, help="MDP file (JSON)")
+    p.add_argument("--demo", required=True, help="demonstration CSV with columns state,action")
+    p.add_argument("--eta", type=float, default=5.0, help="confidence in the demonstrator")
+    p.add_argument("--steps", type=int, default=5000, help="PolicyWalk steps per chain")
+    p.add_argument("--chains", type=int, default=4)
+    p.add_argument("--out", help="write the result (policy, reward, confidence) as JSON")
+    _add_common(p)
+    p.set_defaults(func=cmd_imitate)
+
+    p = sub.add_parser("games", help="the interaction games of §5.5.2 (Fig. 5.12, Table 5.3)")
+    p.add_argument("--model", required=True)
+    p.add_argument("--spec", help="a games spec YAML to use instead of the packaged one")
+    _add_common(p)
+    p.set_defaults(func=cmd_games)
+
+    p = sub.add_parser("imitation-experiments",
+                       help="Table 5.4 and Fig. 5.16 on the recycling game of a model")
+    p.add_argument("--model", required=True)
+    p.add_argument("--trials", type=int, default=100, help="Fig. 5.16 trials per error rate")
+    p.add_argument("--plot", help="write Fig. 5.16 to this PNG")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    _add_common(p)
+    p.set_defaults(func=cmd_imitation_experiments)
 
     p = sub.add_parser("synthetic", help="sample a discrete trial table from the known "
                        "playground network (a data set for users without a robot)")

@@ -101,3 +101,38 @@ def test_discretize_then_learn_keeps_the_discretizer(capsys, tmp_path):
     assert saved["discretizer"]["format"] == json.loads(disc.read_text())["format"]
     shape = next(v for v in saved["variables"] if v["name"] == "Shape")
     assert sorted(shape["states"]) == ["ball", "box"] and shape["role"] == "feature"
+
+
+def test_task_imitate_and_games_on_the_real_trials(capsys, tmp_path, real_trials_path):
+    from baltazar_drake.imitation.experiments import demo2
+    from baltazar_drake.imitation.mdp import MDP
+    model, mdp_path, demo = tmp_path / "m.json", tmp_path / "mdp.json", tmp_path / "demo.csv"
+    assert main(["learn", str(real_trials_path), "--roots", "Action,Color,Shape,Size",
+                 "--out", str(model)]) == 0
+    capsys.readouterr()
+    code, out, _ = run(capsys, "task", "recycling", "--model", str(model), "--out",
+                       str(mdp_path), "--json")
+    assert code == 0 and len(json.loads(out)["states"]) == 17
+    mdp = MDP.load(mdp_path)
+    d = demo2(mdp)
+    demo.write_text("state,action\n" + "".join(
+        f"{mdp.states[x]},{mdp.actions[a]}\n" for x, a in zip(d.states, d.actions)))
+    code, out, _ = run(capsys, "imitate", "--mdp", str(mdp_path), "--demo", str(demo), "--json")
+    r = json.loads(out)
+    assert code == 0 and set(r["policy"]) == set(mdp.states) and set(r["reward"]) == \
+        set(mdp.states)
+    assert r["policy"]["empty|big_ball"] == "TcR"           # never demonstrated (Table 5.4)
+    assert r["policy"]["big_ball|big_ball"] == "TcL"        # despite the wrong GrR
+    code, out, _ = run(capsys, "games", "--model", str(model), "--json")
+    games = json.loads(out)["games"]
+    assert code == 0 and len(games) == 4
+
+
+def test_imitate_bad_demonstration(capsys, tmp_path, real_trials_path):
+    model, mdp_path, demo = tmp_path / "m.json", tmp_path / "mdp.json", tmp_path / "demo.csv"
+    main(["learn", str(real_trials_path), "--out", str(model)])
+    main(["task", "recycling", "--model", str(model), "--out", str(mdp_path)])
+    capsys.readouterr()
+    demo.write_text("state,action\nempty|box,GrR\nempty|box,Jump\n")
+    code, _, err = run(capsys, "imitate", "--mdp", str(mdp_path), "--demo", str(demo))
+    assert code == 2 and "row 2: unknown action 'Jump'" in err

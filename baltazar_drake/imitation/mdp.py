@@ -17,6 +17,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from baltazar_drake.affordances.variables import read_frame
 from baltazar_drake.errors import BaltazarError
 
 ROW_SUM_TOLERANCE = 1e-6
@@ -52,8 +53,9 @@ class MDP:
                                 f"{n_a} actions need ({n_s}, {n_a}, {n_s})")
         for a, action in enumerate(self.actions):
             block = p[:, a, :]
-            if not np.isfinite(block).all() or (block < 0).any():
-                x = int(np.flatnonzero(~np.isfinite(block).all(axis=1) | (block < 0).any(axis=1))[0])
+            bad_entries = ~np.isfinite(block) | (block < 0)
+            if bad_entries.any():
+                x = int(np.flatnonzero(bad_entries.any(axis=1))[0])
                 raise BaltazarError(f"{src}: action {action!r}, row {x} (state "
                                     f"{self.states[x]!r}) has a negative or non-finite entry")
             sums = block.sum(axis=1)
@@ -92,6 +94,10 @@ class MDP:
         except ValueError:
             raise BaltazarError(f"unknown action {name!r}; the MDP's actions are "
                                 f"{list(self.actions)}") from None
+
+    def named_policy(self, policy: np.ndarray) -> dict[str, str]:
+        """State name -> action name."""
+        return {s: self.actions[a] for s, a in zip(self.states, policy)}
 
     @cached_property
     def continuation(self) -> np.ndarray:
@@ -196,7 +202,6 @@ class Demonstration:
 
 def load_demonstration(path: str | Path, mdp: MDP) -> Demonstration:
     """A demonstration CSV with columns `state,action` named as in the MDP."""
-    from baltazar_drake.affordances.variables import read_frame
     frame = read_frame(path)
     missing = [c for c in ("state", "action") if c not in frame.columns]
     if missing:

@@ -1,0 +1,135 @@
+"""BIRL: the likelihood and the Metropolis-Hastings acceptance against direct computation, the
+sampler against the exact posterior of a tiny MDP, and recovery of an optimal policy."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.imitation.birl import (acceptance_probability, birl, birl_batch,
+                                           log_likelihood)
+from baltazar_drake.imitation.mdp import (MDP, Demonstration, optimal_actions, policy_iteration,
+                                          value_iteration)
+from test_mdp import two_state_mdp
+
+
+def test_likelihood_is_the_product_of_softmaxes():
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(4, 3))
+    pairs = [(0, 1), (0, 1), (2, 0), (3, 2)]
+    counts = np.zeros((4, 3))
+    for x, a in pairs:
+        counts[x, a] += 1
+    eta = 2.5
+    direct = np.prod([np.exp(eta * q[x, a]) / np.exp(eta * q[x]).sum() for x, a in pairs])
+    assert log_likelihood(q, counts, eta) == pytest.approx(np.log(direct), rel=1e-12)
+    # Batched over leading axes, and stable where exp(η Q) overflows.
+    both = log_likelihood(np.stack([q, 1000 * q]), np.stack([counts, counts]), eta)
+    assert both[0] == pytest.approx(np.log(direct)) and np.isfinite(both[1])
+
+
+def test_acceptance_is_the_likelihood_ratio_capped_at_one():
+    assert acceptance_probability(-3.0, -1.0) == 1.0
+    assert acceptance_probability(-1.0, -3.0) == pytest.approx(np.exp(-2.0))
+    assert acceptance_probability(-1.0, -1.0) == 1.0
+
+
+def test_sampler_matches_the_exact_posterior():
+    """On a 3 x 3 reward grid the posterior can be enumerated; PolicyWalk's posterior mean must
+    match it (a wrong acceptance rule, or a proposal that is not symmetric at the edges of the
+    grid, shifts it)."""
+    mdp = two_state_mdp()
+    demo = Demonstration.from_pairs(mdp, [("s0", "go"), ("s0", "go"), ("s1", "stay")])
+    eta, grid = 1.5, (-1.0, 0.0, 1.0)
+    counts = demo.counts(mdp)
+    rewards = np.array(list(itertools.product(grid, grid)))
+    log_post = np.array([log_likelihood(policy_iteration(mdp, r).q, counts, eta)
+                         for r in rewards])
+    post = np.exp(log_post - log_post.max())
+    post /= post.sum()
+    exact_mean = post @ rewards
+    result = birl(mdp, demo, eta=eta, steps=20_000, seed=5, chains=4, r_max=1.0, delta=1.0,
+                  burn_in=500)
+    np.testing.assert_allclose(result.mean_reward, exact_mean, atol=0.03)
+    # The MAP is the grid's most probable reward.
+    assert result.map_log_likelihood == pytest.approx(log_post.max())
+    assert 0.0 < result.acceptance_rate < 1.0
+
+
+def grid_world(size=3, slip=0.1, gamma=0.9) -> MDP:
+    """A size x size grid; N/S/E/W move one cell (or stay at a wall), slipping in place with
+    probability `slip`; the far corner is absorbing."""
+    cells = list(itertools.product(range(size), range(size)))
+    moves = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}
+    p = np.zeros((len(cells), len(moves), len(cells)))
+    for x, (i, j) in enumerate(cells):
+        for a, (di, dj) in enumerate(moves.values()):
+            if (i, j) == (size - 1, size - 1):
+                p[x, a, x] = 1.0
+                continue
+            ni, nj = min(max(i + di, 0), size - 1), min(max(j + dj, 0), size - 1)
+            p[x, a, cells.index((ni, nj))] += 1 - slip
+            p[x, a, x] += slip
+    return MDP(tuple(f"{i}{j}" for i, j in cells), tuple(moves), p, gamma)
+
+
+def test_birl_recovers_the_optimal_policy_from_its_demonstration():
+    mdp = grid_world()
+    true_reward = np.zeros(mdp.n_states)
+    true_reward[-1] = 1.0
+    truth = value_iteration(mdp, true_reward)
+    good = optimal_actions(truth.q)
+    demo = Demonstration(np.arange(mdp.n_states - 1), truth.policy[:-1])
+    result = birl(mdp, demo, eta=5.0, steps=3000, seed=0)
+    for policy in (result.mean_policy, result.map_policy):
+        assert all(policy[x] in good[x] for x in range(mdp.n_states - 1))
+    assert result.confidence[:-1].min() > 0.5
+    # PolicyWalk redoes policy iteration only when the policy stops being greedy.
+    assert 0 < result.policy_iterations < result.steps * result.chains
+
+
+def test_seeded_and_independent_of_the_batch():
+    mdp = grid_world()
+    demo = Demonstration.from_pairs(mdp, [("00", "E"), ("01", "S"), ("11", "S")])
+    other = Demonstration.from_pairs(mdp, [("00", "S")])
+    a = birl(mdp, demo, steps=400, seed=7)
+    b = birl(mdp, demo, steps=400, seed=7)
+    c = birl(mdp, demo, steps=400, seed=8)
+    np.testing.assert_array_equal(a.mean_reward, b.mean_reward)
+    assert not np.array_equal(a.mean_reward, c.mean_reward)
+    batched = birl_batch(mdp, [other, demo], [1, 7], steps=400)[1]
+    np.testing.assert_array_equal(batched.mean_reward, a.mean_reward)
+    np.testing.assert_array_equal(batched.map_reward, a.map_reward)
+
+
+def test_result_as_json():
+    mdp = two_state_mdp()
+    result = birl(mdp, Demonstration.from_pairs(mdp, [("s0", "go")]), steps=200)
+    out = result.to_json(mdp)
+    assert set(out["policy"]) == {"s0", "s1"} and out["policy"]["s0"] == "go"
+    assert set(out["reward"]) == {"s0", "s1"}
+    assert all(0.0 <= c <= 1.0 for c in out["confidence"].values())
+    text = result.format(mdp)
+    assert "s0" in text and "go" in text and "acceptance" in text
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"delta": 0.3}, "reward grid"),
+    ({"r_max": -1.0}, "reward grid"),
+    ({"eta": 0.0}, "eta > 0"),
+    ({"steps": 0}, "steps >= 1"),
+    ({"chains": 0}, "chains >= 1"),
+    ({"steps": 10, "burn_in": 10}, "burn_in"),
+])
+def test_bad_settings(kwargs, message):
+    mdp = two_state_mdp()
+    with pytest.raises(BaltazarError, match=message):
+        birl(mdp, Demonstration.from_pairs(mdp, [("s0", "go")]), **kwargs)
+
+
+def test_empty_demonstration():
+    mdp = two_state_mdp()
+    empty = Demonstration(np.array([], dtype=np.int64), np.array([], dtype=np.int64))
+    with pytest.raises(BaltazarError, match="empty"):
+        birl(mdp, empty)

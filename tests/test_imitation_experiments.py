@@ -1,0 +1,102 @@
+"""The chapter's imitation experiments (§5.5.3): Table 5.4 on both data sources, the noisy
+demonstrations of Fig. 5.16, and a reduced Fig. 5.16 sweep (the full one is in
+benchmarks/bench_birl.py)."""
+
+import numpy as np
+import pytest
+
+from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.synthetic import playground_network
+from baltazar_drake.imitation.experiments import (OPTIMAL_ACTIONS, TABLE_5_4, figure_5_16,
+                                                  format_figure_5_16, format_table_5_4,
+                                                  noisy_demonstration, table_5_4,
+                                                  wrong_action_share)
+from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
+from test_taskspec import PUBLISHED_EDGES
+
+
+@pytest.fixture(scope="module")
+def playground_mdp():
+    return build_task_mdp(load_task_spec("recycling"), playground_network())
+
+
+@pytest.fixture(scope="module")
+def real_mdp(real_trials):
+    """From the real trials with the structure their authors report."""
+    return build_task_mdp(load_task_spec("recycling"), BayesNet.from_edges(real_trials,
+                                                                           PUBLISHED_EDGES))
+
+
+@pytest.fixture(scope="module")
+def learned_mdp(real_trials):
+    """From the real trials with the structure `baltazar learn` finds (a different one)."""
+    from baltazar_drake.affordances.model import LearnSettings, learn
+    model = learn(real_trials, LearnSettings(roots=("Action", "Color", "Shape", "Size")))
+    return build_task_mdp(load_task_spec("recycling"), model.network)
+
+
+def test_table_rows_are_the_fifteen_states_with_an_object(playground_mdp):
+    occupied = [s for s in playground_mdp.states if s not in ("empty|empty", "invalid")]
+    assert sorted(r.state for r in TABLE_5_4) == sorted(occupied)
+    # The row printed "(ball, ball) TpL, TcR" is (ball, Ball): a touch is for a big ball.
+    assert OPTIMAL_ACTIONS["small_ball|big_ball"] == ("TpL", "TcR")
+    assert OPTIMAL_ACTIONS["small_ball|small_ball"] == ("TpL",)
+
+
+def _check_table(result):
+    # Demo1: a demonstrated action in every state.
+    assert result["demo1_takes_demonstrated_action"], format_table_5_4(result)
+    # Demo2: the chapter's learned column -- TcR at (ϕ, Ball), never shown; TcL at
+    # (Ball, Ball), shown as GrR.
+    assert result["demo2_matches_chapter"], format_table_5_4(result)
+    learned = {r["state"]: r["learned2"] for r in result["rows"]}
+    assert learned["empty|big_ball"] == "TcR" and learned["big_ball|big_ball"] == "TcL"
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_table_5_4_on_the_real_trials(real_mdp, seed):
+    _check_table(table_5_4(real_mdp, seed=seed))
+
+
+def test_table_5_4_on_the_learned_structure(learned_mdp):
+    _check_table(table_5_4(learned_mdp, seed=0))
+
+
+def test_table_5_4_on_the_simulated_playground(playground_mdp):
+    _check_table(table_5_4(playground_mdp, seed=0))
+
+
+def test_noisy_demonstrations(playground_mdp):
+    mdp = playground_mdp
+    clean = noisy_demonstration(mdp, 0.0, np.random.default_rng(0))
+    assert len(clean) == 45
+    names = [(mdp.states[x], mdp.actions[a]) for x, a in zip(clean.states, clean.actions)]
+    assert all(a in OPTIMAL_ACTIONS[s] for s, a in names)
+    wrong = noisy_demonstration(mdp, 1.0, np.random.default_rng(0))
+    assert all(mdp.actions[a] not in OPTIMAL_ACTIONS[mdp.states[x]]
+               for x, a in zip(wrong.states, wrong.actions))
+    again = noisy_demonstration(mdp, 0.3, np.random.default_rng(4))
+    np.testing.assert_array_equal(again.actions,
+                                  noisy_demonstration(mdp, 0.3, np.random.default_rng(4)).actions)
+
+
+def test_wrong_action_share(playground_mdp):
+    mdp = playground_mdp
+    optimal = np.array([mdp.action_index(OPTIMAL_ACTIONS[s][0]) if s in OPTIMAL_ACTIONS else 0
+                        for s in mdp.states])
+    assert wrong_action_share(mdp, optimal) == 0.0
+    touch_left = np.zeros(mdp.n_states, dtype=np.int64)          # TcL everywhere
+    expected = np.mean(["TcL" not in good for good in OPTIMAL_ACTIONS.values()])
+    assert wrong_action_share(mdp, touch_left) == pytest.approx(expected)
+    assert mdp.named_policy(touch_left)["box|box"] == "TcL"
+
+
+def test_reduced_figure_5_16(real_mdp, tmp_path):
+    out = tmp_path / "fig516.png"
+    result = figure_5_16(real_mdp, error_rates=(0.0, 0.15, 0.5), trials=20, steps=2500,
+                         chains=2, workers=1, out=out)
+    wrong = result["wrong_percent"]
+    assert wrong[0] == 0.0
+    assert wrong[1] <= 2.0 < wrong[2]
+    assert out.is_file() and out.stat().st_size > 0
+    assert "error %" in format_figure_5_16(result)
