@@ -1,0 +1,414 @@
+"""AffordanceNetworkSystem: a learned affordance network in the loop (§5.2.2, §5.5.2).
+
+The block holds a learned network (an `AffordanceModel` or a bare `BayesNet`) and the
+discretizer that made its states (the model's own, or one given), and answers the three
+uses of affordances of Fig. 5.1 on what the robot perceives: recognise an action from its
+effects, predict the effects of an action on an object, and choose the object and action
+most likely to give wanted effects (one-step emulation, Table 5.3).
+
+Values an object or a goal is described by ("values" below) are a mapping, keyed either by
+raw trial-table columns (hue_0..hue_15, convexity, ..., size, obj_vel, ..., height) with
+numbers, discretized here through the discretizer (NaN or a missing column: unobserved), or
+by the network's variable names with state names (given as they are). A `PerceivedObject`
+stands for its `descriptors`; a vector in `DESCRIPTOR_NAMES` order for those columns.
+
+Input ports (every one optional: unconnected is "not given")
+- "object_features" (abstract): the perceived object: a `PerceivedObject`, values, or the
+  perception's tuple of `PerceivedObject`s (then the one whose track id is "target_id", or
+  the only one); None is no object.
+- "object_descriptors" (vector, len(DESCRIPTOR_NAMES) = 22): the object's descriptors in
+  `DESCRIPTOR_NAMES` order (e.g. the playground's FeatureRecorder "features"); read only when
+  "object_features" is unconnected or None; NaN entries are unobserved.
+- "target_id" (1): the track id that picks the object out of a tuple (negative: none).
+- "effects" (4): raw [obj_vel, hand_vel, obj_hand_vel, contact] (`EFFECT_NAMES`, as from the
+  EffectMonitor); a NaN entry is not observed (e.g. contact when watching someone else).
+- "commanded_action" (1): a primitives action id (`systems.primitives.ACTIONS`: 1 grasp,
+  2 tap, 3 touch); 0 (stop), NaN or an id the network does not know: no action (the
+  prediction is then marginal over the actions).
+- "commanded_height" (1): λ (m) of the commanded action; used as evidence on the network's
+  parameter variable (Height) when both it and the discretizer have one; NaN: not given.
+- "goal_effects" (abstract): the wanted outcome, values over effect variables (the desired
+  effects), optionally with feature variables too (constraints the chosen object must meet,
+  e.g. the demonstrated Shape, Fig. 5.12d). None or empty: no choice.
+- "candidates" (abstract): a sequence of candidate objects (each a `PerceivedObject` or
+  values). Empty: no choice.
+
+Output ports (computed on demand from the inputs; no state)
+- "action_posterior" (vector over the network's Action states, `action_states` order):
+  P(Action | observed effects, object features). Effects that are NaN (or not in
+  `observed_effects`) are left out of the evidence, not guessed.
+- "recognised_action" (1): the primitives id of the most probable action.
+- "effect_prediction" (abstract dict): effect variable name -> `Distribution` over its
+  states, P(E | commanded action, object features [, Height]), exactly
+  `queries.predict_effects`.
+- "best_choice" (abstract): the `queries.ChoiceResult` of `choose_action_object` (best
+  candidate index, best action, the P(goal | action, object) table), or None when there is no
+  goal, no candidate, or no candidate meets the goal's feature constraints.
+
+Evidence whose probability is zero in the network is an error (BaltazarError), as in
+`InferenceEngine.query`; networks learned with a BDeu prior have none.
+
+Nothing is kept on `self` but the constructor's parameters and the `InferenceEngine`, built
+once here; its cache of compiled query kinds is memoisation, never state.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Mapping, Sequence
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.systems.framework import LeafSystem
+
+from baltazar_drake.affordances.discretize import Discretizer
+from baltazar_drake.affordances.inference import InferenceEngine
+from baltazar_drake.affordances.model import AffordanceModel
+from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.queries import (choose_action_object, predict_effects,
+                                                recognise_action)
+from baltazar_drake.affordances.variables import Role, catalogue_entry
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
+from baltazar_drake.perception.effects import EFFECT_NAMES
+from systems.primitives import ACTIONS, STOP
+
+_ONE_ROW = np.zeros(1, dtype=np.int64)
+
+
+def as_discretizer(discretizer) -> Discretizer | None:
+    """A Discretizer from a Discretizer, its JSON dict, or None."""
+    if discretizer is None or isinstance(discretizer, Discretizer):
+        return discretizer
+    if isinstance(discretizer, Mapping):
+        return Discretizer.from_json(discretizer, "the model's discretizer")
+    raise BaltazarError(f"a discretizer is a Discretizer or its JSON dict, not "
+                        f"{type(discretizer).__name__}")
+
+
+def object_values(obj, what: str = "object") -> Mapping:
+    """The values describing an object: a PerceivedObject's descriptors, a mapping as it is,
+    a vector in DESCRIPTOR_NAMES order as those columns, None as nothing."""
+    if obj is None:
+        return {}
+    descriptors = getattr(obj, "descriptors", None)
+    if isinstance(descriptors, Mapping):
+        return descriptors
+    if isinstance(obj, Mapping):
+        return obj
+    if isinstance(obj, np.ndarray) and obj.shape == (len(DESCRIPTOR_NAMES),):
+        return dict(zip(DESCRIPTOR_NAMES, obj.tolist()))
+    raise BaltazarError(f"the {what} must be a PerceivedObject, a mapping of descriptor "
+                        f"columns (or variable states) or a {len(DESCRIPTOR_NAMES)}-vector of "
+                        f"DESCRIPTOR_NAMES; got {type(obj).__name__}")
+
+
+class StateCoder:
+    """Values (raw columns and/or variable states) -> the states of some variables, through a
+    discretizer's fitted groups. Immutable.
+
+    `names`: the variables to code; `states`: their states as the consumer (a network) names
+    them; a discretizer state outside them is an error at construction."""
+
+    def __init__(self, discretizer, names: Sequence[str],
+                 states: Mapping[str, Sequence[str]] | None = None, owner: str = "StateCoder"):
+        self.discretizer = as_discretizer(discretizer)
+        self.owner = owner
+        self.names = tuple(names)
+        self.groups = {}
+        for name in self.names:
+            group = self.discretizer.group(name) if self.discretizer is not None else None
+            if group is not None:
+                self.groups[name] = group
+        self.states = {n: tuple(states[n]) if states and n in states
+                       else tuple(self.groups[n].variable.states) if n in self.groups else ()
+                       for n in self.names}
+        for name, group in self.groups.items():
+            unknown = [s for s in group.variable.states if s not in self.states[name]]
+            if unknown:
+                raise BaltazarError(f"{owner}: the discretizer's {name} has state(s) {unknown} "
+                                    f"that the network's {name} {list(self.states[name])} lacks;"
+                                    " use the discretizer the network was learned with")
+
+    def columns(self, name: str) -> tuple[str, ...]:
+        """The raw columns a variable is coded from ((): none, it must be given as a state)."""
+        group = self.groups.get(name)
+        return tuple(group.columns) if group is not None else ()
+
+    def known_keys(self) -> set[str]:
+        return set(self.names) | {c for n in self.names for c in self.columns(n)}
+
+    def state(self, name: str, values: Mapping) -> str | None:
+        """The state of `name` in `values`: given by name, or coded from its raw columns;
+        None when unobserved (absent, NaN, or a histogram with nothing in it)."""
+        if name in values and values[name] is not None:
+            given = values[name]
+            if isinstance(given, str):
+                if self.states[name] and given not in self.states[name]:
+                    raise BaltazarError(f"{self.owner}: unknown state {given!r} for {name}; its "
+                                        f"states are {list(self.states[name])}")
+                return given
+            if not (isinstance(given, float) and math.isnan(given)):
+                raise BaltazarError(f"{self.owner}: {name} is given as {given!r}; give a state "
+                                    f"name, or the raw columns {list(self.columns(name))}")
+        group = self.groups.get(name)
+        if group is None:
+            return None
+        raw = []
+        for column in group.columns:
+            value = values.get(column)
+            if value is None:
+                return None
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise BaltazarError(f"{self.owner}: column {column!r} must be a number, not "
+                                    f"{value!r}") from None
+            if not math.isfinite(value):
+                return None
+            raw.append(value)
+        if getattr(group, "normalize_rows", False) and not sum(raw) > 0:
+            return None
+        import pandas as pd
+        frame = pd.DataFrame({c: [v] for c, v in zip(group.columns, raw)})
+        code = int(group.encode(frame, _ONE_ROW, self.owner)[0])
+        return group.variable.states[code]
+
+    def code(self, values: Mapping, names: Sequence[str] | None = None) -> dict[str, str]:
+        """The observed states among `names` (default: all), in that order."""
+        out = {}
+        for name in self.names if names is None else names:
+            state = self.state(name, values)
+            if state is not None:
+                out[name] = state
+        return out
+
+
+class AffordanceNetworkSystem(LeafSystem):
+    """Recognise, predict and choose on a learned affordance network (module docstring)."""
+
+    def __init__(self, model: AffordanceModel | BayesNet, discretizer=None, *,
+                 action_variable: str = "Action", features: Sequence[str] | None = None,
+                 effects: Sequence[str] | None = None, parameter: str | None = "Height",
+                 effect_columns: Sequence[str] = EFFECT_NAMES,
+                 observed_effects: Sequence[str] | None = None,
+                 action_ids: Mapping[str, int] | None = None):
+        """`model`: the learned model (its discretizer is used unless `discretizer` is
+        given: a Discretizer or its JSON). Variable names default to the network's roles:
+        `features` its FEATURE variables, `effects` its EFFECT variables, `parameter` the
+        controller parameter used with "commanded_height" (skipped when absent).
+        `effect_columns`: the raw column of each entry of the "effects" vector.
+        `observed_effects`: the effect variables recognition may use (default: all).
+        `action_ids`: network action state -> primitives id (default: ACTIONS)."""
+        LeafSystem.__init__(self)
+        if isinstance(model, AffordanceModel):
+            net, own = model.network, model.discretizer
+        elif isinstance(model, BayesNet):
+            net, own = model, None
+        else:
+            raise BaltazarError(f"AffordanceNetworkSystem needs an AffordanceModel or a "
+                                f"BayesNet, not {type(model).__name__}")
+        self._net = net
+        self._engine = InferenceEngine(net)
+        name = "AffordanceNetworkSystem"
+        for n in (action_variable, *(features or ()), *(effects or ())):
+            if n not in net.names:
+                raise BaltazarError(f"{name}: the network has no variable {n!r}; its "
+                                    f"variables are {net.names}")
+        self._action_variable = action_variable
+        self._action = net.variables[net.index(action_variable)]
+        self._features = tuple(features if features is not None else
+                               [v.name for v in net.variables if v.role is Role.FEATURE])
+        self._effects = tuple(effects if effects is not None else
+                              [v.name for v in net.variables if v.role is Role.EFFECT])
+        if not self._effects:
+            raise BaltazarError(f"{name}: the network has no effect variable (roles: "
+                                f"{[(v.name, v.role.value) for v in net.variables]})")
+        self._parameter = parameter if parameter in net.names else None
+        observed = tuple(self._effects if observed_effects is None else observed_effects)
+        bad = [e for e in observed if e not in self._effects]
+        if bad:
+            raise BaltazarError(f"{name}: observed_effects {bad} are not among the effect "
+                                f"variables {list(self._effects)}")
+        coded = (*self._features, *self._effects,
+                 *((self._parameter,) if self._parameter else ()))
+        self._coder = StateCoder(
+            discretizer if discretizer is not None else own, coded,
+            {n: net.variables[net.index(n)].states for n in coded}, name)
+        if self._parameter and not self._coder.columns(self._parameter):
+            self._parameter = None            # no grid to code λ with
+        # The "effects" vector: entry k is raw column effect_columns[k].
+        self._effect_columns = tuple(effect_columns)
+        self._effect_entries = []             # (effect variable, entry of the vector)
+        for e in observed:
+            columns = self._coder.columns(e)
+            if not columns:
+                entry = catalogue_entry(e)
+                columns = entry.raw_columns if entry else ()
+            if len(columns) == 1 and columns[0] in self._effect_columns:
+                self._effect_entries.append((e, self._effect_columns.index(columns[0])))
+        ids = dict(ACTIONS if action_ids is None else action_ids)
+        missing = [s for s in self._action.states if s not in ids]
+        if missing:
+            raise BaltazarError(f"{name}: no primitives id for action state(s) {missing}; "
+                                f"pass action_ids (the ids are {ACTIONS})")
+        self._action_ids = {s: int(ids[s]) for s in self._action.states}
+        self._id_actions = {i: s for s, i in self._action_ids.items()}
+
+        # ---------------------------------------------------------------- ports
+        self._object_port = self.DeclareAbstractInputPort("object_features", Value[object](None))
+        self._descriptor_port = self.DeclareVectorInputPort("object_descriptors",
+                                                            len(DESCRIPTOR_NAMES))
+        self._target_port = self.DeclareVectorInputPort("target_id", 1)
+        self._effects_port = self.DeclareVectorInputPort("effects", len(self._effect_columns))
+        self._action_port = self.DeclareVectorInputPort("commanded_action", 1)
+        self._height_port = self.DeclareVectorInputPort("commanded_height", 1)
+        self._goal_port = self.DeclareAbstractInputPort("goal_effects", Value[object](None))
+        self._candidates_port = self.DeclareAbstractInputPort("candidates", Value[object](()))
+
+        def tickets(*ports):
+            return {self.input_port_ticket(p.get_index()) for p in ports}
+
+        object_ports = (self._object_port, self._descriptor_port, self._target_port)
+        recognition = tickets(*object_ports, self._effects_port)
+        self._posterior_port = self.DeclareVectorOutputPort(
+            "action_posterior", self._action.cardinality, self._calc_posterior,
+            prerequisites_of_calc=recognition)
+        self.DeclareVectorOutputPort("recognised_action", 1, self._calc_recognised,
+                                     prerequisites_of_calc=recognition)
+        self.DeclareAbstractOutputPort(
+            "effect_prediction", lambda: Value[object]({}), self._calc_prediction,
+            prerequisites_of_calc=tickets(*object_ports, self._action_port, self._height_port))
+        self.DeclareAbstractOutputPort(
+            "best_choice", lambda: Value[object](None), self._calc_choice,
+            prerequisites_of_calc=tickets(self._goal_port, self._candidates_port))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def engine(self) -> InferenceEngine:
+        return self._engine
+
+    @property
+    def action_states(self) -> tuple[str, ...]:
+        """The entries of "action_posterior"."""
+        return self._action.states
+
+    @property
+    def action_ids(self) -> dict[str, int]:
+        return dict(self._action_ids)
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return self._features
+
+    @property
+    def effect_names(self) -> tuple[str, ...]:
+        return self._effects
+
+    @property
+    def coder(self) -> StateCoder:
+        return self._coder
+
+    # ------------------------------------------------------------------ reading inputs
+    def object_states(self, context) -> dict[str, str]:
+        """The feature states of the perceived object (only the observed ones)."""
+        return self._coder.code(self._object_values(context), self._features)
+
+    def effect_states(self, context) -> dict[str, str]:
+        """The observed effect states of the "effects" input (NaN entries left out)."""
+        if not self._effects_port.HasValue(context):
+            return {}
+        raw = np.asarray(self._effects_port.Eval(context), float)
+        values = {}
+        for name, k in self._effect_entries:
+            if math.isfinite(raw[k]):
+                values[self._effect_columns[k]] = float(raw[k])
+        return self._coder.code(values, [e for e, _ in self._effect_entries])
+
+    def commanded_action(self, context) -> str | None:
+        if not self._action_port.HasValue(context):
+            return None
+        value = float(self._action_port.Eval(context)[0])
+        if not math.isfinite(value) or int(round(value)) == STOP:
+            return None
+        return self._id_actions.get(int(round(value)))
+
+    def _object_values(self, context) -> Mapping:
+        obj = self._object_port.Eval(context) if self._object_port.HasValue(context) else None
+        if isinstance(obj, (tuple, list)):
+            obj = self._pick(obj, context)
+        if obj is not None:
+            return object_values(obj, "object_features input")
+        if self._descriptor_port.HasValue(context):
+            return object_values(np.asarray(self._descriptor_port.Eval(context), float))
+        return {}
+
+    def _pick(self, objects, context):
+        """The object of a perception tuple that "target_id" names (or the only one)."""
+        target = -1
+        if self._target_port.HasValue(context):
+            value = float(self._target_port.Eval(context)[0])
+            target = int(round(value)) if math.isfinite(value) else -1
+        if target >= 0:
+            return next((o for o in objects if getattr(o, "track_id", None) == target), None)
+        return objects[0] if len(objects) == 1 else None
+
+    def _query(self, what: str, fn, *args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except BaltazarError as e:
+            raise BaltazarError(f"AffordanceNetworkSystem ({what}): {e}") from None
+
+    # ------------------------------------------------------------------ outputs
+    def _calc_posterior(self, context, output):
+        features = self.object_states(context)
+        effects = self.effect_states(context)
+        dist = self._query("recognition", recognise_action, self._engine, effects, features,
+                           self._action_variable)
+        output.SetFromVector(dist.probabilities)
+
+    def _calc_recognised(self, context, output):
+        posterior = self._posterior_port.Eval(context)
+        output.SetAtIndex(0, float(self._action_ids[self._action.states[int(np.argmax(
+            posterior))]]))
+
+    def _calc_prediction(self, context, output):
+        evidence = self.object_states(context)
+        if self._parameter and self._height_port.HasValue(context):
+            lam = float(self._height_port.Eval(context)[0])
+            if math.isfinite(lam):
+                column = self._coder.columns(self._parameter)[0]
+                evidence.update(self._coder.code({column: lam}, [self._parameter]))
+        output.set_value(self._query("prediction", predict_effects, self._engine,
+                                     self.commanded_action(context), evidence,
+                                     list(self._effects), self._action_variable))
+
+    def _calc_choice(self, context, output):
+        goal = self._goal_port.Eval(context) if self._goal_port.HasValue(context) else None
+        candidates = (self._candidates_port.Eval(context)
+                      if self._candidates_port.HasValue(context) else ())
+        output.set_value(self.choose(goal, candidates))
+
+    def choose(self, goal, candidates):
+        """The "best_choice" for a goal and candidates (None: no choice to make)."""
+        if not goal or candidates is None or len(candidates) == 0:
+            return None
+        if not isinstance(goal, Mapping):
+            raise BaltazarError(f"AffordanceNetworkSystem: goal_effects must be a mapping of "
+                                f"effect (and feature) values, not {type(goal).__name__}")
+        unknown = sorted(set(goal) - self._coder.known_keys())
+        if unknown:
+            raise BaltazarError(f"AffordanceNetworkSystem: goal_effects names {unknown}, which "
+                                f"are neither variables {list(self._coder.names)} nor their "
+                                "raw columns")
+        desired = self._coder.code(goal, self._effects)
+        if not desired:
+            return None
+        constraints = self._coder.code(goal, self._features)
+        objects = [self._coder.code(object_values(c, "candidate"), self._features)
+                   for c in candidates]
+        if not any(all(o.get(n) == s for n, s in constraints.items()) for o in objects):
+            return None
+        return self._query("choice", choose_action_object, self._engine, desired, objects,
+                           feature_constraints=constraints,
+                           action_variable=self._action_variable)
