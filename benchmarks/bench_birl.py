@@ -10,21 +10,17 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.variables import load_table
 from baltazar_drake.imitation.birl import DEFAULT_CHAINS, DEFAULT_STEPS, birl_batch
 from baltazar_drake.imitation.experiments import (demo1, figure_5_16, format_figure_5_16,
                                                   format_table_5_4, table_5_4)
+from baltazar_drake.affordances.reference import PUBLISHED_EDGES as EDGES
+from baltazar_drake.affordances.reference import REAL_ROOTS as ROOTS
+from baltazar_drake.affordances.reference import REAL_TRIALS as DATA
 from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
 
-ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data" / "baltazar-affdata.tsv"
-ROOTS = ["Action", "Color", "Shape", "Size"]
-EDGES = [("Action", "ObjVel"), ("Action", "ObjHandVel"), ("Action", "HandVel"),
-         ("Action", "Contact"), ("Shape", "ObjVel"), ("Shape", "Contact"), ("Size", "ObjVel"),
-         ("ObjVel", "ObjHandVel"), ("ObjHandVel", "Contact")]
 
 
 def main() -> None:

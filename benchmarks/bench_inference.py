@@ -11,22 +11,18 @@ import math
 import statistics
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 
 from baltazar_drake.affordances.inference import TABULATE_ROWS, InferenceEngine
 from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.reference import PUBLISHED_EDGES as EDGES
+from baltazar_drake.affordances.reference import REAL_ROOTS as ROOTS
+from baltazar_drake.affordances.reference import REAL_TRIALS as DATA
 from baltazar_drake.affordances.synthetic import random_network
 from baltazar_drake.affordances.variables import load_table
 
-ROOT = Path(__file__).resolve().parents[1]
 
-DATA = ROOT.parent / "shared" / "data" / "baltazar-affdata.tsv"
-ROOTS = ["Action", "Color", "Shape", "Size"]
-EDGES = [("Action", "ObjVel"), ("Action", "ObjHandVel"), ("Action", "HandVel"),
-         ("Action", "Contact"), ("Shape", "ObjVel"), ("Shape", "Contact"), ("Size", "ObjVel"),
-         ("ObjVel", "ObjHandVel"), ("ObjHandVel", "Contact")]
 EFFECTS = ["ObjVel", "ObjHandVel", "HandVel", "Contact"]
 RANDOM_SIZES = (9, 15, 20, 30, 40)
 REPEATS = 5

@@ -4,9 +4,7 @@ from pathlib import Path
 
 import pytest
 
-SHARED_DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
-REAL_TRIALS = SHARED_DATA / "baltazar-affdata.tsv"
-REAL_ROOTS = ["Action", "Color", "Shape", "Size"]
+from baltazar_drake.affordances.reference import REAL_ROOTS, REAL_TRIALS
 
 
 @pytest.fixture(scope="session")
@@ -20,4 +18,4 @@ def real_trials_path() -> Path:
 @pytest.fixture(scope="session")
 def real_trials(real_trials_path):
     from baltazar_drake.affordances.variables import load_table
-    return load_table(real_trials_path, roots=REAL_ROOTS)
+    return load_table(real_trials_path, roots=list(REAL_ROOTS))

@@ -5,11 +5,9 @@ import pytest
 
 from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.synthetic import playground_network, playground_trials
+from baltazar_drake.affordances.reference import PUBLISHED_EDGES as PUBLISHED
 from baltazar_drake.errors import BaltazarError
 
-PUBLISHED = [("Action", "ObjVel"), ("Action", "ObjHandVel"), ("Action", "HandVel"),
-             ("Action", "Contact"), ("Shape", "ObjVel"), ("Shape", "Contact"), ("Size", "ObjVel"),
-             ("ObjVel", "ObjHandVel"), ("ObjHandVel", "Contact")]
 
 
 def test_online_update_equals_refit():

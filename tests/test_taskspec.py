@@ -10,12 +10,10 @@ from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.synthetic import playground_network
 from baltazar_drake.affordances.variables import Role, Variable
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.affordances.reference import PUBLISHED_EDGES
 from baltazar_drake.imitation.taskspec import (build_task_mdp, load_task_spec, packaged_specs,
                                                parse_task_spec)
 
-PUBLISHED_EDGES = [("Action", "ObjVel"), ("Action", "ObjHandVel"), ("Action", "HandVel"),
-                   ("Action", "Contact"), ("Shape", "ObjVel"), ("Shape", "Contact"),
-                   ("Size", "ObjVel"), ("ObjVel", "ObjHandVel"), ("ObjHandVel", "Contact")]
 
 
 def small_network() -> BayesNet:
