@@ -30,8 +30,9 @@ HandTracker (proprioception: forward kinematics of the arm)
   kinematics are a cache entry of the context (a robot-only plant context computed
   from "arm.state").
 
-`make_robot_plant` builds the robot-only MultibodyPlant that the HandTracker and the
-VisualServoController use for kinematics.
+`make_robot_plant` builds the robot-only MultibodyPlant (the one builder of it): the
+HandTracker and the VisualServoController use it for kinematics, the station for its
+gravity compensation.
 """
 
 from __future__ import annotations
@@ -58,10 +59,13 @@ ROBOT_URL = "package://baltazar/baltazar/baltazar.urdf"
 ROBOT_BASE = "torso"
 
 
-def make_robot_plant(X_WB: RigidTransform = None) -> MultibodyPlant:
+def make_robot_plant(X_WB: RigidTransform = None, time_step: float = 0.0
+                     ) -> MultibodyPlant:
     """The robot alone (no table, no objects), its base `torso` welded at X_WB (default:
-    the world origin, as the playground's directives do), continuous, finalized."""
-    plant = MultibodyPlant(time_step=0.0)
+    the world origin, as the playground's directives do), finalized; continuous unless
+    a `time_step` is given. The one builder of the robot-only plant: the station's
+    gravity compensation, the HandTracker and the VisualServoController all use it."""
+    plant = MultibodyPlant(time_step=time_step)
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(PACKAGE_XML))
     parser.AddModels(url=ROBOT_URL)

@@ -11,6 +11,9 @@ and ROBOT_JOINTS = head + arm + hand, see systems.scenario):
            "arm.position"   6   desired arm joint angles
            "hand.position"  4   desired thumb / finger joint angles
            (all three must be connected or fixed; `fix_commands` fixes them)
+           "applied_spatial_force"  list of ExternallyAppliedSpatialForce, the
+                    plant's input of the same kind (optional: unconnected is none;
+                    e.g. the Demonstrator's hand, systems/demonstrator.py)
   outputs  "head.state" 8, "arm.state" 12, "hand.state" 8   [q; v] of that group
            "robot.state"  28  [q; v] over ROBOT_JOINTS
            "left_eye.rgb", "right_eye.rgb"       ImageRgba8U, 240 x 320 (x 4 channels)
@@ -54,8 +57,18 @@ in it: `park_all_objects`, `place_object_on_table`, `place_object_in_slot`,
 `place_object_randomly`, `set_object_pose`. No rebuild: build the diagram once per
 worker process and reuse it across trials (it holds no per-trial state).
 
-Context helpers return copies (never views of the context's cache), so values can be
-kept across steps.
+Context contract: every helper that takes a `context` takes the ROOT context, i.e. the
+context of the outermost diagram being simulated (`simulator.get_context()`, or
+`diagram.CreateDefaultContext()`); that is the station's own context only when the
+station itself is the root. Each helper finds its own subsystem's context in it
+(`GetMyContextFromRoot`), so the same call works on a bare station and on a station
+inside a closed-loop diagram (systems/playground.py). Passing the station's
+subcontext of a larger diagram is an error. Helpers return copies (never views of the
+context's cache), so values can be kept across steps.
+
+Gravity compensation uses the robot-only plant of `systems.sensors.make_robot_plant`,
+the one builder of it (the HandTracker and the VisualServoController use it too),
+welded at the robot base's pose in this station.
 """
 
 import copy
@@ -69,7 +82,7 @@ from pydrake.geometry import (MakeRenderEngineVtk, MeshcatVisualizer,
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.parsing import ModelDirectives, Parser, ProcessModelDirectives
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.multibody.tree import PdControllerGains, ScopedName
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -82,6 +95,7 @@ from systems import objects as catalogue
 from systems.scenario import (JOINT_GROUPS, PACKAGE_XML, ROBOT_JOINTS,
                               TACTILE_PADS, ObjectSpec, Scenario, expand_objects,
                               check_scenario)
+from systems.sensors import ROBOT_BASE, make_robot_plant
 
 PARK_X = -2.5         # m: behind the robot, outside the eyes' view frustums
 PARK_DEPTH = 1.0      # m below the floor's surface
@@ -129,17 +143,6 @@ def _frame(plant, scoped_name: str):
         return plant.GetFrameByName(name.get_element())
     instance = plant.GetModelInstanceByName(name.get_namespace())
     return plant.GetFrameByName(name.get_element(), instance)
-
-
-def _add_robot_plant(scenario: Scenario) -> MultibodyPlant:
-    """The robot alone (for gravity compensation), welded as in the scenario."""
-    plant = MultibodyPlant(time_step=scenario.plant_config.time_step)
-    parser = Parser(plant)
-    parser.package_map().AddPackageXml(str(PACKAGE_XML))
-    parser.AddModels(url="package://baltazar/baltazar/baltazar.urdf")
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("torso"))
-    plant.Finalize()
-    return plant
 
 
 class BaltazarStation(Diagram):
@@ -233,7 +236,10 @@ class BaltazarStation(Diagram):
 
         # Gravity compensation of the robot's own weight.
         if scenario.robot.gravity_compensation:
-            robot_plant = _add_robot_plant(scenario)
+            X_WB = plant.EvalBodyPoseInWorld(
+                context, plant.GetBodyByName(ROBOT_BASE, robot))
+            robot_plant = make_robot_plant(RigidTransform(X_WB),
+                                           time_step=scenario.plant_config.time_step)
             self._robot_plant = robot_plant  # keep alive: InverseDynamics refers to it
             ctrl_joints = [robot_plant.GetJointByName(n).index() for n in ROBOT_JOINTS]
             S_ctrl = robot_plant.MakeStateSelectorMatrix(ctrl_joints)  # x_sel = S x_ctrl
@@ -282,6 +288,8 @@ class BaltazarStation(Diagram):
             builder.ExportOutput(sensor.body_pose_in_world_output_port(), f"{name}.X_WC")
             self._camera_info[name] = color_camera.core().intrinsics()
 
+        builder.ExportInput(plant.get_applied_spatial_force_input_port(),
+                            "applied_spatial_force")
         builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
         builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
         builder.ExportOutput(plant.get_body_spatial_velocities_output_port(),
@@ -429,8 +437,8 @@ class BaltazarStation(Diagram):
                                                             np.asarray(value, float))
 
     def robot_positions(self, context) -> np.ndarray:
-        """Joint positions over ROBOT_JOINTS."""
-        return self.GetOutputPort("robot.state").Eval(context)[:len(ROBOT_JOINTS)].copy()
+        """Joint positions over ROBOT_JOINTS, in the (root) `context`."""
+        return self._eval(context, "robot.state")[:len(ROBOT_JOINTS)].copy()
 
     def set_robot_positions(self, context, q) -> None:
         """Sets the robot's joint positions (ROBOT_JOINTS order) at rest."""
@@ -457,5 +465,12 @@ class BaltazarStation(Diagram):
         return self._camera_info[eye]
 
     def camera_pose(self, context, eye: str) -> RigidTransform:
-        """World pose X_WC of camera `eye` in the (root) context."""
-        return RigidTransform(self.GetOutputPort(f"{eye}.X_WC").Eval(context))  # a copy
+        """World pose X_WC of camera `eye` in the (root) `context`."""
+        return RigidTransform(self._eval(context, f"{eye}.X_WC"))  # a copy
+
+    # ------------------------------------------------------------------ contexts
+    def _eval(self, context, port: str):
+        """Evaluates one of the station's output ports in the ROOT `context` (the
+        station's own context when it is the root, else the context of the diagram
+        that contains it)."""
+        return self.GetOutputPort(port).Eval(self.GetMyContextFromRoot(context))

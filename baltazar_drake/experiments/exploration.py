@@ -1,0 +1,612 @@
+"""Exploration (§5.4.1, Fig. 5.6): the robot plays with random objects, one trial at a
+time, and writes the raw trial table (design.md, "File contracts").
+
+A trial, on the one closed-loop diagram of `systems.playground` with a fresh context:
+  1. draw (from `trial_seed(run_seed, trial)`, in this order) an object of the pool,
+     its place and yaw on the table region, an action (grasp / tap / touch,
+     uniformly) and λ (uniform on `lambda_range`, metres: the hand height above the
+     object's estimated centre; the affordance engine puts it on a 10-value grid);
+  2. put that object on the table, every other object parked, and command the action;
+  3. simulate until the primitives are done (or `timeout` of simulated time):
+     Init (the object's descriptors are averaged by the FeatureRecorder over the
+     record window, hand away) -> Approach (visual servo on the stereo estimate) ->
+     Act -> Return -> Observe (the EffectMonitor's window);
+  4. the row: descriptors, effects, and ground truth (true_shape, true_color,
+     true_size_m: the chosen object's, for evaluation only; no learning step reads
+     it).
+A trial that cannot give a row is recorded with its reason as `status`
+(`trials.failed_row`) and exploration goes on:
+  not_seen       no usable view of the object in the record window (not in view, or
+                 only touching the image border)
+  object_fell    the object was not on the table when the action started (e.g.
+                 placed off the table, knocked off during the approach)
+  timeout        the primitives were not done after `timeout` s of simulated time
+  nan_effects    an effect descriptor is undefined (too few samples of the object or
+                 the hand in the window)
+  error: ...     an exception of the solver or the simulator (its type and message)
+The ground truth check of `object_fell` reads the simulator's state: it says whether
+the trial happened, as the experimenter would, not what the robot perceived.
+
+`explore(...)` runs the trials through the project executor (`executor.parallel_map`:
+local processes or a Dask cluster), each worker building ONE diagram in its
+initializer (kept in `worker_state()`) and reusing it with a fresh context per
+trial; rows are appended as they finish (`trials.TrialTableWriter`), a resumed run
+skips the finished trials, and the table is sorted at the end, so the same seed gives
+the same file whatever the number of workers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import statistics
+import sys
+import time
+import typing
+from pathlib import Path
+
+import numpy as np
+
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.executor import parallel_map, worker_state
+from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
+from baltazar_drake.perception.effects import EFFECT_NAMES
+from baltazar_drake.trials import (TRIAL_COLUMNS, TrialTableWriter, failed_row, pending,
+                                   sidecar_path, trial_seed)
+
+ACTION_NAMES = ("grasp", "tap", "touch")
+DEFAULT_LAMBDA_RANGE = (0.0, 0.08)     # m
+# Yaw of the object on the table (degrees, table frame): the boxes are presented facing
+# the eyes, within 15 degrees of face-on (the eyes look at the region along ~-15 deg).
+# Over the scenario's whole +-45 deg, a cube shows one face or two depending on its
+# yaw, and the shape descriptors of boxes form two clusters (measured on 300 trials:
+# yaw in (-30, 0] -> one, (0, 45] -> the other), where the chapter finds one.
+DEFAULT_YAW_RANGE = (-30.0, 0.0)
+DEFAULT_TIMEOUT = 25.0                 # s of simulated time per trial
+TABLE_MARGIN = 0.02                    # m: "on the table" = centre above top - margin
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialSpec:
+    """What one trial does (all drawn from its seed)."""
+
+    trial: int
+    seed: int
+    object: str
+    xy: tuple
+    yaw_deg: float
+    action: str
+    height: float
+
+
+@dataclasses.dataclass
+class ExplorationConfig:
+    """Everything a worker needs to build its diagram and run trials (picklable)."""
+
+    scenario_yaml: str
+    scenario_name: str = "playground.yaml"
+    params: typing.Any = None              # systems.playground.PlaygroundParams
+    lambda_range: tuple = DEFAULT_LAMBDA_RANGE
+    yaw_range_deg: tuple = DEFAULT_YAW_RANGE
+    timeout: float = DEFAULT_TIMEOUT
+    objects: tuple = ()                    # object names to draw from; () = all
+
+    def key(self) -> str:
+        """Identifies the diagram a worker must hold for this configuration."""
+        text = self.scenario_yaml + repr(self.params)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+# ------------------------------------------------------------------------- one trial
+def draw_trial(station, run_seed: int, trial: int, lambda_range=DEFAULT_LAMBDA_RANGE,
+               objects: typing.Sequence[str] = (),
+               yaw_range_deg=DEFAULT_YAW_RANGE) -> TrialSpec:
+    """The trial's object, place, action and λ, from `trial_seed(run_seed, trial)` only:
+    the object uniformly among `objects` (default: the station's whole pool), its
+    place uniformly in the scenario's table_region, its yaw uniformly in
+    `yaw_range_deg`, the action uniformly, λ uniformly in `lambda_range`."""
+    seed = trial_seed(run_seed, trial)
+    rng = np.random.default_rng(seed)
+    names = list(objects) or station.object_names()
+    name = names[int(rng.integers(len(names)))]
+    region = station.scenario.table_region
+    xy = np.asarray(region.center) + rng.uniform(-1, 1, 2) * np.asarray(region.half_extents)
+    yaw = rng.uniform(*yaw_range_deg)
+    action = ACTION_NAMES[int(rng.integers(len(ACTION_NAMES)))]
+    low, high = lambda_range
+    height = float(rng.uniform(low, high))
+    return TrialSpec(trial, seed, name, tuple(float(v) for v in xy), float(yaw), action,
+                     height)
+
+
+def ground_truth(station, name: str) -> dict:
+    from systems.objects import object_extent
+    obj = station.objects[name]
+    return {"true_shape": obj.shape, "true_color": obj.color,
+            "true_size_m": object_extent(obj.size)}
+
+
+@dataclasses.dataclass
+class TrialResult:
+    row: dict
+    phases: dict = dataclasses.field(default_factory=dict)   # phase -> start (sim s)
+    sim_time: float = 0.0
+    wall_time: float = 0.0
+    frames: int = 0              # perception frames processed
+    cpu_time: float = 0.0        # CPU time of this process during the trial
+
+
+def run_trial(playground, spec: TrialSpec, timeout: float = DEFAULT_TIMEOUT,
+              place: typing.Callable = None, start_time: float = 0.0,
+              on_step: typing.Callable = None) -> TrialResult:
+    """Runs one trial on `playground` in a fresh context and returns its row.
+
+    `place(playground, context, spec)` puts the objects (default:
+    `playground.set_up_trial`: only spec.object, on the table at spec.xy, spec.yaw_deg); `start_time` offsets the context's clock (recordings put several
+    trials one after the other on one Meshcat timeline)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import EventStatus
+    from systems.primitives import ACT, ACTIONS, APPROACH
+
+    station = playground.station
+    truth = ground_truth(station, spec.object)
+    start = time.perf_counter()
+    cpu_start = time.process_time()
+    phases = {}
+    context = playground.CreateDefaultContext()
+    context.SetTime(start_time)
+
+    def fail(reason, t=0.0, frames=0):
+        return TrialResult(failed_row(spec.trial, spec.seed, reason, spec.action,
+                                      spec.height, truth), dict(phases), t,
+                           time.perf_counter() - start, frames,
+                           time.process_time() - cpu_start)
+
+    try:
+        if place is None:
+            playground.set_up_trial(context, spec.object, spec.xy, spec.yaw_deg)
+        else:
+            place(playground, context, spec)
+        playground.GetInputPort("command").FixValue(
+            context, [ACTIONS[spec.action], spec.height, float(spec.trial)])
+        simulator = Simulator(playground, context)
+        phase_port = playground.GetOutputPort("phase")
+        done_port = playground.GetOutputPort("done")
+        watch = {"stop": None}
+
+        def monitor(root_context):
+            phase = int(phase_port.Eval(root_context)[0])
+            phases.setdefault(phase, root_context.get_time() - start_time)
+            if on_step is not None:
+                on_step(root_context, phase)
+            if done_port.Eval(root_context)[0] > 0.5:
+                watch["stop"] = "done"
+            elif phase >= APPROACH and watch.get("checked") is None:
+                watch["checked"] = True
+                if playground.port_value(root_context, "feature_frames")[0] < 1:
+                    watch["stop"] = "not_seen"
+            if phase >= ACT and watch.get("on_table") is None:
+                z = station.object_pose(root_context, spec.object).translation()[2]
+                watch["on_table"] = z > station.X_WT().translation()[2] - TABLE_MARGIN
+                if not watch["on_table"]:
+                    watch["stop"] = "object_fell"
+            if watch["stop"] is not None:
+                return EventStatus.ReachedTermination(playground, watch["stop"])
+            return EventStatus.Succeeded()
+
+        simulator.set_monitor(monitor)
+        simulator.Initialize()
+        simulator.AdvanceTo(start_time + timeout)
+    except Exception as e:  # a solver / simulator failure is a result, not a crash
+        message = " ".join(str(e).split())[:200]
+        return fail(f"error: {type(e).__name__}: {message}",
+                    context.get_time() - start_time)
+    t = context.get_time() - start_time
+    frames = int(playground.perception.perception_state(
+        playground.perception.GetMyContextFromRoot(context)).frames)
+    if watch["stop"] is None:
+        return fail("timeout", t, frames)
+    if watch["stop"] != "done":
+        return fail(watch["stop"], t, frames)
+    effects = playground.port_value(context, "effects")
+    if not np.all(np.isfinite(effects)):
+        return fail("nan_effects", t, frames)
+    row = {"trial": spec.trial, "seed": spec.seed, "status": "ok", "action": spec.action,
+           "height": spec.height}
+    row.update(playground.feature_dict(context))
+    row.update(zip(EFFECT_NAMES, effects.tolist()))
+    row.update(truth)
+    return TrialResult(row, dict(phases), t, time.perf_counter() - start, frames,
+                       time.process_time() - cpu_start)
+
+
+# ------------------------------------------------------------------------- workers
+_STATE_KEY = "exploration.playground"
+
+
+def _build_playground(config: ExplorationConfig, meshcat=None):
+    from systems.playground import MakePlaygroundDiagram
+    from systems.scenario import load_scenario
+    scenario = load_scenario(data=config.scenario_yaml)
+    return MakePlaygroundDiagram(scenario, meshcat, config.params)
+
+
+def init_worker(config: ExplorationConfig, meshcat=None) -> None:
+    """Executor initializer: builds this worker's ONE diagram (kept in worker_state()),
+    unless it already holds the diagram of this configuration."""
+    # Software rendering (Mesa llvmpipe) renders these small images fastest on the
+    # calling thread; its own thread pool only competes with the other workers. In a
+    # worker process (not the caller's, when workers=1), BLAS thread pools are
+    # limited to one thread for the same reason (their idle threads spin).
+    import multiprocessing
+    import os
+    os.environ.setdefault("LP_NUM_THREADS", "0")
+    if multiprocessing.parent_process() is not None:
+        try:
+            from threadpoolctl import threadpool_limits
+            threadpool_limits(1)
+        except ImportError:
+            pass
+    state = worker_state()
+    held = state.get(_STATE_KEY)
+    key = (config.key(), id(meshcat) if meshcat is not None else None)
+    if held is None or held[0] != key:
+        state[_STATE_KEY] = (key, _build_playground(config, meshcat))
+
+
+def _worker_playground(config: ExplorationConfig):
+    held = worker_state().get(_STATE_KEY)
+    if held is None or held[0][0] != config.key():
+        init_worker(config)          # e.g. a Dask worker that joined after the start
+        held = worker_state()[_STATE_KEY]
+    return held[1]
+
+
+def explore_trial(item) -> dict:
+    """One trial on this worker's diagram: item = (trial, run_seed, config). Returns a
+    dict with the row and timings (picklable)."""
+    trial, run_seed, config = item
+    playground = _worker_playground(config)
+    spec = draw_trial(playground.station, run_seed, trial, config.lambda_range,
+                      config.objects, config.yaw_range_deg)
+    result = run_trial(playground, spec, config.timeout)
+    return {"row": result.row, "sim_time": result.sim_time, "wall_time": result.wall_time,
+            "cpu_time": result.cpu_time, "frames": result.frames, "phases": result.phases}
+
+
+# ------------------------------------------------------------------------- exploration
+def make_config(scenario_path=None, params=None, lambda_range=DEFAULT_LAMBDA_RANGE,
+                timeout: float = DEFAULT_TIMEOUT, objects=(),
+                yaw_range_deg=DEFAULT_YAW_RANGE) -> ExplorationConfig:
+    """The exploration configuration of a scenario file (default: the playground)."""
+    from systems.playground import PlaygroundParams
+    from systems.scenario import DEFAULT_SCENARIO, load_scenario, scenario_to_yaml
+    path = Path(scenario_path) if scenario_path else DEFAULT_SCENARIO
+    scenario = load_scenario(path)
+    low, high = (float(v) for v in lambda_range)
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise BaltazarError(f"lambda_range must be two finite heights low < high (m), got "
+                            f"{lambda_range}")
+    if not timeout > 0:
+        raise BaltazarError(f"timeout must be > 0 s, got {timeout}")
+    yaw_low, yaw_high = (float(v) for v in yaw_range_deg)
+    if not yaw_low <= yaw_high:
+        raise BaltazarError(f"yaw_range_deg must be (low, high), got {yaw_range_deg}")
+    return ExplorationConfig(scenario_to_yaml(scenario), path.name,
+                             params if params is not None else PlaygroundParams(),
+                             (low, high), (yaw_low, yaw_high), float(timeout),
+                             tuple(objects))
+
+
+def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
+    from importlib import metadata
+    from baltazar_drake import __version__ as version
+
+    def installed(package):
+        try:
+            return metadata.version(package)
+        except metadata.PackageNotFoundError:
+            return "unknown"
+
+    digest = hashlib.sha256(config.scenario_yaml.encode()).hexdigest()[:16]
+    params = config.params
+    return {
+        "kind": "baltazar-drake/exploration", "seed": int(seed), "trials": int(trials),
+        "scenario": f"{config.scenario_name}@sha256:{digest}",
+        "scenario_yaml": config.scenario_yaml,
+        "lambda_range_m": list(config.lambda_range),
+        "yaw_range_deg": list(config.yaw_range_deg), "timeout_sec": config.timeout,
+        "objects": list(config.objects) or "all",
+        "params": json.loads(json.dumps(dataclasses.asdict(params), default=repr)),
+        "versions": {"drake": installed("drake"),
+                     "numpy": np.__version__, "baltazar_drake": version,
+                     "python": sys.version.split()[0]},
+        "columns": list(TRIAL_COLUMNS),
+    }
+
+
+def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
+            meshcat=None, scheduler=None, scenario_path=None, record_html=None,
+            progress: bool = True, config: ExplorationConfig = None) -> dict:
+    """`baltazar explore`: runs `trials` exploration trials (indices 0..trials-1) of run
+    seed `seed` on `workers` local processes (or the Dask cluster at `scheduler`) and
+    writes the raw trial table `out` (CSV) and its provenance sidecar `out`.json.
+
+    resume       keep the finished trials of an interrupted `out` and run the others
+    meshcat      a pydrake Meshcat (or True: a new one) for live viewing; the trials
+                 then run in this process (one worker: one simulation to show)
+    record_html  also replay the first trial of each action into a Meshcat recording
+                 saved as a self-contained HTML page (Meshcat.StaticHtml), with PNGs of
+                 the eyes' views and their segmentation beside it
+    config       advanced: an ExplorationConfig (default: make_config(scenario_path))
+    progress     a progress bar on stderr
+    Returns the summary printed by `--json` (`format_summary` gives its text).
+
+    The command `baltazar explore --trials N --seed S --workers W --out RAW.csv
+    [--resume] [--meshcat] [--scheduler ADDR] [--record HTML] [--scenario YAML]` is
+        explore(N, S, W, RAW.csv, resume=--resume, meshcat=True if --meshcat else None,
+                scheduler=ADDR or None, scenario_path=YAML or None,
+                record_html=HTML or None, progress=True)
+    """
+    if int(trials) < 1:
+        raise BaltazarError(f"--trials must be >= 1, got {trials}")
+    trials, seed = int(trials), int(seed)
+    workers = max(1, int(workers or 1))
+    config = config or make_config(scenario_path)
+    notes = []
+    if meshcat is True:
+        from pydrake.geometry import Meshcat
+        meshcat = Meshcat()
+    if meshcat is not None and (workers > 1 or scheduler):
+        notes.append("live Meshcat viewing runs the trials in this process: ran with one "
+                     f"worker instead of {workers if not scheduler else 'the cluster'}")
+        print(f"baltazar explore: {notes[-1]}", file=sys.stderr)
+        workers, scheduler = 1, None
+    out = Path(out)
+    writer = TrialTableWriter(out, provenance(config, seed, trials), resume=resume)
+    todo = pending(range(trials), writer.done)
+    skipped = trials - len(todo)
+    stats = []
+
+    def on_result(index, result):
+        writer.append(result["row"])
+        stats.append(result)
+
+    start = time.perf_counter()
+    try:
+        parallel_map(explore_trial, [(t, seed, config) for t in todo], workers=workers,
+                     scheduler=scheduler, desc=f"explore ({workers if not scheduler else 'dask'})",
+                     on_result=on_result, initializer=init_worker,
+                     initargs=(config,) if meshcat is None else (config, meshcat),
+                     progress=progress)
+    except BaseException:
+        writer.close(sort=False)       # the rows so far stay; --resume continues
+        raise
+    writer.close(sort=True)
+    wall = time.perf_counter() - start
+    summary = summarize(out, stats, wall)
+    summary.update(out=str(out), sidecar=str(sidecar_path(out)), seed=seed,
+                   trials=trials, resumed=skipped, ran=len(todo),
+                   workers=workers if not scheduler else "dask", notes=notes)
+    if meshcat is not None:
+        summary["meshcat"] = meshcat.web_url()
+    if record_html:
+        summary["recording"] = record_trials(config, seed, trials, record_html, table=out)
+    return summary
+
+
+def format_summary(summary: dict) -> str:
+    """The human-readable text of `baltazar explore` (without --json)."""
+    lines = [f"{summary['rows']} trials in {summary['out']} ({summary['ran']} run now, "
+             f"{summary['resumed']} kept from before; workers: {summary['workers']})",
+             f"  ok {summary['ok']}, failed {summary['failed']} "
+             f"({100 * summary['failure_rate']:.1f}%)"
+             + ("" if not summary["failed"] else ": " + ", ".join(
+                 f"{k} {v}" for k, v in summary["status"].items() if k != "ok")),
+             "  ok by action: " + ", ".join(f"{a} {n}" for a, n in
+                                            summary["ok_by_action"].items())]
+    if summary.get("ran"):
+        lines.append(f"  {summary['wall_sec']:.0f} s wall ({summary['trials_per_minute']:.0f} "
+                     f"trials/min), median {summary['median_trial_wall_sec']:.2f} s per "
+                     f"trial, {summary['realtime_rate']:.2f}x realtime per worker")
+    lines += [f"  note: {n}" for n in summary.get("notes", [])]
+    if summary.get("meshcat"):
+        lines.append(f"  Meshcat: {summary['meshcat']}")
+    if summary.get("recording"):
+        rec = summary["recording"]
+        lines.append(f"  recording: {rec['html']} ({len(rec['segments'])} trials); camera "
+                     f"views: {', '.join(rec['camera_views'])}")
+    lines.append(f"  provenance: {summary['sidecar']}")
+    return "\n".join(lines)
+
+
+def summarize(out, stats, wall: float) -> dict:
+    """Counts by status and action from the table; timings of the trials run now."""
+    import csv
+    with Path(out).open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    status = {}
+    for r in rows:
+        status[r["status"]] = status.get(r["status"], 0) + 1
+    ok = status.get("ok", 0)
+    by_action = {a: sum(1 for r in rows if r["action"] == a and r["status"] == "ok")
+                 for a in ACTION_NAMES}
+    result = {"rows": len(rows), "ok": ok, "failed": len(rows) - ok,
+              "failure_rate": (len(rows) - ok) / len(rows) if rows else 0.0,
+              "status": status, "ok_by_action": by_action, "wall_sec": wall}
+    if stats:
+        sim = sum(s["sim_time"] for s in stats)
+        work = sum(s["wall_time"] for s in stats)
+        cpu = sum(s.get("cpu_time", 0.0) for s in stats)
+        result.update(
+            sim_sec=sim, trial_wall_sec=work, realtime_rate=sim / work if work else None,
+            # CPU seconds of the trials: independent of other load on the machine;
+            # cpu_share < 1 says the trials waited for a core (other processes).
+            trial_cpu_sec=cpu, cpu_share=cpu / work if work else None,
+            median_trial_wall_sec=statistics.median(s["wall_time"] for s in stats),
+            median_trial_wall_sec_by_action={
+                a: statistics.median(v) for a in ACTION_NAMES
+                if (v := [s["wall_time"] for s in stats if s["row"]["action"] == a])},
+            trials_per_minute=60 * len(stats) / wall if wall > 0 else None)
+    return result
+
+
+# ------------------------------------------------------------------------- recordings
+def recorded_trials(run_seed: int, trials: int, station, config: ExplorationConfig,
+                    per_action: int = 1) -> list:
+    """The first `per_action` trial(s) of each action among 0..trials-1 (their specs)."""
+    chosen, count = [], {a: 0 for a in ACTION_NAMES}
+    for trial in range(trials):
+        spec = draw_trial(station, run_seed, trial, config.lambda_range, config.objects,
+                          config.yaw_range_deg)
+        if count[spec.action] < per_action:
+            count[spec.action] += 1
+            chosen.append(spec)
+        if all(c >= per_action for c in count.values()):
+            break
+    return chosen
+
+
+def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_path,
+                  meshcat=None, per_action: int = 1, table=None) -> dict:
+    """Replays the first trial of each action (of this run seed) on a diagram with a
+    Meshcat, one after the other on the recording's timeline, and saves the Meshcat
+    recording as a self-contained HTML page (`Meshcat.StaticHtml`, it plays in any
+    browser without a server). Beside it, `<html stem>-<trial>-<action>.png`: the two
+    eyes' views at the feature window, in the act and at the end, with the
+    perception's segmentation overlaid (`save_camera_views`).
+
+    The replays are the same trials as in the table (same seed, same diagram
+    structure, each from t = 0; the Meshcat only publishes), so their rows are the
+    table's rows: they are compared when `table` (its path) is given."""
+    from pydrake.geometry import Meshcat
+    from pydrake.math import RigidTransform  # noqa: F401  (pydrake loaded before meshcat)
+    meshcat = meshcat if meshcat is not None else Meshcat()
+    playground = _build_playground(config, meshcat)
+    specs = recorded_trials(run_seed, trials, playground.station, config, per_action)
+    html_path = Path(html_path)
+    html_path.parent.mkdir(parents=True, exist_ok=True)
+    p_T = playground.station.X_WT().translation()
+    # From in front of the table, on the arm's side, looking back at the robot and the
+    # table region where objects are placed.
+    meshcat.SetCameraPose(p_T + np.array([0.75, -0.95, 0.60]), p_T + [-0.15, -0.12, 0.05])
+    fps = 1.0 / playground.station.scenario.visualization.publish_period
+    meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
+    recording = meshcat.get_mutable_recording()
+    offset, segments, rows, figures = 0.0, [], [], []
+    for spec in specs:
+        grabber = CameraGrabber(playground)
+        # Each trial runs from t = 0, exactly as in the table (a shifted clock would
+        # round the periodic events' times differently, and contact amplifies that);
+        # its frames go `offset` later on the recording's timeline: the animation's
+        # start time only maps times to frames, it is not sent to Meshcat.
+        recording.set_start_time(-offset)
+        result = run_trial(playground, spec, config.timeout, on_step=grabber)
+        segments.append({"trial": spec.trial, "action": spec.action, "object": spec.object,
+                         "height": spec.height, "status": result.row["status"],
+                         "start_sec": offset, "end_sec": offset + result.sim_time})
+        rows.append(result.row)
+        png = html_path.with_name(f"{html_path.stem}-{spec.trial}-{spec.action}.png")
+        figures.append(str(save_camera_views(playground, grabber.frames, spec, png)))
+        offset = math.ceil(offset + result.sim_time) + 1.0   # a second between trials
+    recording.set_start_time(0.0)
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    html_path.write_text(meshcat.StaticHtml())
+    summary = {"html": str(html_path), "segments": segments, "camera_views": figures}
+    if table is not None:
+        summary["matches_table"] = _compare_rows(rows, table)
+    return summary
+
+
+def _compare_rows(rows, table) -> dict:
+    """Largest difference between replayed rows and the same trials of a table."""
+    import csv
+    with Path(table).open(newline="") as f:
+        by_trial = {int(r["trial"]): r for r in csv.DictReader(f)}
+    worst, same_status = 0.0, True
+    for row in rows:
+        other = by_trial.get(int(row["trial"]))
+        if other is None:
+            continue
+        same_status &= other["status"] == row["status"]
+        for column in DESCRIPTOR_NAMES + EFFECT_NAMES:
+            a, b = row[column], float(other[column]) if other[column] else math.nan
+            if math.isfinite(a) and math.isfinite(b):
+                worst = max(worst, abs(a - b) / max(1.0, abs(b)))
+    return {"same_status": bool(same_status), "max_relative_difference": worst}
+
+
+class CameraGrabber:
+    """An `on_step` hook keeping both eyes' images (and the objects perceived) at three
+    moments of a trial: the feature window (Init settle), 0.4 s into the Act, and the
+    start of Observe."""
+
+    MOMENTS = (("features", "record", 0.15), ("act", "act", 0.4), ("observe", "observe", 0.0))
+
+    def __init__(self, playground):
+        self.playground = playground
+        self.frames = {}
+        self._start = {}
+
+    def __call__(self, context, phase):
+        from systems.primitives import ACT, OBSERVE
+        t = context.get_time()
+        marks = {"act": phase == ACT, "observe": phase == OBSERVE,
+                 "record": self.playground.port_value(context, "record_features")[0] > 0.5}
+        for name, mark, delay in self.MOMENTS:
+            if name in self.frames or not marks[mark]:
+                continue
+            start = self._start.setdefault(name, t)
+            if t >= start + delay - 1e-9:
+                self.frames[name] = {
+                    "t": t,
+                    "images": {eye: np.array(self.playground.GetOutputPort(f"{eye}.rgb")
+                                             .Eval(context).data[..., :3])
+                               for eye in ("left_eye", "right_eye")},
+                    "objects": self.playground.port_value(context, "objects")}
+
+
+def save_camera_views(playground, frames: dict, spec: TrialSpec, path) -> Path:
+    """A figure of the eyes' views with the segmentation of `perception.segmentation`
+    (the perception's own parameters) overlaid: each blob's contour, centroid and
+    bounding box, and the target's shape descriptors and size."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    from baltazar_drake.perception.descriptors import blob_descriptors
+    from baltazar_drake.perception.segmentation import segment
+    params = playground.params.perception
+    names = [n for n, _, _ in CameraGrabber.MOMENTS if n in frames]
+    fig = Figure(figsize=(9, 2.9 * max(1, len(names))), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(max(1, len(names)), 2, squeeze=False))
+    for row, name in enumerate(names):
+        frame = frames[name]
+        for col, eye in enumerate(("left_eye", "right_eye")):
+            ax = axes[row, col]
+            image = frame["images"][eye]
+            ax.imshow(image)
+            blobs = segment(image, params.segmentation, params.coarse)
+            for blob in blobs:
+                contour = blob.contour
+                ax.plot(contour[:, 0], contour[:, 1], ".", color="red", markersize=1.2)
+                r0, c0, r1, c1 = blob.bbox
+                ax.add_patch(matplotlib.patches.Rectangle(
+                    (c0 - 0.5, r0 - 0.5), c1 - c0, r1 - r0, fill=False, color="cyan",
+                    linewidth=0.8))
+                ax.plot(*blob.centroid, "+", color="white", markersize=8)
+                d = blob_descriptors(blob)
+                ax.text(c0, max(r0 - 4, 8), f"round {d['roundness']:.2f} compact "
+                        f"{d['compactness']:.2f} size {d['size']:.0f}px", color="yellow",
+                        fontsize=6.5, backgroundcolor=(0, 0, 0, 0.4))
+            ax.set_title(f"{eye} at {name} (t = {frame['t']:.2f} s): {len(blobs)} blob(s)",
+                         fontsize=8)
+            ax.set_axis_off()
+    fig.suptitle(f"trial {spec.trial}: {spec.action}(λ = {spec.height:.3f} m) on "
+                 f"{spec.object}", fontsize=10)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path

@@ -1,0 +1,199 @@
+"""Exploration trials and runs (baltazar_drake/experiments/exploration.py): one trial of
+each action on the closed loop, a failed trial, and short runs: 1 worker = 2 workers =
+a Dask cluster, and an interrupted run resumed.
+
+Trials run on one diagram per process, reused with fresh contexts (the in-process runs
+share the module's worker diagram)."""
+
+import csv
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.experiments import exploration
+from baltazar_drake.experiments.exploration import (TrialSpec, draw_trial, explore,
+                                                    make_config, run_trial)
+from baltazar_drake.perception.descriptors import HUE_COLUMNS
+from baltazar_drake.trials import TRIAL_COLUMNS, sidecar_path, trial_seed
+from systems.objects import COLOR_HUES_DEG, object_extent
+
+SEED = 4            # trials 0, 1, 2 of run seed 4: a tap, a grasp and a touch
+CENTRE = (-0.13, -0.16)
+
+
+@pytest.fixture(scope="module")
+def config():
+    return make_config()
+
+
+@pytest.fixture(scope="module")
+def playground(config):
+    exploration.init_worker(config)      # the module's worker diagram (as workers=1)
+    return exploration._worker_playground(config)
+
+
+def _spec(trial, name, action, height, xy=CENTRE, yaw=15.0):
+    return TrialSpec(trial, trial_seed(99, trial), name, xy, yaw, action, height)
+
+
+def _read(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _hue_bin(color):
+    return int(COLOR_HUES_DEG[color] // (360 / len(HUE_COLUMNS)))
+
+
+# ------------------------------------------------------------------------- one trial
+@pytest.mark.parametrize("name, action, height", [
+    ("box_blue_small", "grasp", 0.04),
+    ("ball_yellow_small", "tap", 0.01),
+    ("box_green2_medium", "touch", 0.05)])
+def test_one_trial_of_each_action(playground, name, action, height):
+    result = run_trial(playground, _spec(1, name, action, height))
+    row = result.row
+    assert row["status"] == "ok", row["status"]
+    assert set(row) == set(TRIAL_COLUMNS)
+    assert row["action"] == action and row["height"] == height
+    shape, color = name.split("_")[:2]
+    assert (row["true_shape"], row["true_color"]) == (shape, color)
+    assert row["true_size_m"] == object_extent(name.split("_")[2])
+    # Object descriptors: the colour's hue bin, the shape, an image size.
+    hues = np.array([row[c] for c in HUE_COLUMNS])
+    assert hues.sum() == pytest.approx(1.0, abs=1e-6)
+    assert int(np.argmax(hues)) == _hue_bin(color) and hues.max() > 0.8
+    if shape == "ball":
+        assert row["roundness"] > 0.85 and row["compactness"] > 0.95
+    else:
+        assert row["roundness"] < 0.8 and row["compactness"] < 0.95
+    assert 15 < row["size"] < 60                               # px, equivalent diameter
+    # Effects: finite; contact for a grasp / touch, none for a tap; a tapped ball moves.
+    for column in ("obj_vel", "hand_vel", "obj_hand_vel", "contact"):
+        assert math.isfinite(row[column]), column
+    if action in ("grasp", "touch"):
+        assert row["contact"] > 0.3
+    else:
+        assert row["contact"] < 0.2
+        assert abs(row["obj_vel"]) > 20
+    assert 3.0 < result.sim_time < 12.0
+    assert result.frames == pytest.approx(result.sim_time * 10, abs=2)
+
+
+def test_an_object_off_the_table_is_a_failed_trial(playground):
+    spec = _spec(2, "ball_blue_medium", "touch", 0.03, xy=(-0.13, 0.45))   # beyond the edge
+    result = run_trial(playground, spec)
+    row = result.row
+    assert row["status"] in ("not_seen", "object_fell"), row["status"]
+    assert row["action"] == "touch" and row["true_shape"] == "ball"
+    assert all(math.isnan(row[c]) for c in ("size", "obj_vel", "contact"))
+    assert result.sim_time < 4.0            # stopped early, not at the timeout
+
+
+def test_draws_depend_only_on_the_seed_and_the_trial(playground, config):
+    station = playground.station
+    a = draw_trial(station, 7, 3, config.lambda_range)
+    assert a == draw_trial(station, 7, 3, config.lambda_range)
+    assert a != draw_trial(station, 7, 4, config.lambda_range)
+    assert a.seed == trial_seed(7, 3)
+    heights = [draw_trial(station, 7, t).height for t in range(200)]
+    assert 0.0 <= min(heights) < 0.01 and 0.07 < max(heights) <= 0.08
+    actions = [draw_trial(station, 7, t).action for t in range(300)]
+    assert all(60 < actions.count(a) < 140 for a in ("grasp", "tap", "touch"))
+    names = {draw_trial(station, 7, t).object for t in range(300)}
+    assert len(names) > 30                  # any object of the pool
+
+
+# ------------------------------------------------------------------------- runs
+@pytest.fixture(scope="module")
+def serial_table(tmp_path_factory, playground):
+    out = tmp_path_factory.mktemp("serial") / "raw.csv"
+    summary = explore(3, SEED, 1, out, progress=False)
+    return out, summary
+
+
+def test_a_run_writes_the_table_and_its_provenance(serial_table):
+    out, summary = serial_table
+    rows = _read(out)
+    assert [int(r["trial"]) for r in rows] == [0, 1, 2]
+    assert list(rows[0]) == list(TRIAL_COLUMNS)
+    assert [r["action"] for r in rows] == ["tap", "grasp", "touch"]
+    assert [int(r["seed"]) for r in rows] == [trial_seed(SEED, t) for t in range(3)]
+    assert summary["rows"] == 3 and summary["ran"] == 3
+    assert summary["ok"] + summary["failed"] == 3
+    assert summary["ok"] >= 2, summary["status"]
+    side = json.loads(sidecar_path(out).read_text())
+    assert side["seed"] == SEED and side["trials"] == 3
+    assert side["scenario"].startswith("playground.yaml@sha256:")
+    assert {"drake", "numpy"} <= set(side["versions"])
+    assert summary["realtime_rate"] > 0.5
+
+
+def test_two_workers_give_the_same_table(serial_table, tmp_path):
+    out, _ = serial_table
+    parallel = tmp_path / "raw.csv"
+    summary = explore(3, SEED, 2, parallel, progress=False)
+    assert summary["workers"] == 2
+    assert parallel.read_text() == out.read_text()
+
+
+def test_resume_after_an_interruption_gives_the_same_table(serial_table, tmp_path):
+    out, _ = serial_table
+    partial = tmp_path / "raw.csv"
+    lines = out.read_text().splitlines(keepends=True)
+    # Trials 0 and 2 finished (in that order), trial 1 cut mid-line by a crash.
+    partial.write_text(lines[0] + lines[1] + lines[3] + lines[2][:40])
+    shutil.copy(sidecar_path(out), sidecar_path(partial))
+    summary = explore(3, SEED, 1, partial, resume=True, progress=False)
+    assert summary["resumed"] == 2 and summary["ran"] == 1
+    assert partial.read_text() == out.read_text()
+
+
+def test_a_table_is_not_overwritten_or_resumed_with_another_seed(serial_table, tmp_path):
+    out, _ = serial_table
+    with pytest.raises(BaltazarError, match="--resume"):
+        explore(3, SEED, 1, out, progress=False)
+    copy = tmp_path / "raw.csv"
+    shutil.copy(out, copy)
+    shutil.copy(sidecar_path(out), sidecar_path(copy))
+    with pytest.raises(BaltazarError, match="seed"):
+        explore(3, SEED + 1, 1, copy, resume=True, progress=False)
+
+
+def test_a_failed_trial_is_recorded_and_the_run_goes_on(playground, tmp_path, monkeypatch):
+    original = exploration.draw_trial
+
+    def off_the_table_first(station, run_seed, trial, *args, **kwargs):
+        spec = original(station, run_seed, trial, *args, **kwargs)
+        if trial == 0:
+            spec = TrialSpec(spec.trial, spec.seed, spec.object, (-0.13, 0.45), 0.0,
+                             spec.action, spec.height)
+        return spec
+
+    monkeypatch.setattr(exploration, "draw_trial", off_the_table_first)
+    out = tmp_path / "raw.csv"
+    summary = explore(2, SEED, 1, out, progress=False)
+    rows = _read(out)
+    assert rows[0]["status"] in ("not_seen", "object_fell")
+    assert rows[0]["size"] == "" and rows[0]["true_shape"] in ("ball", "box")
+    assert rows[1]["status"] == "ok"
+    assert summary["failed"] == 1 and summary["failure_rate"] == 0.5
+
+
+def test_a_dask_cluster_gives_the_same_rows(serial_table, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    out, _ = serial_table
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    try:
+        with distributed.Client(cluster) as client:
+            dask_out = tmp_path / "raw.csv"
+            summary = explore(2, SEED, 1, dask_out, scheduler=client, progress=False)
+    finally:
+        cluster.close()
+    assert summary["workers"] == "dask"
+    assert dask_out.read_text().splitlines() == out.read_text().splitlines()[:3]
