@@ -214,6 +214,14 @@ def cmd_imitation_experiments(args) -> None:
           lambda r: format_table_5_4(r["table54"]) + "\n\n" + format_figure_5_16(r["fig516"]))
 
 
+def cmd_explore(args) -> None:
+    from baltazar_drake.experiments.exploration import explore
+    r = explore(args.trials, args.seed, args.workers, args.out, resume=args.resume,
+                meshcat=True if args.meshcat else None, scheduler=args.scheduler,
+                scenario_path=args.scenario, record_html=args.record)
+    _emit(args, r, lambda r: json.dumps(r, indent=1, default=str))
+
+
 def cmd_synthetic(args) -> None:
     from baltazar_drake.affordances.synthetic import playground_trials
     data = playground_trials(args.trials, args.seed)
@@ -250,6 +258,19 @@ def build_parser() -> argparse.ArgumentParser:
         prog="baltazar", description="Object affordances and affordance-based imitation on a "
         "simulated Baltazar humanoid (Drake).")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("explore", help="Baltazar explores the playground in simulation: one "
+                       "row of the raw trial table per trial (Fig. 5.6)")
+    p.add_argument("--trials", type=int, default=300)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", required=True, help="raw trial table (CSV), appended as trials end")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted --out")
+    p.add_argument("--meshcat", action="store_true", help="watch live in Meshcat")
+    p.add_argument("--record", help="save a Meshcat recording of a few trials (HTML)")
+    p.add_argument("--scenario", help="scenario YAML (default: models/scenarios/playground.yaml)")
+    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    _add_common(p)
+    p.set_defaults(func=cmd_explore)
 
     p = sub.add_parser("learn", help="learn the affordance network from a discrete table")
     p.add_argument("table", help="discrete table (CSV/TSV/Parquet), one column per variable")

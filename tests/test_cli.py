@@ -136,3 +136,14 @@ def test_imitate_bad_demonstration(capsys, tmp_path, real_trials_path):
     demo.write_text("state,action\nempty|box,GrR\nempty|box,Jump\n")
     code, _, err = run(capsys, "imitate", "--mdp", str(mdp_path), "--demo", str(demo))
     assert code == 2 and "row 2: unknown action 'Jump'" in err
+
+
+def test_explore_writes_the_trial_table(capsys, tmp_path):
+    from baltazar_drake.trials import TRIAL_COLUMNS
+    out = tmp_path / "raw.csv"
+    code, text, _ = run(capsys, "explore", "--trials", "1", "--workers", "1", "--out",
+                        str(out), "--json")
+    assert code == 0 and json.loads(text)["rows"] == 1
+    assert out.read_text().splitlines()[0].split(",") == list(TRIAL_COLUMNS)
+    code, _, err = run(capsys, "explore", "--trials", "1", "--out", str(out))
+    assert code == 2 and "pass --resume" in err
