@@ -483,13 +483,18 @@ class Discretizer:
         return next((g for g in self.groups if g.variable.name == name), None)
 
     @classmethod
-    def fit(cls, frame, seed: int = 0, k_min: int = 2, k_max: int = DEFAULT_K_MAX,
+    def fit(cls, frame, seed: int = 0, k_min: int = 2, k_max: int | None = None,
             n_init: int = 4, covariance: str = "full", source: str = "<frame>"
             ) -> "Discretizer":
         """Learn from the rows with status "ok"; groups with no columns in the table are
         skipped, a group with only some of its columns is an error. The full covariance is
         the default because the object features' noise is neither isotropic nor independent
-        (see the module's docstring); for 1-D groups both models are the same."""
+        (see the module's docstring); for 1-D groups both models are the same.
+
+        `k_max` None bounds each group by the catalogue: the number of values Table 5.2 gives
+        it (Size 3, velocities 3, Contact 3, Shape 2), DEFAULT_K_MAX where it names none
+        (Color). Without the bound, X-means splits the simulation's crisp sizes and speeds
+        far finer than the chapter's categories; an explicit `k_max` applies to all groups."""
         positions = _ok_positions(frame, source)
         groups = []
         for entry in CATALOGUE:
@@ -505,8 +510,10 @@ class Discretizer:
             elif entry.role is Role.PARAMETER:
                 groups.append(_Grid.fit(entry, frame, positions, source))
             else:
+                bound = k_max if k_max is not None else (
+                    max(k_min, len(entry.state_names)) if entry.state_names else DEFAULT_K_MAX)
                 groups.append(_Clusters.fit(entry, frame, positions, source, seed, k_min,
-                                            k_max, n_init, covariance))
+                                            bound, n_init, covariance))
         if not groups:
             raise BaltazarError(f"{source}: no columns of the variable catalogue; expected some "
                                 f"of {[c for e in CATALOGUE for c in e.raw_columns][:8]}...; "
@@ -559,7 +566,7 @@ class Discretizer:
 
 
 def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,
-                    seed: int = 0, k_min: int = 2, k_max: int = DEFAULT_K_MAX,
+                    seed: int = 0, k_min: int = 2, k_max: int | None = None,
                     covariance: str = "full") -> dict:
     """The whole `baltazar discretize` job: fit on a raw trial table, write the discrete table
     and the discretizer, and return the summary the CLI prints."""
