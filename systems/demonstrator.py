@@ -704,8 +704,7 @@ class DemonstrationDiagram(Diagram):
         super().__init__()
         from systems.affordance_block import AffordanceNetworkSystem
         from systems.effects import EffectMonitor
-        from systems.perception import ObjectPerception
-        from systems.playground import FeatureRecorder, PlaygroundParams
+        from systems.playground import AddPerception, FeatureRecorder, PlaygroundParams
         from systems.primitives import AddActionSystems
         from systems.scenario import EYES
         from systems.station import MakeBaltazarStation
@@ -730,17 +729,8 @@ class DemonstrationDiagram(Diagram):
         builder.Connect(demonstrator.GetOutputPort("spatial_forces"),
                         station.GetInputPort("applied_spatial_force"))
 
-        perception = builder.AddNamedSystem("perception", ObjectPerception.FromCameraInfo(
-            station.camera_info("left_eye"), period_sec=period, params=pp.perception))
+        perception = AddPerception(builder, station, actions, period, pp.perception)
         self.perception = perception
-        for eye in EYES:
-            for what in ("rgb", "X_WC"):
-                builder.Connect(station.GetOutputPort(f"{eye}.{what}"),
-                                perception.GetInputPort(f"{eye}.{what}"))
-        builder.Connect(actions.hand.GetOutputPort("hand_position"),
-                        perception.GetInputPort("hand_position"))
-        builder.Connect(perception.GetOutputPort("target_position"),
-                        actions.servo.GetInputPort("target_position"))
 
         glove = builder.AddNamedSystem("glove", GloveTracker())
         builder.Connect(perception.GetOutputPort("objects"), glove.GetInputPort("objects"))

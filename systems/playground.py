@@ -211,6 +211,22 @@ class FeatureRecorder(LeafSystem):
 
 
 # ------------------------------------------------------------------------- diagram
+def AddPerception(builder, station, actions, period_sec: float, perception_params=None):
+    """ObjectPerception on both eyes, told where Baltazar's hand is, steering the servo to
+    the perceived target: the one wiring of vision into the action loop."""
+    perception = builder.AddNamedSystem("perception", ObjectPerception.FromCameraInfo(
+        station.camera_info("left_eye"), period_sec=period_sec, params=perception_params))
+    for eye in EYES:
+        for what in ("rgb", "X_WC"):
+            builder.Connect(station.GetOutputPort(f"{eye}.{what}"),
+                            perception.GetInputPort(f"{eye}.{what}"))
+    builder.Connect(actions.hand.GetOutputPort("hand_position"),
+                    perception.GetInputPort("hand_position"))
+    builder.Connect(perception.GetOutputPort("target_position"),
+                    actions.servo.GetInputPort("target_position"))
+    return perception
+
+
 def MakePlaygroundDiagram(scenario: Scenario, meshcat=None,
                           params: PlaygroundParams = None) -> "Playground":
     """The closed-loop playground Diagram for `scenario` (see the module docstring);
@@ -240,16 +256,7 @@ class Playground(Diagram):
         period = 1.0 / params.perception_hz
         self.period = period
 
-        perception = builder.AddNamedSystem("perception", ObjectPerception.FromCameraInfo(
-            station.camera_info("left_eye"), period_sec=period, params=params.perception))
-        for eye in EYES:
-            for what in ("rgb", "X_WC"):
-                builder.Connect(station.GetOutputPort(f"{eye}.{what}"),
-                                perception.GetInputPort(f"{eye}.{what}"))
-        builder.Connect(actions.hand.GetOutputPort("hand_position"),
-                        perception.GetInputPort("hand_position"))
-        builder.Connect(perception.GetOutputPort("target_position"),
-                        actions.servo.GetInputPort("target_position"))
+        perception = AddPerception(builder, station, actions, period, params.perception)
         self.perception = perception
 
         effects = builder.AddNamedSystem("effects", EffectMonitor(period))
