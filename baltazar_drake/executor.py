@@ -9,7 +9,7 @@ results to disk as they go and resume after a crash.
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Sequence
 
 from tqdm.auto import tqdm
 
@@ -21,6 +21,15 @@ _worker_state: dict[str, Any] = {}
 def worker_state() -> dict[str, Any]:
     """Per-process storage filled by the initializer (e.g. one Drake diagram per worker)."""
     return _worker_state
+
+
+def worker_cached(name: str, key, build: Callable[[], Any]) -> Any:
+    """The object this worker holds under `name`, built by `build()` unless the one held was
+    made for the same `key` (e.g. one Drake diagram per worker, reused across jobs)."""
+    held = _worker_state.get(name)
+    if held is None or held[0] != key:
+        held = _worker_state[name] = (key, build())
+    return held[1]
 
 
 def _run_initializer(initializer, initargs):

@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 
 from baltazar_drake.affordances.evaluation import convergence, leave_one_out
-from baltazar_drake.affordances.model import LearnSettings
 from baltazar_drake.affordances.synthetic import playground_trials
 from baltazar_drake.errors import BaltazarError
 

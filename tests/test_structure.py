@@ -1,12 +1,10 @@
 import itertools
-import math
 
 import numpy as np
 import pytest
 from scipy.special import logsumexp
 
-from baltazar_drake.affordances.bdeu import BDeuScorer, mask_members
-from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.bdeu import BDeuScorer
 from baltazar_drake.affordances.structure import (
     Constraints, exact_posterior, graph_edges, greedy_search, is_acyclic, mcmc_posterior,
     structural_hamming_distance)
@@ -124,14 +122,15 @@ def test_recovers_a_known_network_from_its_own_data():
 
 
 def test_greedy_search_reaches_a_local_optimum():
+    """No single legal add, delete or reverse improves the graph greedy search returns."""
+    from baltazar_drake.affordances.structure import _Neighbourhood
     data = small_problem()
     c = Constraints.for_data(data)
     graph, score = greedy_search(data, c, seed=1, restarts=3)
     scorer = BDeuScorer(data)
     assert c.admits(graph) and score == pytest.approx(scorer.structure(graph))
-    exact = exact_posterior(data, c)
-    assert score >= scorer.structure(exact.map_graph) - 1e-9 or \
-        structural_hamming_distance(graph, exact.map_graph) > 0
+    neighbours = list(_Neighbourhood(c).neighbours(graph))
+    assert neighbours and all(scorer.structure(g) <= score + 1e-9 for g in neighbours)
 
 
 def test_model_averaging_gives_a_dag_of_probable_edges():
@@ -153,7 +152,6 @@ def test_bad_constraints_and_settings():
     data = small_problem()
     with pytest.raises(BaltazarError, match="samples >= 1"):
         mcmc_posterior(data, Constraints.for_data(data), samples=0)
-    free = Constraints(5)
     with pytest.raises(BaltazarError, match="exact enumeration needs"):
         exact_posterior(Dataset(tuple(Variable(f"X{i}", ("a", "b")) for i in range(7)),
                                 np.zeros((5, 7), dtype=int) + np.arange(5)[:, None] % 2),

@@ -10,14 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 
 from baltazar_drake.affordances.bdeu import BDeuScorer, mask_members
 from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.structure import (
-    EXACT_MAX_FREE, Constraints, Graph, StructurePosterior, exact_posterior, graph_edges,
+    EXACT_MAX_FREE, Constraints, StructurePosterior, exact_posterior, graph_edges,
     graph_from_edges, mcmc_posterior)
 from baltazar_drake.affordances.variables import Dataset, Variable, parse_pairs
 from baltazar_drake.errors import BaltazarError

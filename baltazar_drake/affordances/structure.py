@@ -244,6 +244,20 @@ class _Neighbourhood:
             return False
         return not desc[j] & bit                        # i is not below j
 
+    def neighbours(self, graph: Graph):
+        """Every graph one legal move away (the MCMC's hot loop applies moves inline)."""
+        desc = descendants(graph)
+        for i, j in self.pairs:
+            for reverse in (False, True):
+                if self.legal(graph, desc, reverse, i, j):
+                    new = list(graph)
+                    if reverse:
+                        new[j] &= ~(1 << i)
+                        new[i] |= 1 << j
+                    else:
+                        new[j] ^= 1 << i
+                    yield tuple(new)
+
     def info(self, graph: Graph) -> tuple[int, list[int]]:
         """(number of legal moves, descendant masks) of a graph."""
         hit = self._cache.get(graph)
@@ -502,21 +516,11 @@ def greedy_search(data: Dataset, constraints: Constraints, ess: float = 1.0, see
         graph = random_dag(constraints, rng)
         score = scorer.structure(graph)
         while True:
-            desc = descendants(graph)
             move, gain = None, 1e-12
-            for i, j in nbd.pairs:
-                for reverse in (False, True):
-                    if not nbd.legal(graph, desc, reverse, i, j):
-                        continue
-                    new = list(graph)
-                    if reverse:
-                        new[j] &= ~(1 << i)
-                        new[i] |= 1 << j
-                    else:
-                        new[j] ^= 1 << i
-                    d = scorer.structure(new) - score
-                    if d > gain:
-                        move, gain = tuple(new), d
+            for new in nbd.neighbours(graph):
+                d = scorer.structure(new) - score
+                if d > gain:
+                    move, gain = new, d
             if move is None:
                 break
             graph, score = move, score + gain

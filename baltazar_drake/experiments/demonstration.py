@@ -55,13 +55,14 @@ from pathlib import Path
 import numpy as np
 
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.executor import parallel_map, worker_state
+from baltazar_drake.executor import parallel_map, worker_cached
+from baltazar_drake.experiments.exploration import (
+    DEFAULT_LAMBDA_RANGE, TrialSpec, configure_render_threads)
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import trial_seed
 
 ACTION_NAMES = ("grasp", "tap", "touch")
-DEFAULT_LAMBDA_RANGE = (0.0, 0.08)     # m, as in exploration
 DEFAULT_TIMEOUT = 20.0                 # s of simulated time per demonstration
 # Where demonstrations are placed (table-top frame): x, y centre, half extents, yaw.
 DEMO_REGION = {"center": (-0.13, -0.10), "half_extents": (0.05, 0.04), "yaw_deg": 45.0}
@@ -136,37 +137,17 @@ def build_diagram(config: DemonstrationConfig, meshcat=None):
 
 def init_worker(config: DemonstrationConfig) -> None:
     """Executor initializer: this worker's ONE diagram, kept in worker_state()."""
-    import os
-    os.environ.setdefault("LP_NUM_THREADS", "0")
-    state = worker_state()
-    held = state.get(_STATE_KEY)
-    key = config.key()
-    if held is None or held[0] != key:
-        state[_STATE_KEY] = (key, build_diagram(config))
+    worker_diagram(config)
 
 
 def worker_diagram(config: DemonstrationConfig):
-    held = worker_state().get(_STATE_KEY)
-    if held is None or held[0] != config.key():
-        init_worker(config)
-        held = worker_state()[_STATE_KEY]
-    return held[1]
+    configure_render_threads()
+    return worker_cached(_STATE_KEY, config.key(), lambda: build_diagram(config))
 
 
 # ------------------------------------------------------------------------- one demonstration
-@dataclasses.dataclass(frozen=True)
-class DemoSpec:
-    index: int
-    seed: int
-    object: str
-    xy: tuple
-    yaw_deg: float
-    action: str
-    height: float
-
-
 def draw_demonstration(names: typing.Sequence[str], run_seed: int, index: int,
-                       action: str, lambda_range=DEFAULT_LAMBDA_RANGE) -> DemoSpec:
+                       action: str, lambda_range=DEFAULT_LAMBDA_RANGE) -> TrialSpec:
     """The demonstration's object (one of `names`), place and λ, from
     `trial_seed(run_seed, index)` only."""
     seed = trial_seed(run_seed, index)
@@ -177,7 +158,7 @@ def draw_demonstration(names: typing.Sequence[str], run_seed: int, index: int,
     xy = centre + rng.uniform(-1, 1, 2) * half
     yaw = float(rng.uniform(-1, 1) * DEMO_REGION["yaw_deg"])
     height = float(rng.uniform(*lambda_range))
-    return DemoSpec(index, seed, name, tuple(float(v) for v in xy), yaw, action, height)
+    return TrialSpec(index, seed, name, tuple(float(v) for v in xy), yaw, action, height)
 
 
 def _simulate_until(diagram, context, done_port: str, timeout: float):
@@ -235,10 +216,10 @@ def watch_demonstration(diagram, context, name: str, action: str, height: float,
     return out
 
 
-def run_demonstration(diagram, spec: DemoSpec, timeout: float = DEFAULT_TIMEOUT) -> dict:
+def run_demonstration(diagram, spec: TrialSpec, timeout: float = DEFAULT_TIMEOUT) -> dict:
     """One demonstration in a fresh context: its spec, what was seen and recognised."""
     start = time.perf_counter()
-    row = {"index": spec.index, "seed": spec.seed, "object": spec.object, "xy": spec.xy,
+    row = {"index": spec.trial, "seed": spec.seed, "object": spec.object, "xy": spec.xy,
            "yaw_deg": spec.yaw_deg, "action": spec.action, "height": spec.height}
     obj = diagram.station.objects[spec.object]
     row.update(true_shape=obj.shape, true_color=obj.color, true_size=obj.size)
@@ -246,7 +227,7 @@ def run_demonstration(diagram, spec: DemoSpec, timeout: float = DEFAULT_TIMEOUT)
     try:
         diagram.set_up(context, {spec.object: (spec.xy, spec.yaw_deg)})
         row.update(watch_demonstration(diagram, context, spec.object, spec.action,
-                                       spec.height, timeout, float(spec.index)))
+                                       spec.height, timeout, float(spec.trial)))
     except Exception as e:   # a solver / simulator failure is a result, not a crash
         row["status"] = f"error: {type(e).__name__}: {' '.join(str(e).split())[:200]}"
     row["wall_time"] = time.perf_counter() - start
@@ -254,7 +235,7 @@ def run_demonstration(diagram, spec: DemoSpec, timeout: float = DEFAULT_TIMEOUT)
 
 
 def demonstration_job(item) -> dict:
-    """Executor job: item = (DemoSpec, config)."""
+    """Executor job: item = (TrialSpec, config)."""
     spec, config = item
     return run_demonstration(worker_diagram(config), spec, config.timeout)
 

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.executor import parallel_map, worker_state
+from baltazar_drake.executor import parallel_map, worker_cached, worker_state
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import (TRIAL_COLUMNS, TrialTableWriter, failed_row, pending,
@@ -233,13 +233,11 @@ def _build_playground(config: ExplorationConfig, meshcat=None):
     return MakePlaygroundDiagram(scenario, meshcat, config.params)
 
 
-def init_worker(config: ExplorationConfig, meshcat=None) -> None:
-    """Executor initializer: builds this worker's ONE diagram (kept in worker_state()),
-    unless it already holds the diagram of this configuration."""
-    # Software rendering (Mesa llvmpipe) renders these small images fastest on the
-    # calling thread; its own thread pool only competes with the other workers. In a
-    # worker process (not the caller's, when workers=1), BLAS thread pools are
-    # limited to one thread for the same reason (their idle threads spin).
+def configure_render_threads() -> None:
+    """Software rendering (Mesa llvmpipe) renders these small images fastest on the
+    calling thread; its own thread pool only competes with the other workers. In a
+    worker process (not the caller's, when workers=1), BLAS thread pools are limited to
+    one thread for the same reason (their idle threads spin)."""
     import multiprocessing
     import os
     os.environ.setdefault("LP_NUM_THREADS", "0")
@@ -249,19 +247,22 @@ def init_worker(config: ExplorationConfig, meshcat=None) -> None:
             threadpool_limits(1)
         except ImportError:
             pass
-    state = worker_state()
-    held = state.get(_STATE_KEY)
-    key = (config.key(), id(meshcat) if meshcat is not None else None)
-    if held is None or held[0] != key:
-        state[_STATE_KEY] = (key, _build_playground(config, meshcat))
+
+
+def init_worker(config: ExplorationConfig, meshcat=None) -> None:
+    """Executor initializer: builds this worker's ONE diagram (kept in worker_state()),
+    unless it already holds the diagram of this configuration."""
+    configure_render_threads()
+    worker_cached(_STATE_KEY, (config.key(), id(meshcat) if meshcat is not None else None),
+                  lambda: _build_playground(config, meshcat))
 
 
 def _worker_playground(config: ExplorationConfig):
+    """This worker's diagram (built here for a Dask worker that joined after the start)."""
     held = worker_state().get(_STATE_KEY)
     if held is None or held[0][0] != config.key():
-        init_worker(config)          # e.g. a Dask worker that joined after the start
-        held = worker_state()[_STATE_KEY]
-    return held[1]
+        init_worker(config)
+    return worker_state()[_STATE_KEY][1]
 
 
 def explore_trial(item) -> dict:
@@ -482,7 +483,6 @@ def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_pa
     structure, each from t = 0; the Meshcat only publishes), so their rows are the
     table's rows: they are compared when `table` (its path) is given."""
     from pydrake.geometry import Meshcat
-    from pydrake.math import RigidTransform  # noqa: F401  (pydrake loaded before meshcat)
     meshcat = meshcat if meshcat is not None else Meshcat()
     playground = _build_playground(config, meshcat)
     specs = recorded_trials(run_seed, trials, playground.station, config, per_action)
