@@ -49,6 +49,9 @@ class FrameTimer:
         timer = self
 
         def timed(system, context, state):
+            looking = system.GetInputPort("looking")
+            if looking.HasValue(context) and not looking.Eval(context)[0] > 0.5:
+                return original(system, context, state)     # a skipped frame
             start = time.perf_counter()
             for eye in ("left_eye", "right_eye"):      # rendered here, then cached
                 system.GetInputPort(f"{eye}.rgb").Eval(context)

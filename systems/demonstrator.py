@@ -53,7 +53,7 @@ the command and of what was latched at its start: the hand's pose and the object
   RETURN    open the hand (a held object drops), raise it, back home.
   OBSERVE   still at home.
   DONE      "done" is 1 until the next command.
-Outputs "window" (1 in ACT, RETURN, OBSERVE, as the robot's), "record_features", "done",
+Outputs "window" (1 in ACT, as the robot's), "record_features", "done",
 "phase", "stage", "sequence", "reference" [grip point (3), yaw, finger offset] and
 "spatial_forces" (abstract list of ExternallyAppliedSpatialForce).
 
@@ -133,8 +133,8 @@ class DemonstratorParams:
     grasp_descend_sec: float = 0.6
     close_sec: float = 0.4
     lift_height: float = 0.10
-    lift_sec: float = 0.7
-    hold_sec: float = 0.5
+    lift_sec: float = 0.5
+    hold_sec: float = 0.2
     # tap
     tap_start_y: float = -0.10        # m, world y offset of the pre pose
     tap_end_y: float = 0.12           # m, at the end of the swipe
@@ -151,7 +151,7 @@ class DemonstratorParams:
     raise_height: float = 0.06
     raise_sec: float = 0.4
     home_sec: float = 1.0
-    observe_sec: float = 1.0
+    observe_sec: float = 0.3
     # lowest fingertip height above the table
     tip_clearance: float = 0.006
     # finger offsets (centre line off the palm's mid-plane)
@@ -817,14 +817,18 @@ class DemonstrationDiagram(Diagram):
 
     def set_up(self, context, placements: typing.Mapping[str, tuple]) -> None:
         """In a fresh (root) context: every object parked but those of `placements`
-        (name -> (xy in the table-top frame, yaw_deg)), put at rest on the table; the
-        parked objects' perception roles are removed in this context (they are out of
-        view anyway; each costs a render-engine update per step)."""
+        (name -> (where, yaw_deg); where: xy in the table-top frame, or the name of one of
+        the scenario's slots), put at rest on the table; the parked objects' perception
+        roles are removed in this context (they are out of view anyway; each costs a
+        render-engine update per step)."""
         from pydrake.geometry import Role
         station = self.station
         station.park_all_objects(context)
-        for name, (xy, yaw) in placements.items():
-            station.place_object_on_table(context, name, xy, yaw)
+        for name, (where, yaw) in placements.items():
+            if isinstance(where, str):
+                station.place_object_in_slot(context, name, where, yaw)
+            else:
+                station.place_object_on_table(context, name, where, yaw)
         plant, scene_graph = station.plant, station.scene_graph
         sg_context = scene_graph.GetMyMutableContextFromRoot(context)
         inspector = scene_graph.model_inspector()

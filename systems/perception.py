@@ -9,6 +9,8 @@ Input ports
   identity (the default), otherwise compose X_WB * X_BC before connecting.
 - "hand_position" (optional, 3-vector): the hand's world position from forward kinematics;
   when connected it is projected into the left eye ("hand_image_position").
+- "looking" (optional, 1-vector): while connected and <= 0.5 the camera frames are
+  skipped (no render, the state kept), e.g. the ActionPrimitives' "looking".
 - "target_id" (optional, 1-vector): the track id of the object to servo to; unconnected or
   negative selects automatically (see `perception.pipeline.select_target`).
 
@@ -86,6 +88,7 @@ class ObjectPerception(LeafSystem):
                 f"{eye}.X_WC", AbstractValue.Make(RigidTransform()))
         self._hand_port = self.DeclareVectorInputPort("hand_position", 3)
         self._target_port = self.DeclareVectorInputPort("target_id", 1)
+        self._looking_port = self.DeclareVectorInputPort("looking", 1)
 
         self._state_index = self.DeclareAbstractState(Value[object](PerceptionState()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
@@ -140,6 +143,8 @@ class ObjectPerception(LeafSystem):
         return PinholeCamera(intr, port.Eval(context).GetAsMatrix4())
 
     def _update(self, context, state):
+        if self._looking_port.HasValue(context) and not self._looking_port.Eval(context)[0] > 0.5:
+            return
         prev: PerceptionState = context.get_abstract_state(self._state_index).get_value()
         t = context.get_time()
         dt = t - prev.last_time if prev.frames > 0 else self._period

@@ -222,6 +222,8 @@ def AddPerception(builder, station, actions, period_sec: float, perception_param
                             perception.GetInputPort(f"{eye}.{what}"))
     builder.Connect(actions.hand.GetOutputPort("hand_position"),
                     perception.GetInputPort("hand_position"))
+    builder.Connect(actions.primitives.GetOutputPort("looking"),
+                    perception.GetInputPort("looking"))
     builder.Connect(perception.GetOutputPort("target_position"),
                     actions.servo.GetInputPort("target_position"))
     return perception

@@ -26,7 +26,10 @@ Phases ("phase" output; PHASES), with the servo mode they use:
   ACT 3       with the target latched (the hand may occlude the object):
               grasp: descend to `grasp_dz` from the centre (or until the tactile
                      signal), close the hand, lift by `lift_height`, hold it up
-                     `hold_sec`;
+                     `hold_sec`; with a `carry_posture` (off by default), then carry
+                     it there (POSTURE, hand closed; e.g. the hand above the bin of
+                     the recycling game) and open the hand `release_sec` before
+                     RETURN goes straight home;
               tap:   a fast lateral swipe (`tap_speed`) through the object to
                      `tap_end_y` on its other side (12 cm to its left), a pause;
               touch: descend slowly (`touch_speed`) until the tactile signal (or the
@@ -36,7 +39,7 @@ Phases ("phase" output; PHASES), with the servo mode they use:
 The heights are servo goals for the hand point (sensors.HAND_POINT, between the
 jaws); the servo keeps them above `ServoParams.min_hand_z` (3 cm above the table), so
 a low λ taps just above the table and a high λ passes over a small object.
-  OBSERVE 5   wait `observe_sec` at home, hand away, watching the effects.
+  OBSERVE 5   wait `observe_sec` at home, hand away, while the scene settles.
   DONE 6      hold; "done" is 1 until the next command.
 Every servo stage ends on convergence (hand or posture error below a tolerance, after
 at least `min_stage_sec`) or on its timeout: the robot gets no feedback on success.
@@ -48,8 +51,10 @@ Outputs (all from the state: no direct feedthrough)
         "hand_speed" 1, "arm_posture" 6, "track_target" 1 (the ports of the same names;
         track_target is 1 in IDLE, INIT, the via stage of APPROACH and DONE)
   to the station: "hand.position" 4
-  "phase" 1 (PHASES), "window" 1 (1 in ACT, RETURN, OBSERVE: the EffectMonitor's
-  effect window), "record_features" 1 (1 in the Init settle window), "done" 1
+  "phase" 1 (PHASES), "window" 1 (1 in ACT: the EffectMonitor's effect window; the
+  return home is the same for every action and would swamp what the action did),
+  "looking" 1 (0 in RETURN: ObjectPerception skips those frames), "record_features" 1
+  (1 in the Init settle window), "done" 1
   (1 in DONE), "sequence" 1 (the sequence of the command being run or done, NaN
   before any), "stage" 1 (the sub-step inside a phase, for logs and tests).
 State: one discrete vector [phase, stage, phase start, stage start, action, λ,
@@ -78,13 +83,16 @@ IDLE, INIT, APPROACH, ACT, RETURN, OBSERVE, DONE = range(7)
 PHASES = {"idle": IDLE, "init": INIT, "approach": APPROACH, "act": ACT,
           "return": RETURN, "observe": OBSERVE, "done": DONE}
 PHASE_NAMES = {v: k for k, v in PHASES.items()}
-WINDOW_PHASES = (ACT, RETURN, OBSERVE)
+WINDOW_PHASES = (ACT,)
+# The eyes rest while the arm swings home: nothing then is an effect of the action, and a
+# frame costs two renders (about half of a trial's time).
+RESTING_PHASES = (RETURN,)
 TRACKING_PHASES = (IDLE, INIT, APPROACH, DONE)
 
 # Stages inside a phase.
 INIT_MOVE, INIT_SETTLE = 0, 1
 APPROACH_VIA, APPROACH_PRE = 0, 1
-GRASP_DESCEND, GRASP_CLOSE, GRASP_LIFT, GRASP_HOLD = 0, 1, 2, 3
+GRASP_DESCEND, GRASP_CLOSE, GRASP_LIFT, GRASP_HOLD, GRASP_CARRY, GRASP_RELEASE = range(6)
 TAP_SWIPE, TAP_PAUSE = 0, 1
 TOUCH_DESCEND, TOUCH_REST, TOUCH_LIFT = 0, 1, 2
 RETURN_RAISE, RETURN_HOME = 0, 1
@@ -119,8 +127,14 @@ class PrimitiveParams:
     grasp_timeout: float = 1.5
     close_sec: float = 0.6
     lift_height: float = 0.10
-    lift_speed: float = 0.12
-    hold_sec: float = 0.5
+    lift_speed: float = 0.2
+    hold_sec: float = 0.2
+    # Carry (the recycling game, §5.5.3: a grasped box goes into the bin): the arm posture
+    # (ARM_JOINTS) a grasp carries the object to before the hand opens. Empty (the
+    # default, exploration): no carry, the hand opens where it lifted the object.
+    carry_posture: list = dataclasses.field(default_factory=list)
+    carry_timeout: float = 3.0
+    release_sec: float = 0.6
     # Tap.
     tap_start_y: float = -0.10        # m, world y offset of the pre-action pose
     tap_end_y: float = 0.12           # m, world y offset at the end of the swipe
@@ -129,16 +143,16 @@ class PrimitiveParams:
     tap_pause_sec: float = 0.3
     # Touch.
     touch_bottom: float = -0.05       # m, lowest hand point relative to the centre
-    touch_speed: float = 0.04
+    touch_speed: float = 0.06
     touch_timeout: float = 3.0
-    rest_sec: float = 0.8
+    rest_sec: float = 1.2
     touch_lift: float = 0.06          # m above the pre-action height
     # Return / Observe.
     raise_height: float = 0.06
     raise_speed: float = 0.2
     raise_timeout: float = 1.0
     return_timeout: float = 3.0
-    observe_sec: float = 1.0
+    observe_sec: float = 0.3
 
 
 class Reference(typing.NamedTuple):
@@ -168,6 +182,9 @@ class ActionPrimitives(LeafSystem):
                         TAP: np.asarray(p.hand_tap, float),
                         TOUCH: np.asarray(p.hand_touch, float)}
         self._release = np.asarray(p.hand_release, float)
+        self._carry = None
+        if len(p.carry_posture):
+            self._carry = np.asarray(p.carry_posture, float).reshape(len(ARM_JOINTS))
 
         self._command = self.DeclareVectorInputPort("command", 3)
         self._hand_error = self.DeclareVectorInputPort("hand_error", 1)
@@ -189,7 +206,7 @@ class ActionPrimitives(LeafSystem):
         out("servo_mode", 1, lambda x: float(self._reference(x).mode))
         out("hand_target_offset", 3, lambda x: self._reference(x).offset)
         out("hand_speed", 1, lambda x: self._reference(x).speed)
-        out("arm_posture", len(ARM_JOINTS), lambda x: self._home_arm)
+        out("arm_posture", len(ARM_JOINTS), self._arm_posture)
         out("track_target", 1, lambda x: float(
             int(x[_PHASE]) in TRACKING_PHASES
             and not (int(x[_PHASE]) == APPROACH and int(x[_STAGE]) == APPROACH_PRE)))
@@ -199,6 +216,7 @@ class ActionPrimitives(LeafSystem):
         out("window", 1, lambda x: float(int(x[_PHASE]) in WINDOW_PHASES))
         out("record_features", 1,
             lambda x: float(int(x[_PHASE]) == INIT and int(x[_STAGE]) == INIT_SETTLE))
+        out("looking", 1, lambda x: float(int(x[_PHASE]) not in RESTING_PHASES))
         out("done", 1, lambda x: float(int(x[_PHASE]) == DONE))
         out("sequence", 1, lambda x: x[_SEQUENCE])
 
@@ -258,7 +276,11 @@ class ActionPrimitives(LeafSystem):
         if phase == ACT:
             offset = self._act_offset(action, stage, lam)
             if action == GRASP:
+                if stage == GRASP_RELEASE:
+                    return Reference(HOLD, zero, 0.0, self._release)
                 hand = shape if stage == GRASP_DESCEND else np.asarray(p.hand_closed, float)
+                if stage == GRASP_CARRY:
+                    return Reference(POSTURE, zero, 0.0, hand)
                 if stage == GRASP_CLOSE:
                     return Reference(HOLD, offset, 0.0, hand)
                 speed = p.grasp_speed if stage == GRASP_DESCEND else p.lift_speed
@@ -278,6 +300,13 @@ class ActionPrimitives(LeafSystem):
             return Reference(SERVO, offset, p.raise_speed, self._release)
         # RETURN home, OBSERVE: the hand stays wide open (it lets go of what it holds).
         return Reference(POSTURE, zero, 0.0, self._release)
+
+    def _arm_posture(self, x) -> np.ndarray:
+        """The POSTURE goal: the carry posture while a grasp carries, else home."""
+        if (int(x[_PHASE]) == ACT and int(x[_ACTION]) == GRASP
+                and int(x[_STAGE]) in (GRASP_CARRY, GRASP_RELEASE)):
+            return self._carry
+        return self._home_arm
 
     # ------------------------------------------------------------------ updates
     def _scalar(self, port, context, default) -> float:
@@ -351,7 +380,16 @@ class ActionPrimitives(LeafSystem):
             elif stage == GRASP_LIFT and (at_hand or tau >= p.grasp_timeout):
                 goto(ACT, GRASP_HOLD)
             elif stage == GRASP_HOLD and tau >= p.hold_sec - 1e-9:
-                goto(RETURN, RETURN_RAISE)
+                if self._carry is None:
+                    goto(RETURN, RETURN_RAISE)
+                else:
+                    goto(ACT, GRASP_CARRY)
+            elif stage == GRASP_CARRY and (
+                    (settled and self._scalar(self._posture_error, context, math.nan)
+                     < p.posture_tolerance) or tau >= p.carry_timeout):
+                goto(ACT, GRASP_RELEASE)
+            elif stage == GRASP_RELEASE and tau >= p.release_sec - 1e-9:
+                goto(RETURN, RETURN_HOME)
         elif action == TAP:
             hand_error = self._scalar(self._hand_error, context, math.nan)
             if stage == TAP_SWIPE and ((settled and hand_error < 2 * p.hand_tolerance)

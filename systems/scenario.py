@@ -152,20 +152,23 @@ class Visualization:
     delete_on_initialization_event: bool = True
 
 
+def _light(frame: str, direction, intensity: float) -> LightParameter:
+    light = LightParameter()
+    light.type = "directional"
+    light.frame = frame
+    light.direction = list(direction)
+    light.intensity = intensity
+    return light
+
+
 def _eye_renderer() -> RenderEngineVtkParams:
+    """A key light, a fill light from the other side (no face of a box is left black,
+    without colour to segment) and a weak light along the view."""
     params = RenderEngineVtkParams()
     params.default_clear_color = [0.55, 0.55, 0.55]
-    sun = LightParameter()
-    sun.type = "directional"
-    sun.frame = "world"
-    sun.direction = [0.2, -0.3, -1.0]
-    sun.intensity = 0.7
-    head = LightParameter()
-    head.type = "directional"
-    head.frame = "camera"
-    head.direction = [0.0, 0.0, 1.0]
-    head.intensity = 0.3
-    params.lights = [sun, head]
+    params.lights = [_light("world", [0.2, -0.3, -1.0], 0.5),
+                     _light("world", [0.3, 0.6, -0.6], 0.3),
+                     _light("camera", [0.0, 0.0, 1.0], 0.25)]
     return params
 
 
@@ -193,7 +196,7 @@ def default_eye_camera(eye: str) -> CameraConfig:
 
 def _default_plant_config() -> MultibodyPlantConfig:
     config = MultibodyPlantConfig()
-    config.time_step = 0.002
+    config.time_step = 0.004
     config.discrete_contact_approximation = "lagged"
     config.contact_model = "hydroelastic_with_fallback"
     return config

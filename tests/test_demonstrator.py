@@ -159,7 +159,7 @@ def test_command_runs_the_phases(station, demonstrator, action):
     order = [ph for k, ph in enumerate(phases) if k == 0 or ph != phases[k - 1]]
     assert order == [INIT, APPROACH, ACT, RETURN, OBSERVE, DONE]
     for t, phase, stage, window, record, done, ref in log:
-        assert window == (phase in (ACT, RETURN, OBSERVE))
+        assert window == (phase == ACT)
         assert done == (phase == DONE)
         if record:
             assert phase == INIT and stage == 1

@@ -200,6 +200,21 @@ def test_effects_are_named_by_magnitude(trials, fitted):
     assert contact.to_dict() == {"grasp": "long", "tap": "none", "touch": "short"}
 
 
+def test_velocities_spanning_decades_are_told_apart_by_magnitude(trials):
+    """As in simulation: a touched object's velocity slope ~1, a lifted one's ~30, a tapped
+    ball's ~600 px/s^2, spread by a factor, with either sign (a pushed box slows down): on
+    a linear scale the tap's spread swallows the other two."""
+    rng = np.random.default_rng(3)
+    frame = trials.copy()
+    typical = frame["action"].map({"touch": 1.0, "grasp": 30.0, "tap": 600.0}).to_numpy()
+    sign = np.where(rng.random(len(frame)) < 0.3, -1.0, 1.0)
+    frame["obj_vel"] = sign * typical * np.exp(rng.normal(0, 0.4, len(frame)))
+    data = Discretizer.fit(frame, seed=0).transform(frame).to_frame()
+    table = pd.crosstab(data["ObjVel"], data["Action"])
+    assert table.idxmax().to_dict() == {"grasp": "medium", "tap": "fast", "touch": "slow"}
+    assert (table.max() / table.sum()).min() > 0.95, table
+
+
 def test_height_on_a_fixed_grid(trials, fitted):
     data = fitted.transform(trials)
     height = ok_rows(trials)["height"].to_numpy()

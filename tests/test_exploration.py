@@ -20,6 +20,7 @@ from baltazar_drake.experiments.exploration import (TrialSpec, draw_trial, explo
 from baltazar_drake.perception.descriptors import HUE_COLUMNS
 from baltazar_drake.trials import TRIAL_COLUMNS, sidecar_path, trial_seed
 from systems.objects import COLOR_HUES_DEG, object_extent
+from systems.primitives import OBSERVE, RETURN
 
 SEED = 4            # trials 0, 1, 2 of run seed 4: a tap, a grasp and a touch
 CENTRE = (-0.13, -0.16)
@@ -81,7 +82,9 @@ def test_one_trial_of_each_action(playground, name, action, height):
         assert row["contact"] < 0.2
         assert abs(row["obj_vel"]) > 20
     assert 3.0 < result.sim_time < 12.0
-    assert result.frames == pytest.approx(result.sim_time * 10, abs=2)
+    resting = result.phases[OBSERVE] - result.phases[RETURN]     # the eyes rest meanwhile
+    assert resting > 0.3
+    assert result.frames == pytest.approx((result.sim_time - resting) * 10, abs=2)
 
 
 def test_an_object_off_the_table_is_a_failed_trial(playground):

@@ -57,18 +57,9 @@ def scored(station):
     return rows
 
 
-@pytest.mark.xfail(strict=True, reason="boxes reach IoU ~0.80 (balls 0.92-0.94): the renderer "
-                   "leaves a box's unlit side face black (max channel ~1), so it carries no "
-                   "colour to segment; needs more scene lighting in the station (issue 4)")
 def test_segmentation_iou_against_the_label_image(scored):
     worst = min(scored, key=lambda r: r[2])
     assert worst[2] >= 0.9, f"worst IoU {worst[2]:.3f} for {worst[0]} {worst[1]}: {scored}"
-
-
-def test_balls_segment_against_the_label_image(scored):
-    for shape, size, iou, _ in scored:
-        if shape == "ball":
-            assert iou >= 0.9, f"{shape} {size}: IoU {iou:.3f}"
 
 
 def test_triangulated_position_error(scored):

@@ -58,7 +58,8 @@ def test_object_perception_ports():
                      "right_eye.rgb": PortDataType.kAbstractValued,
                      "right_eye.X_WC": PortDataType.kAbstractValued,
                      "hand_position": PortDataType.kVectorValued,
-                     "target_id": PortDataType.kVectorValued}
+                     "target_id": PortDataType.kVectorValued,
+                     "looking": PortDataType.kVectorValued}
     assert s.GetInputPort("hand_position").size() == 3
     outs = {s.get_output_port(i).get_name(): s.get_output_port(i)
             for i in range(s.num_output_ports())}
@@ -109,6 +110,18 @@ def test_object_perception_hand_projection_and_target_request():
     np.testing.assert_allclose(s.GetOutputPort("target_position").Eval(ctx), small.p_W,
                                atol=1e-3)
     assert s.perception_state(ctx).target_id == small.track_id
+
+
+def test_object_perception_skips_frames_while_not_looking():
+    s = _perception()
+    ctx = s.CreateDefaultContext()
+    _fix_inputs(s, ctx)
+    s.GetInputPort("looking").FixValue(ctx, [0.0])
+    s.ExecuteForcedEvents(ctx)
+    assert s.perception_state(ctx).frames == 0 and s.GetOutputPort("objects").Eval(ctx) == ()
+    s.GetInputPort("looking").FixValue(ctx, [1.0])
+    s.ExecuteForcedEvents(ctx)
+    assert s.perception_state(ctx).frames == 1 and len(s.GetOutputPort("objects").Eval(ctx)) == 2
 
 
 def test_object_perception_tracks_in_the_context():

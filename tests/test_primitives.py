@@ -14,7 +14,7 @@ from systems.scenario import RobotConfig
 from systems.servo import HOLD, POSTURE, SERVO
 
 OUTPUTS = ("phase", "stage", "servo_mode", "hand_target_offset", "hand_speed",
-           "track_target", "hand.position", "window", "record_features", "done",
+           "track_target", "hand.position", "window", "looking", "record_features", "done",
            "sequence")
 
 
@@ -65,7 +65,7 @@ def test_ports(primitives):
              for i in range(primitives.num_output_ports())}
     assert sizes == {"servo_mode": 1, "hand_target_offset": 3, "hand_speed": 1,
                      "arm_posture": 6, "track_target": 1, "hand.position": 4, "phase": 1,
-                     "stage": 1, "window": 1, "record_features": 1, "done": 1,
+                     "stage": 1, "window": 1, "looking": 1, "record_features": 1, "done": 1,
                      "sequence": 1}
     assert not primitives.HasAnyDirectFeedthrough()
 
@@ -105,11 +105,13 @@ def test_phase_sequence_when_every_stage_converges(primitives, action):
     assert np.allclose(offsets[0], np.add(pre, [0, 0, p.via_height]))
     assert np.allclose(offsets[-1], pre)
     assert approach[0]["track_target"][0] == 1 and approach[-1]["track_target"][0] == 0
-    # Act .. Observe: the effect window is open, the target latched.
+    # Act: the effect window is open; Act .. Observe: the target latched.
     for phase in (ACT, RETURN, OBSERVE):
-        assert all(r["window"][0] == 1 and r["track_target"][0] == 0
+        assert all(r["window"][0] == (phase == ACT) and r["track_target"][0] == 0
                    for r in by_phase[phase])
     assert all(r["window"][0] == 0 for r in by_phase[INIT] + by_phase[APPROACH])
+    # The eyes rest while the arm returns home, and only then.
+    assert all(r["looking"][0] == (int(r["phase"][0]) != RETURN) for r in log)
     assert all(r["done"][0] == (int(r["phase"][0]) == DONE) for r in log)
     assert log[-1]["done"][0] == 1 and log[-1]["sequence"][0] == 1
     # Return and Observe at home with the hand open.

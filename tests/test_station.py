@@ -347,7 +347,7 @@ def test_scenario_round_trips_from_yaml(scenario):
     text = scenario_to_yaml(scenario)
     again = load_scenario(data=text)
     assert scenario_to_yaml(again) == text
-    assert again.plant_config.time_step == 0.002
+    assert again.plant_config.time_step == 0.004
     assert again.plant_config.contact_model == "hydroelastic_with_fallback"
     assert again.cameras["right_eye"].X_PB.base_frame == "baltazar::right_eye_camera"
     assert (again.cameras["left_eye"].width, again.cameras["left_eye"].height) == (320, 240)

@@ -12,6 +12,15 @@ Decisions the chapter leaves open:
   row is normalised to sum 1 (colour should not depend on how many pixels the blob has) and
   all bins share one scale (the root of the mean per-bin variance), so that the distances
   between histograms keep their shape instead of blowing up the noise of near-empty bins.
+- Velocities by magnitude, on a log scale. An effect's velocity slope spans three orders
+  of magnitude (a touched object: ~1 px/s^2, a lifted one tens, a tapped ball a thousand),
+  so z-scored it puts every action but the tap in one lump; and its sign only says whether
+  the motion came late or early in the window (a pushed box slows down, a tapped ball
+  speeds away), not how much happened. The velocity groups are clustered on
+  y = log(1 + |x| / u): magnitudes told apart by their ratios, the scale on which slow,
+  medium and fast differ. The floor u = LOG_FLOOR_FRACTION x the median |x| of the training
+  rows (unit-free) keeps slopes near zero, i.e. noise, from spreading over many decades;
+  1/30 resolves the simulated touch (~1), grasp (~30) and tap (~500 px/s^2) into three.
 - BIC. `xmeans` scores splits with Pelleg & Moore's (2000) spherical Gaussian and pooled
   variance, the variance taken per dimension, sigma^2 = RSS / (M (R - K)), so that the
   likelihood is consistent in M dimensions. The `Discretizer` uses the same BIC with one pooled
@@ -304,6 +313,9 @@ def _normalised_rows(values: np.ndarray, column: str, positions, source: str) ->
 
 # --------------------------------------------------------------------------- fitted groups
 
+LOG_FLOOR_FRACTION = 1 / 30
+
+
 @dataclass(frozen=True, eq=False)
 class _Group:
     variable: Variable
@@ -395,6 +407,7 @@ class _Clusters(_Group):
     normalize_rows: bool
     offset: np.ndarray           # (M,) subtracted, then divided by scale
     scale: np.ndarray            # (M,)
+    log_unit: np.ndarray | None  # (M,) u of the log-magnitude scale, None for a linear one
     centres: np.ndarray          # (k, M) in the standardised space
     cluster_codes: np.ndarray    # (k,) state index of each cluster
     covariance: str              # the BIC's model, for the record
@@ -408,6 +421,11 @@ class _Clusters(_Group):
         histogram = entry.name == "Color"
         if histogram:
             values = _normalised_rows(values, columns[0], positions, source)
+        log_unit = None
+        if entry.log_scale:
+            log_unit = np.median(np.abs(values), axis=0) * LOG_FLOOR_FRACTION
+            log_unit = np.where(log_unit > 0, log_unit, 1.0)
+            values = _log_magnitude(values, log_unit)
         offset = values.mean(0)
         spread = values.std(0)
         scale = np.full_like(spread, np.sqrt((spread ** 2).mean())) if histogram else spread
@@ -423,25 +441,31 @@ class _Clusters(_Group):
         names = _cluster_names(result.centres * scale + offset, entry)
         states = order_states(names)
         return _Clusters(Variable(entry.name, states, entry.role), columns, histogram, offset,
-                         scale, result.centres, np.array([states.index(s) for s in names]),
+                         scale, log_unit, result.centres, np.array([states.index(s) for s in names]),
                          covariance, result.bic)
 
     def encode(self, frame, positions, source: str) -> np.ndarray:
         values = _numeric(frame, self.columns, positions, source)
         if self.normalize_rows:
             values = _normalised_rows(values, self.columns[0], positions, source)
+        if self.log_unit is not None:
+            values = _log_magnitude(values, self.log_unit)
         z = (values - self.offset) / self.scale
         distances = (self.centres ** 2).sum(1) - 2 * z @ self.centres.T
         return self.cluster_codes[distances.argmin(1)]
 
     def boundaries(self) -> np.ndarray:
         """Cut points between consecutive clusters of a 1-D group, in raw units."""
-        raw = np.sort(self.centres[:, 0] * self.scale[0] + self.offset[0])
-        return (raw[1:] + raw[:-1]) / 2
+        centres = np.sort(self.centres[:, 0] * self.scale[0] + self.offset[0])
+        cuts = (centres[1:] + centres[:-1]) / 2
+        if self.log_unit is None:
+            return cuts
+        return self.log_unit[0] * np.expm1(cuts)      # cuts of |x|
 
     def to_json(self) -> dict:
         return {**self._base_json("clusters"), "normalize_rows": self.normalize_rows,
                 "offset": self.offset.tolist(), "scale": self.scale.tolist(),
+                "log_unit": None if self.log_unit is None else self.log_unit.tolist(),
                 "centres": self.centres.tolist(), "cluster_codes": self.cluster_codes.tolist(),
                 "covariance": self.covariance, "bic": [[k, v] for k, v in self.bic.items()]}
 
@@ -450,6 +474,8 @@ class _Clusters(_Group):
         return _Clusters(Variable.from_json(d["variable"]), tuple(d["columns"]),
                          bool(d["normalize_rows"]), np.array(d["offset"], dtype=float),
                          np.array(d["scale"], dtype=float),
+                         None if d.get("log_unit") is None
+                         else np.array(d["log_unit"], dtype=float),
                          np.array(d["centres"], dtype=float).reshape(-1, len(d["offset"])),
                          np.array(d["cluster_codes"], dtype=np.int64), str(d["covariance"]),
                          {int(k): float(v) for k, v in d["bic"]})
@@ -457,6 +483,10 @@ class _Clusters(_Group):
     def describe(self) -> dict:
         return {**super().describe(), "method": "xmeans", "covariance": self.covariance,
                 "k": len(self.centres), "bic": dict(self.bic)}
+
+
+def _log_magnitude(values: np.ndarray, unit: np.ndarray) -> np.ndarray:
+    return np.log1p(np.abs(values) / unit)
 
 
 def _span(columns: Sequence[str]) -> str:
@@ -635,16 +665,24 @@ def plot_clusters(frame, discretizer: Discretizer, path: str | Path,
 
     if not unavailable(ax_effect, "ObjVel", "Contact"):
         x = _numeric(frame, ("obj_vel", "contact"), positions, source)
+        velocity = discretizer.group("ObjVel")
+        log_scale = getattr(velocity, "log_unit", None) is not None
+        if log_scale:        # clustered by magnitude: plot |x|, the floor u at the origin
+            x[:, 0] = np.abs(x[:, 0]) + velocity.log_unit[0]
         actions = (_strings(frame, "action", positions, source) if "action" in frame.columns
                    else np.full(len(positions), "trial", dtype=object))
         for action in sorted(set(actions)):
             ax_effect.scatter(*x[actions == action].T, label=action,
                               marker=_ACTION_MARKERS.get(action, "."))
-        for cut in discretizer.group("ObjVel").boundaries():
-            ax_effect.axvline(cut, color="k", linestyle="--")
+        for cut in velocity.boundaries():
+            ax_effect.axvline(cut + (velocity.log_unit[0] if log_scale else 0.0), color="k",
+                              linestyle="--")
+        if log_scale:
+            ax_effect.set_xscale("log")
         for cut in discretizer.group("Contact").boundaries():
             ax_effect.axhline(cut, color="k", linestyle=":")
-        ax_effect.set(xlabel="object velocity (slope)", ylabel="contact (bias)",
+        ax_effect.set(xlabel="|object velocity slope| + u (px/s², log scale)" if log_scale
+                      else "object velocity (slope)", ylabel="contact (bias, s)",
                       title="(c) ObjVel and Contact")
         ax_effect.legend()
 

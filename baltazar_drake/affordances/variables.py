@@ -168,6 +168,7 @@ class CatalogueEntry:
     raw_columns: tuple[str, ...]
     state_names: tuple[str, ...] = ()   # names by magnitude, or fixed states for categorical
     aliases: tuple[str, ...] = ()
+    log_scale: bool = False             # cluster |x| on a log scale (see discretize)
 
 
 HUE_BINS = 16
@@ -181,10 +182,12 @@ CATALOGUE: tuple[CatalogueEntry, ...] = (
     CatalogueEntry("Color", Role.FEATURE, tuple(f"hue_{i}" for i in range(HUE_BINS)), (), ("C",)),
     CatalogueEntry("Shape", Role.FEATURE, SHAPE_COLUMNS, ("box", "ball"), ("Sh",)),
     CatalogueEntry("Size", Role.FEATURE, ("size",), ("small", "medium", "big"), ("S",)),
-    CatalogueEntry("ObjVel", Role.EFFECT, ("obj_vel",), ("slow", "medium", "fast"), ("V",)),
-    CatalogueEntry("HandVel", Role.EFFECT, ("hand_vel",), ("slow", "medium", "fast"), ("HV",)),
+    CatalogueEntry("ObjVel", Role.EFFECT, ("obj_vel",), ("slow", "medium", "fast"), ("V",),
+                   log_scale=True),
+    CatalogueEntry("HandVel", Role.EFFECT, ("hand_vel",), ("slow", "medium", "fast"), ("HV",),
+                   log_scale=True),
     CatalogueEntry("ObjHandVel", Role.EFFECT, ("obj_hand_vel",), ("slow", "medium", "fast"),
-                   ("Di",)),
+                   ("Di",), log_scale=True),
     CatalogueEntry("Contact", Role.EFFECT, ("contact",), ("none", "short", "long"), ("Ct",)),
 )
 # Roots of the chapter's network: what the robot chooses or sees before it acts.

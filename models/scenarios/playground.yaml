@@ -4,11 +4,12 @@
 # context, without rebuilding the station. Schema and defaults: systems/scenario.py.
 random_seed: 0
 
-# Physics: a discrete plant (2 ms) solved by SAP's lagged approximation, with
+# Physics: a discrete plant (4 ms: grasps, taps and touches give the same effects as at
+# 2 ms, at two thirds of the cost) solved by SAP's lagged approximation, with
 # hydroelastic contact where both geometries have hydroelastic properties (boxes,
 # finger pads, table, floor, bin) and point contact otherwise (balls, robot links).
 plant_config:
-  time_step: 0.002
+  time_step: 0.004
   contact_model: hydroelastic_with_fallback
   discrete_contact_approximation: lagged
 
@@ -67,8 +68,11 @@ cameras:
     renderer_class: !RenderEngineVtkParams
       default_clear_color: [0.55, 0.55, 0.55]
       lights:
-      - {type: directional, frame: world, direction: [0.2, -0.3, -1.0], intensity: 0.7}
-      - {type: directional, frame: camera, direction: [0.0, 0.0, 1.0], intensity: 0.3}
+      # A key light, a fill light from the other side (so that no face of a box is left
+      # black, without colour to segment) and a weak light along the view.
+      - {type: directional, frame: world, direction: [0.2, -0.3, -1.0], intensity: 0.5}
+      - {type: directional, frame: world, direction: [0.3, 0.6, -0.6], intensity: 0.3}
+      - {type: directional, frame: camera, direction: [0.0, 0.0, 1.0], intensity: 0.25}
     background: {rgba: [0.55, 0.55, 0.55, 1.0]}
     fps: 15.0
     rgb: true
