@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Callable
 
 from baltazar_drake.errors import BaltazarError
@@ -214,12 +215,82 @@ def cmd_imitation_experiments(args) -> None:
           lambda r: format_table_5_4(r["table54"]) + "\n\n" + format_figure_5_16(r["fig516"]))
 
 
+def cmd_imitate_demos(args) -> None:
+    from baltazar_drake.affordances.discretize import Discretizer
+    from baltazar_drake.affordances.model import AffordanceModel
+    from baltazar_drake.experiments.recycling_demos import (
+        format_recycling_demonstrations, recycling_demonstrations)
+    from baltazar_drake.jsonfile import write_json
+    model = AffordanceModel.load(args.model)
+    discretizer = Discretizer.load(args.discretizer) if args.discretizer else None
+    result = recycling_demonstrations(
+        model, discretizer, args.out, seed=args.seed, workers=args.workers,
+        scheduler=args.scheduler, limit=args.limit, eta=args.eta, birl_steps=args.steps,
+        chains=args.chains)
+    result["out"] = str(Path(args.out) / "recycling-demos.json")
+    write_json(result["out"], result)
+    _emit(args, result, lambda r: format_recycling_demonstrations(r)
+          + f"\nresult written to {r['out']}")
+
+
 def cmd_explore(args) -> None:
     from baltazar_drake.experiments.exploration import explore
     r = explore(args.trials, args.seed, args.workers, args.out, resume=args.resume,
                 meshcat=True if args.meshcat else None, scheduler=args.scheduler,
                 scenario_path=args.scenario, record_html=args.record)
     _emit(args, r, lambda r: json.dumps(r, indent=1, default=str))
+
+
+def cmd_play(args) -> None:
+    from baltazar_drake.experiments.recycling import load_policy, make_config, play_recycling
+    from baltazar_drake.imitation.taskspec import load_task_spec
+    policy = load_policy(args.policy, load_task_spec("recycling"))
+    model = discretizer = None
+    if args.model:
+        from baltazar_drake.affordances.model import AffordanceModel
+        model = AffordanceModel.load(args.model)
+    if args.discretizer:
+        from baltazar_drake.affordances.discretize import Discretizer
+        discretizer = Discretizer.load(args.discretizer)
+    if discretizer is None and (model is None or model.discretizer is None):
+        raise BaltazarError("Baltazar names the objects with the discretizer of its "
+                            "exploration: give --discretizer D.json, or --model MODEL.json "
+                            "that carries one")
+    result = play_recycling(policy, discretizer, model, seed=args.seed, workers=args.workers,
+                            record_html=args.record, meshcat=True if args.meshcat else None,
+                            config=make_config(policy, discretizer, model))
+    _emit(args, result, _format_play)
+
+
+def _format_play(summary: dict) -> str:
+    """`baltazar play` as text: one row per start state, then the departures from the task
+    model and the totals."""
+    rows = []
+    for g in summary["games"]:
+        path = " ".join(f"{s['state']} -{s['action']}->" for s in g["trace"]
+                        if s["action"] is not None) + f" {g['end_state'] or '?'}"
+        objects = ", ".join(f"{n} {'>'.join(o['places'])}" for n, o in g["objects"].items())
+        rows.append([g["start"], "yes" if g["cleared"] else "no", g["steps"], g["status"],
+                     f"{g['sim_time']:.1f}", f"{g['wall_time']:.1f}", path, objects])
+    lines = [_format_table(rows, ["start", "cleared", "steps", "status", "sim s", "wall s",
+                                  "perceived states and actions", "objects (ground truth)"])]
+    departures = [(g["start"], d) for g in summary["games"] for d in g["departures"]]
+    if departures:
+        lines.append("\ndepartures from the task model:")
+        for start, d in departures:
+            p = d["model_probability"]
+            why = "the other slot changed" if d["other_slot_changed"] else "unlikely"
+            lines.append(f"  {start}: {d['state']} -{d['action']}-> {d['next_state']} ({why}"
+                         + ("" if p is None else f"; model P = {p:.3f}") + ")")
+    lines.append(f"\ncleared {summary['recycling_cleared']} of {summary['n']} start states in "
+                 f"{summary['wall_time_sec']:.0f} s wall ({summary['workers']} workers, "
+                 f"{summary['sim_time_sec']:.0f} s simulated)")
+    lines += [f"note: {n}" for n in summary.get("notes", [])]
+    if summary.get("meshcat"):
+        lines.append(f"Meshcat: {summary['meshcat']}")
+    if summary.get("recording"):
+        lines.append(f"recording: {summary['recording']['html']}")
+    return "\n".join(lines)
 
 
 def cmd_synthetic(args) -> None:
@@ -248,6 +319,29 @@ def _add_learning_options(p) -> None:
     p.add_argument("--max-indegree", type=int)
 
 
+def cmd_reproduce(args) -> None:
+    from baltazar_drake.affordances.variables import parse_names
+    from baltazar_drake.experiments.reproduce import ReproduceSettings, reproduce
+    settings = ReproduceSettings(Path(args.out), args.trials, args.seed, args.workers,
+                                 args.scheduler)
+    r = reproduce(settings, fresh=args.fresh,
+                  redo=parse_names(args.redo) if args.redo else ())
+
+    def text(r):
+        lines = [f"report: {Path(args.out) / 'index.html'}",
+                 f"  LOO recognition: {100 * r['loo_accuracy_with_contact']:.1f}% with contact,"
+                 f" {100 * r['loo_accuracy_without_contact']:.1f}% without",
+                 f"  largest Color edge probability: {r['color_edge_probability']:.3f}",
+                 f"  recycling game cleared from {r['recycling_cleared']} of 15 start states",
+                 "  demonstrator recognition: " + ", ".join(
+                     f"{a} {100 * v:.0f}%" for a, v in r["demonstrator_recognition"].items()),
+                 "  Fig. 5.16 (% wrong): " + ", ".join(
+                     f"{100 * float(k):g}%: {v:.1f}" for k, v in r["fig516"].items()),
+                 f"  {r['trials']} trials, {r['wall_seconds'] / 60:.1f} min of computation"]
+        return "\n".join(lines)
+    _emit(args, r, text)
+
+
 def _add_common(p) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--seed", type=int, default=0)
@@ -271,6 +365,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
     _add_common(p)
     p.set_defaults(func=cmd_explore)
+
+    p = sub.add_parser("play", help="Baltazar plays the recycling game (§5.5.3) with a policy "
+                       "in simulation, from each of the 15 start states with an object")
+    p.add_argument("--policy", required=True, help="POLICY.json: what `baltazar imitate "
+                   "--json` prints (its \"policy\"), or a plain {state: action} mapping")
+    p.add_argument("--model", help="affordance model (JSON): the λ it prefers per action and "
+                   "object, its discretizer, and the task model the outcomes are compared with")
+    p.add_argument("--discretizer", help="the discretizer JSON of the exploration (when the "
+                   "model carries none, or without --model)")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--meshcat", action="store_true", help="watch live in Meshcat")
+    p.add_argument("--record", help="save a Meshcat recording of a few games (HTML)")
+    _add_common(p)
+    p.set_defaults(func=cmd_play)
 
     p = sub.add_parser("learn", help="learn the affordance network from a discrete table")
     p.add_argument("table", help="discrete table (CSV/TSV/Parquet), one column per variable")
@@ -347,12 +455,49 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.set_defaults(func=cmd_imitation_experiments)
 
+    p = sub.add_parser(
+        "imitate-demos", help="Table 5.4's Demo1 and Demo2 performed by the demonstrator in "
+        "simulation, recognised by Baltazar through its affordances, learned by BIRL",
+        description="Each (state, action) pair of the chapter's Demo1 and Demo2 is staged on "
+        "the recycling slots and performed by the demonstrator's hand; Baltazar names the state "
+        "from its own perception and recognises the action from the effects it sees (no "
+        "contact). Writes OUT/demo1.csv and OUT/demo2.csv (the recognised demonstrations, "
+        "state,action) and OUT/recycling-demos.json (per step: true and perceived state, true "
+        "and recognised action, posterior; the learned policies against Table 5.4).")
+    p.add_argument("--model", required=True, help="affordance model file (JSON) learned from "
+                   "Baltazar's exploration")
+    p.add_argument("--discretizer", help="the discretizer JSON the model's table was made with "
+                   "(needed when the model file carries none)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    p.add_argument("--limit", type=int, help="only the first N steps of each demonstration "
+                   "(a quick check)")
+    p.add_argument("--eta", type=float, default=5.0, help="BIRL confidence in the demonstrator")
+    p.add_argument("--steps", type=int, default=5000, help="PolicyWalk steps per chain")
+    p.add_argument("--chains", type=int, default=4)
+    _add_common(p)
+    p.set_defaults(func=cmd_imitate_demos)
+
     p = sub.add_parser("synthetic", help="sample a discrete trial table from the known "
                        "playground network (a data set for users without a robot)")
     p.add_argument("--out", required=True)
     p.add_argument("--trials", type=int, default=300)
     _add_common(p)
     p.set_defaults(func=cmd_synthetic)
+    p = sub.add_parser("reproduce", help="the whole chapter on defaults: explore, discretize, "
+                       "learn, every experiment of §5.5, into REPORT_DIR/index.html and "
+                       "results.json (finished stages are reused)")
+    p.add_argument("--out", required=True, help="the report directory")
+    p.add_argument("--trials", type=int, default=300)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    p.add_argument("--fresh", action="store_true", help="redo every stage")
+    p.add_argument("--redo", help="redo these stages (comma-separated) and those after them "
+                   "that read them")
+    _add_common(p)
+    p.set_defaults(func=cmd_reproduce)
+
     return parser
 
 

@@ -16,7 +16,8 @@ in the spec's order (recycling: a medium or big box is a box, Shape being listed
 a medium ball is a big ball, the first ball kind); an object matching no feature of any kind
 (or, with `match="exact"`, not all of some kind's) is unknown, and a scene with an unknown
 object is the task's `invalid` state. The state's name joins the slots'
-contents in the spec's slot order (`box|small_ball`).
+contents in the spec's slot order (`box|small_ball`). `SceneReader` is this mapping on its
+own (the demonstrations of experiments/recycling_demos.py name their states with it).
 
 Acting. The block waits until the scene has settled: the same task state for `settle_sec`
 (and, with `still_speed`, no slot object moving faster in the image), counted from the end of
@@ -112,36 +113,20 @@ class Scene:
     moving: bool
 
 
-class PolicySystem(LeafSystem):
-    """Carries out a task policy with the ActionPrimitives (see the module docstring)."""
+class SceneReader:
+    """Perceived objects -> the task's state (module docstring, "Scene -> task state"): the
+    one mapping from what Baltazar sees to a task state, for the PolicySystem and for
+    naming the states of a demonstration Baltazar watches. Immutable."""
 
-    def __init__(self, policy: Mapping, spec: TaskSpec, slots: Mapping[str, Sequence[float]],
-                 discretizer, *, heights: Mapping | None = None, radius: float = 0.06,
-                 settle_sec: float = 0.5, period_sec: float = 0.1,
-                 still_speed: float | None = None, max_steps: int | None = None,
-                 match: str = "best", action_ids: Mapping[str, int] | None = None,
-                 first_sequence: int = 1):
-        """`policy`: task state -> MDP action (or a BIRL result's JSON with "policy");
-        `slots`: slot -> (x, y[, z]) of its centre in the world frame, the frame of the
-        perceived p_W (e.g. `station.slot_position(slot)`); `discretizer`: a Discretizer (or
-        its JSON) with the variables the spec's object kinds use."""
-        LeafSystem.__init__(self)
-        name = "PolicySystem"
-        if isinstance(policy, Mapping) and isinstance(policy.get("policy"), Mapping):
-            policy = policy["policy"]
-        self._policy = {str(k): str(v) for k, v in dict(policy).items()}
+    def __init__(self, spec: TaskSpec, slots: Mapping[str, Sequence[float]], discretizer, *,
+                 radius: float = 0.06, still_speed: float | None = None,
+                 match: str = "best", owner: str = "SceneReader"):
+        """`slots`: slot -> (x, y[, z]) of its centre in the world frame (the frame of the
+        perceived p_W); `discretizer`: a Discretizer (or its JSON) with the variables the
+        spec's object kinds use; `still_speed`: image speed above which a slot's object is
+        "moving" (None: never)."""
+        name = owner
         self._spec = spec
-        cleared = spec.cleared_state
-        for state in spec.states:
-            if state in (cleared, INVALID):
-                continue
-            if state not in self._policy:
-                raise BaltazarError(f"{name}: the policy has no action for state {state!r} of "
-                                    f"task {spec.name!r}")
-            if self._policy[state] not in spec.actions:
-                raise BaltazarError(f"{name}: the policy's action {self._policy[state]!r} in "
-                                    f"state {state!r} is not an action of task {spec.name!r} "
-                                    f"({list(spec.actions)})")
         missing = [s for s in spec.slots if s not in slots]
         if missing:
             raise BaltazarError(f"{name}: no position for slot(s) {missing}; slots given: "
@@ -149,29 +134,13 @@ class PolicySystem(LeafSystem):
         self._slot_xy = np.array([np.asarray(slots[s], float)[:2] for s in spec.slots])
         if not np.all(np.isfinite(self._slot_xy)):
             raise BaltazarError(f"{name}: slot positions must be finite, got {dict(slots)}")
-        if not radius > 0 or not settle_sec >= 0 or not period_sec > 0:
-            raise BaltazarError(f"{name}: radius and period_sec must be > 0 and settle_sec >= 0"
-                                f" (got {radius}, {period_sec}, {settle_sec})")
+        if not radius > 0:
+            raise BaltazarError(f"{name}: radius must be > 0, got {radius}")
         if match not in MATCHES:
             raise BaltazarError(f"{name}: match is one of {MATCHES}, not {match!r}")
-        self._radius, self._settle, self._period = float(radius), float(settle_sec), \
-            float(period_sec)
+        self._radius = float(radius)
         self._still_speed = None if still_speed is None else float(still_speed)
-        self._max_steps = max_steps
         self._match = match
-        self._first_sequence = int(first_sequence)
-        ids = dict(ACTIONS if action_ids is None else action_ids)
-        net_actions = sorted({a for a, _ in spec.actions.values()})
-        unknown = [a for a in net_actions if a not in ids]
-        if unknown:
-            raise BaltazarError(f"{name}: no primitives id for action(s) {unknown}; pass "
-                                f"action_ids (the ids are {ACTIONS})")
-        self._action_ids = {a: int(ids[a]) for a in net_actions}
-        self._heights = {**DEFAULT_HEIGHTS, **dict(heights or {})}
-        for a in net_actions:
-            if a not in self._heights and not any(
-                    isinstance(k, tuple) and k[0] == a for k in self._heights):
-                raise BaltazarError(f"{name}: no height (λ) for action {a!r}; pass heights")
 
         # The kinds as discretizer states: kind -> ((variable, accepted states), ...).
         discretizer = as_discretizer(discretizer)
@@ -203,6 +172,113 @@ class PolicySystem(LeafSystem):
             kinds[kind] = tuple(resolved)
         self._kinds = kinds
         self._coder = StateCoder(discretizer, variables, owner=name)
+
+    @property
+    def spec(self) -> TaskSpec:
+        return self._spec
+
+    def kind(self, obj) -> str:
+        """The object kind of a perceived object (UNKNOWN when it matches none)."""
+        observed = self._coder.code(object_values(obj, "perceived object"))
+        best, best_score = UNKNOWN, (0,)
+        for kind, features in self._kinds.items():
+            matches = tuple(int(observed.get(v) in accepted) for v, accepted in features)
+            if all(matches):
+                return kind
+            score = (sum(matches), *matches)     # ties: the features listed first decide
+            if self._match == "best" and score > best_score:
+                best, best_score = kind, score
+        return best
+
+    def scene(self, objects) -> Scene:
+        """The task state of a tuple of perceived objects (see the module docstring)."""
+        n = len(self._spec.slots)
+        nearest = [None] * n
+        distance = [math.inf] * n
+        for obj in objects or ():
+            p = np.asarray(getattr(obj, "p_W", np.full(3, np.nan)), float).reshape(-1)
+            if p.size < 2 or not np.all(np.isfinite(p[:2])):
+                continue
+            d = np.linalg.norm(self._slot_xy - p[:2], axis=1)
+            k = int(np.argmin(d))
+            if d[k] <= self._radius and d[k] < distance[k]:
+                nearest[k], distance[k] = obj, float(d[k])
+        contents = tuple(EMPTY if o is None else self.kind(o) for o in nearest)
+        state = INVALID if UNKNOWN in contents else SLOT_SEPARATOR.join(contents)
+        moving = False
+        if self._still_speed is not None:
+            for o in nearest:
+                v = np.asarray(getattr(o, "velocity", np.zeros(2)), float) if o is not None \
+                    else np.zeros(2)
+                if np.all(np.isfinite(v)) and float(np.linalg.norm(v)) > self._still_speed:
+                    moving = True
+        return Scene(state, contents, tuple(nearest), moving)
+
+
+def check_policy(policy: Mapping, spec: TaskSpec, owner: str = "policy") -> dict[str, str]:
+    """The policy as {state: action} (a BIRL result's JSON gives its "policy"), checked
+    against the task: every state is one of its states, every state but the cleared one and
+    `invalid` has an action, every action is one of its actions."""
+    if isinstance(policy, Mapping) and isinstance(policy.get("policy"), Mapping):
+        policy = policy["policy"]
+    if not isinstance(policy, Mapping):
+        raise BaltazarError(f"{owner}: a policy maps task states to actions, not "
+                            f"{type(policy).__name__}")
+    policy = {str(k): str(v) for k, v in policy.items()}
+    unknown = [s for s in policy if s not in spec.states]
+    if unknown:
+        raise BaltazarError(f"{owner}: {unknown[0]!r} is not a state of task {spec.name!r} "
+                            f"(its states are {list(spec.states)})")
+    for state in spec.states:
+        if state in (spec.cleared_state, INVALID):
+            continue
+        if state not in policy:
+            raise BaltazarError(f"{owner}: the policy has no action for state {state!r} of "
+                                f"task {spec.name!r}")
+        if policy[state] not in spec.actions:
+            raise BaltazarError(f"{owner}: the policy's action {policy[state]!r} in "
+                                f"state {state!r} is not an action of task {spec.name!r} "
+                                f"({list(spec.actions)})")
+    return policy
+
+
+class PolicySystem(LeafSystem):
+    """Carries out a task policy with the ActionPrimitives (see the module docstring)."""
+
+    def __init__(self, policy: Mapping, spec: TaskSpec, slots: Mapping[str, Sequence[float]],
+                 discretizer, *, heights: Mapping | None = None, radius: float = 0.06,
+                 settle_sec: float = 0.5, period_sec: float = 0.1,
+                 still_speed: float | None = None, max_steps: int | None = None,
+                 match: str = "best", action_ids: Mapping[str, int] | None = None,
+                 first_sequence: int = 1):
+        """`policy`: task state -> MDP action (or a BIRL result's JSON with "policy");
+        `slots`: slot -> (x, y[, z]) of its centre in the world frame, the frame of the
+        perceived p_W (e.g. `station.slot_position(slot)`); `discretizer`: a Discretizer (or
+        its JSON) with the variables the spec's object kinds use."""
+        LeafSystem.__init__(self)
+        name = "PolicySystem"
+        self._policy = check_policy(policy, spec, name)
+        self._spec = spec
+        if not settle_sec >= 0 or not period_sec > 0:
+            raise BaltazarError(f"{name}: period_sec must be > 0 and settle_sec >= 0 (got "
+                                f"{period_sec}, {settle_sec})")
+        self._reader = SceneReader(spec, slots, discretizer, radius=radius,
+                                   still_speed=still_speed, match=match, owner=name)
+        self._settle, self._period = float(settle_sec), float(period_sec)
+        self._max_steps = max_steps
+        self._first_sequence = int(first_sequence)
+        ids = dict(ACTIONS if action_ids is None else action_ids)
+        net_actions = sorted({a for a, _ in spec.actions.values()})
+        unknown = [a for a in net_actions if a not in ids]
+        if unknown:
+            raise BaltazarError(f"{name}: no primitives id for action(s) {unknown}; pass "
+                                f"action_ids (the ids are {ACTIONS})")
+        self._action_ids = {a: int(ids[a]) for a in net_actions}
+        self._heights = {**DEFAULT_HEIGHTS, **dict(heights or {})}
+        for a in net_actions:
+            if a not in self._heights and not any(
+                    isinstance(k, tuple) and k[0] == a for k in self._heights):
+                raise BaltazarError(f"{name}: no height (λ) for action {a!r}; pass heights")
 
         # ---------------------------------------------------------------- ports
         self._objects_port = self.DeclareAbstractInputPort("objects", Value[object](()))
@@ -256,41 +332,12 @@ class PolicySystem(LeafSystem):
 
     # ------------------------------------------------------------------ the scene
     def kind(self, obj) -> str:
-        """The object kind of a perceived object (UNKNOWN when it matches none)."""
-        observed = self._coder.code(object_values(obj, "perceived object"))
-        best, best_score = UNKNOWN, (0,)
-        for kind, features in self._kinds.items():
-            matches = tuple(int(observed.get(v) in accepted) for v, accepted in features)
-            if all(matches):
-                return kind
-            score = (sum(matches), *matches)     # ties: the features listed first decide
-            if self._match == "best" and score > best_score:
-                best, best_score = kind, score
-        return best
+        """The object kind of a perceived object (SceneReader.kind)."""
+        return self._reader.kind(obj)
 
     def scene(self, objects) -> Scene:
-        """The task state of a tuple of perceived objects (see the module docstring)."""
-        n = len(self._spec.slots)
-        nearest = [None] * n
-        distance = [math.inf] * n
-        for obj in objects or ():
-            p = np.asarray(getattr(obj, "p_W", np.full(3, np.nan)), float).reshape(-1)
-            if p.size < 2 or not np.all(np.isfinite(p[:2])):
-                continue
-            d = np.linalg.norm(self._slot_xy - p[:2], axis=1)
-            k = int(np.argmin(d))
-            if d[k] <= self._radius and d[k] < distance[k]:
-                nearest[k], distance[k] = obj, float(d[k])
-        contents = tuple(EMPTY if o is None else self.kind(o) for o in nearest)
-        state = INVALID if UNKNOWN in contents else SLOT_SEPARATOR.join(contents)
-        moving = False
-        if self._still_speed is not None:
-            for o in nearest:
-                v = np.asarray(getattr(o, "velocity", np.zeros(2)), float) if o is not None \
-                    else np.zeros(2)
-                if np.all(np.isfinite(v)) and float(np.linalg.norm(v)) > self._still_speed:
-                    moving = True
-        return Scene(state, contents, tuple(nearest), moving)
+        """The task state of a tuple of perceived objects (SceneReader.scene)."""
+        return self._reader.scene(objects)
 
     # ------------------------------------------------------------------ update
     def _update(self, context, state):
@@ -352,7 +399,8 @@ def heights_from_model(model: AffordanceModel | BayesNet | InferenceEngine, spec
     the action, the effects wanted of it (DEFAULT_WANTED) and the kind's `over` feature
     (`controller_optimisation`, Fig. 5.8b), as the centre of that state's bin in the
     discretizer's grid. Pairs the model cannot answer (a kind without `over`, wanted effects
-    impossible for it) are left out, so PolicySystem falls back to the action's height."""
+    impossible for it, every λ equally likely to give them, e.g. a network where Height has
+    no edge) are left out, so PolicySystem falls back to the action's height."""
     if isinstance(model, AffordanceModel):
         model = model.network
     engine = model if isinstance(model, InferenceEngine) else InferenceEngine(model)
@@ -379,8 +427,8 @@ def heights_from_model(model: AffordanceModel | BayesNet | InferenceEngine, spec
             if over not in features:
                 continue
             state = names.state(net, over, features[over])
-            if state not in table:
-                continue
+            if state not in table or np.ptp(table[state].probabilities) <= 1e-9:
+                continue     # impossible, or every λ alike: the model has no preference
             best = table[state].argmax()[0]
             if best not in group.variable.states:
                 raise BaltazarError(f"heights_from_model: the network's {parameter} state "

@@ -98,11 +98,11 @@ def test_bad_mdp_files(tmp_path, change, message):
 
 
 def test_unreadable_mdp_files(tmp_path):
-    with pytest.raises(BaltazarError, match="no such file"):
+    with pytest.raises(BaltazarError, match="no such MDP file"):
         MDP.load(tmp_path / "missing.json")
     path = tmp_path / "broken.json"
     path.write_text("{not json")
-    with pytest.raises(BaltazarError, match="not a JSON file"):
+    with pytest.raises(BaltazarError, match="not JSON"):
         MDP.load(path)
     with pytest.raises(BaltazarError, match="JSON object"):
         MDP.load(_write(tmp_path, [1, 2]))

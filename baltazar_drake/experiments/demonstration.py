@@ -460,6 +460,21 @@ def interaction_games_in_simulation(model, discretizer=None, games=None,
 
 
 # ------------------------------------------------------------------------- the model
+def exploration_dataset(discrete_csv, discretizer, seed: int = 0):
+    """An exploration's discrete table as the affordance engine learns it: the
+    discretizer's variables, the catalogue's interventional roots; and the LearnSettings
+    (`seed`) with those roots. `discretizer`: a Discretizer or its JSON file."""
+    from baltazar_drake.affordances.discretize import Discretizer
+    from baltazar_drake.affordances.model import LearnSettings
+    from baltazar_drake.affordances.variables import default_roots, load_table
+    if not isinstance(discretizer, Discretizer):
+        discretizer = Discretizer.load(discretizer)
+    data = load_table(discrete_csv, variables=discretizer.variables)
+    data = data.with_roles(default_roots(data.names))
+    roots = tuple(v.name for v in data.variables if v.role.interventional)
+    return data, LearnSettings(seed=seed, roots=roots)
+
+
 def learn_exploration_model(raw_csv, out_dir, discretizer_path=None, seed: int = 0,
                             settings=None):
     """An AffordanceModel learned from an exploration's raw trial table: discretized
@@ -467,8 +482,8 @@ def learn_exploration_model(raw_csv, out_dir, discretizer_path=None, seed: int =
     learned with the catalogue's interventional roots. Writes the discrete table, the
     discretizer and the model into `out_dir`; returns (model, discretizer)."""
     from baltazar_drake.affordances.discretize import Discretizer, discretize_file
-    from baltazar_drake.affordances.model import LearnSettings, learn
-    from baltazar_drake.affordances.variables import default_roots, load_table, read_frame
+    from baltazar_drake.affordances.model import learn
+    from baltazar_drake.affordances.variables import read_frame
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     discrete = out_dir / "discrete.csv"
@@ -480,11 +495,8 @@ def learn_exploration_model(raw_csv, out_dir, discretizer_path=None, seed: int =
     else:
         discretize_file(raw_csv, discrete, out_dir / "discretizer.json", seed=seed)
         discretizer = Discretizer.load(out_dir / "discretizer.json")
-    data = load_table(discrete, variables=discretizer.variables)
-    data = data.with_roles(default_roots(data.names))
-    settings = settings or LearnSettings(seed=seed)
-    settings = dataclasses.replace(settings, roots=tuple(
-        v.name for v in data.variables if v.role.interventional))
+    data, defaults = exploration_dataset(discrete, discretizer, seed)
+    settings = dataclasses.replace(settings or defaults, roots=defaults.roots)
     model = learn(data, settings, discretizer.to_json())
     model.save(out_dir / "model.json")
     return model, discretizer

@@ -1,4 +1,4 @@
-"""Figures of the affordance experiments (matplotlib, Agg): Fig. 5.9 a-d and Fig. 5.10."""
+"""Figures of the affordance experiments (matplotlib, Agg): Fig. 5.8b, 5.9 a-d, 5.10, 5.11."""
 
 from __future__ import annotations
 
@@ -96,6 +96,54 @@ def plot_edge_probabilities(model, path: str | Path) -> None:
     ax.set_xlabel("to")
     ax.set_ylabel("from")
     fig.colorbar(im, ax=ax, shrink=0.8, label="P(edge | data)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def conditional_table(engine, target: str, over: str, given: dict) -> dict[str, dict[str, float]]:
+    """P(target | over = s, given) for each state s of `over` that can occur with `given`:
+    {s: {target state: probability}} (Fig. 5.8b and Fig. 5.11, from the learned network)."""
+    from baltazar_drake.affordances.queries import controller_optimisation
+    return {state: d.to_dict()
+            for state, d in controller_optimisation(engine, target, given, over).items()}
+
+
+def _grouped_bars(ax, table: dict[str, dict[str, float]], xlabel: str, legend: str):
+    """One group of bars per row of `table` ({row: {column: value}}), a bar per column."""
+    rows = list(table)
+    columns = list(next(iter(table.values()))) if table else []
+    width = 0.8 / max(len(rows), 1)
+    for k, row in enumerate(rows):
+        ax.bar(np.arange(len(columns)) + (k - (len(rows) - 1) / 2) * width,
+               [table[row][c] for c in columns], width, label=f"{legend} = {row}")
+    ax.set_xticks(range(len(columns)), columns, fontsize=7)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("probability")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=7)
+
+
+def plot_controller_optimisation(table: dict[str, dict[str, float]], path: str | Path,
+                                 title: str) -> None:
+    """Fig. 5.8b: P(Height | a successful grasp, Size) per size (`conditional_table`)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    _grouped_bars(ax, table, "hand height λ (state)", "Size")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_cpds(panels: list[tuple[str, str, dict]], path: str | Path) -> None:
+    """Fig. 5.11: one panel per (title, x label, conditional table), bars per condition."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.5), squeeze=False)
+    for ax, (title, xlabel, table) in zip(axes[0], panels):
+        legend = title.split("|")[1].split(",")[0].strip() if "|" in title else "given"
+        _grouped_bars(ax, table, xlabel, legend)
+        ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -84,11 +84,18 @@ def _check_states(mdp: MDP) -> None:
 
 
 def table_5_4(mdp: MDP, eta: float = DEFAULT_ETA, steps: int = DEFAULT_STEPS,
-              chains: int = DEFAULT_CHAINS, seed: int = 0) -> dict:
+              chains: int = DEFAULT_CHAINS, seed: int = 0,
+              demonstrations: tuple[Demonstration, Demonstration] | None = None) -> dict:
     """Both experiments of Table 5.4: per state, the demonstrations, the learned policies
-    (posterior mean and MAP) and the chapter's; and the two checks the chapter makes."""
+    (posterior mean and MAP) and the chapter's; and the two checks the chapter makes.
+    `demonstrations`: what BIRL learns Demo1 and Demo2 from, when not the chapter's pairs
+    as labels (`demo1`, `demo2`), e.g. the pairs Baltazar recognised watching them; the rows'
+    "demo1"/"demo2" stay the chapter's, the checks compare against them."""
     _check_states(mdp)
-    first, second = birl_batch(mdp, [demo1(mdp), demo2(mdp)], [(seed, 1), (seed, 2)],
+    demos = list(demonstrations) if demonstrations is not None else [demo1(mdp), demo2(mdp)]
+    if len(demos) != 2:
+        raise BaltazarError(f"Table 5.4 has two demonstrations, got {len(demos)}")
+    first, second = birl_batch(mdp, demos, [(seed, 1), (seed, 2)],
                                eta=eta, steps=steps, chains=chains)
     p1, p2 = mdp.named_policy(first.mean_policy), mdp.named_policy(second.mean_policy)
     m1, m2 = mdp.named_policy(first.map_policy), mdp.named_policy(second.map_policy)

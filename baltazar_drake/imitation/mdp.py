@@ -19,6 +19,7 @@ import numpy as np
 
 from baltazar_drake.affordances.variables import read_frame
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.jsonfile import read_json
 
 ROW_SUM_TOLERANCE = 1e-6
 # Q-values closer than this count as equal: greedy choices keep the current action on a tie, so
@@ -161,14 +162,7 @@ class MDP:
 
     @staticmethod
     def load(path: str | Path) -> "MDP":
-        path = Path(path)
-        if not path.is_file():
-            raise BaltazarError(f"{path}: no such file")
-        try:
-            data = json.loads(path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise BaltazarError(f"{path}: not a JSON file ({e})") from None
-        return MDP.from_json(data, str(path))
+        return MDP.from_json(read_json(path, "MDP"), str(path))
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps(self.to_json(), indent=1) + "\n")
@@ -221,6 +215,17 @@ def load_demonstration(path: str | Path, mdp: MDP) -> Demonstration:
         states.append(mdp.states.index(x))
         actions.append(mdp.actions.index(a))
     return Demonstration(np.array(states, dtype=np.int64), np.array(actions, dtype=np.int64))
+
+
+def save_demonstration(path: str | Path, mdp: MDP, demo: Demonstration) -> None:
+    """Writes a demonstration as the CSV `load_demonstration` reads (state,action names of
+    `mdp`), one row per pair in the demonstration's order."""
+    import csv
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["state", "action"])
+        for x, a in zip(demo.states, demo.actions):
+            writer.writerow([mdp.states[int(x)], mdp.actions[int(a)]])
 
 
 # --------------------------------------------------------------------------- dynamic programming

@@ -4,6 +4,14 @@
 # Two of each kind of object are built so that any state of the game (both slots, any
 # kinds) is set by placing objects in a fresh context: station.place_object_in_slot().
 random_seed: 0
+# Baltazar's home (the primitives' Init / Return posture, the servo's nominal posture): the
+# playground's, with the hand point 4.5 cm further right and 7 cm higher ((0.387, -0.297,
+# 0.847) in world instead of (0.384, -0.255, 0.777)). From the playground's home, 5.5 cm from
+# the edge of a big ball in the right slot, the arm's way to the left slot and back knocks
+# that ball out of its slot (measured); this home is the nearest posture (inverse
+# kinematics, hand within 0.25 rad of pointing down) clear of it.
+robot:
+  initial_arm: [0.447, 0.223, -0.042, 1.584, -0.027, -1.852]
 slots:
   left: [-0.13, -0.06]
   right: [-0.13, -0.25]

@@ -1,0 +1,327 @@
+"""`baltazar reproduce`: the whole chapter on defaults, in one command (§5.4, §5.5).
+
+Stages, in order; each writes its files into the report directory and its result (with
+its settings and wall time) as `stages/<stage>.json`, so a rerun reuses every finished
+stage whose settings, and whose inputs' stages, are unchanged (`fresh` redoes them all,
+`redo` the named ones and those after them that read them). The exploration itself
+appends trials as they finish and resumes where a killed run stopped.
+
+  explore        Baltazar's exploration in simulation (Fig. 5.6): raw.csv, a Meshcat
+                 recording of one trial per action (exploration.html) and eye views
+  discretize     X-means categories (Fig. 5.7, Table 5.2): discrete.csv, discretizer.json
+  learn          the affordance network (Fig. 5.8b, Fig. 5.9, Fig. 5.11): model.json
+  evaluate       leave-one-out recognition with and without contact; Fig. 5.10
+  games          the interaction games from the network (Table 5.3, Fig. 5.12) and
+                 played in simulation against the demonstrator
+  demonstrator   recognition of the demonstrator's actions, per action (§5.3.3)
+  imitation      Table 5.4: Demo1 and Demo2 performed by the demonstrator, recognised
+                 through the affordances, learned by BIRL
+  fig516         Fig. 5.16: wrong actions of the learned policy vs recognition errors
+  play           the recycling game from all 15 starting states with the policy learned
+                 from Demo1 (Fig. 5.15), and a Meshcat recording
+  report         index.html (every figure and table beside the chapter's) and
+                 results.json (the headline figures)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+import typing
+from pathlib import Path
+
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.jsonfile import read_json, write_json
+
+STAGES = ("explore", "discretize", "learn", "evaluate", "games", "demonstrator",
+          "imitation", "fig516", "play", "report")
+# What each stage reads from the stages before it.
+NEEDS = {"explore": (), "discretize": ("explore",), "learn": ("discretize",),
+         "evaluate": ("learn",), "games": ("learn",), "demonstrator": ("learn",),
+         "imitation": ("learn",), "fig516": ("learn",), "play": ("imitation",),
+         "report": STAGES[:-1]}
+TAP_RIGHT_PROBE = ("big_ball|small_ball", "small_ball|small_ball", "box|small_ball")
+DEFAULT_TRIALS = 300
+DEFAULT_DEMONSTRATIONS = 10        # per action, for the recognition figures
+
+
+@dataclasses.dataclass(frozen=True)
+class ReproduceSettings:
+    out: Path
+    trials: int = DEFAULT_TRIALS
+    seed: int = 0
+    workers: int = 2
+    scheduler: str | None = None
+    demonstrations: int = DEFAULT_DEMONSTRATIONS
+
+    def __post_init__(self):
+        if int(self.trials) < 30:
+            raise BaltazarError(f"--trials must be >= 30 (leave-one-out and X-means need "
+                                f"data), got {self.trials}")
+        if int(self.workers) < 1:
+            raise BaltazarError(f"--workers must be >= 1, got {self.workers}")
+        if int(self.demonstrations) < 1:
+            raise BaltazarError(f"demonstrations must be >= 1 per action, got "
+                                f"{self.demonstrations}")
+
+
+class Stages:
+    """Runs stages, reusing those already finished with the same settings and inputs."""
+
+    def __init__(self, out: Path, fresh: bool = False, redo: typing.Iterable[str] = (),
+                 progress: bool = True):
+        self.dir = Path(out) / "stages"
+        self.fresh = fresh
+        self.redo = set(redo)
+        unknown = self.redo - set(STAGES)
+        if unknown:
+            raise BaltazarError(f"unknown stage(s) {sorted(unknown)}; the stages are "
+                                f"{', '.join(STAGES)}")
+        self.progress = progress
+        self.results: dict[str, dict] = {}
+        self.keys: dict[str, str] = {}
+        self.walls: dict[str, float] = {}
+        self.reused: list[str] = []
+
+    def _key(self, name: str, settings: dict) -> str:
+        text = json.dumps({"settings": settings,
+                           "inputs": [self.keys[n] for n in NEEDS[name]]}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def run(self, name: str, settings: dict, fn: typing.Callable[[], dict]) -> dict:
+        key = self._key(name, settings)
+        path = self.dir / f"{name}.json"
+        if not self.fresh and name not in self.redo and path.is_file():
+            stored = read_json(path, "stage result")
+            if stored.get("key") == key:
+                self._keep(name, key, stored["result"], stored["wall_sec"])
+                self.reused.append(name)
+                self._say(f"[{name}] reused ({stored['wall_sec']:.0f} s when it ran)")
+                return stored["result"]
+        self._say(f"[{name}] running")
+        start = time.perf_counter()
+        result = fn()
+        wall = time.perf_counter() - start
+        write_json(path, {"stage": name, "key": key, "settings": settings,
+                          "wall_sec": wall, "result": result})
+        self._keep(name, key, result, wall)
+        self.redo.update(later for later, needs in NEEDS.items() if name in needs)
+        self._say(f"[{name}] done in {wall:.0f} s")
+        return result
+
+    def _keep(self, name, key, result, wall):
+        self.keys[name], self.results[name], self.walls[name] = key, result, wall
+
+    def _say(self, text: str) -> None:
+        if self.progress:
+            import sys
+            print(text, file=sys.stderr, flush=True)
+
+
+# --------------------------------------------------------------------------- stages
+def _explore(s: ReproduceSettings, progress: bool) -> dict:
+    from baltazar_drake.experiments.exploration import explore
+    summary = explore(s.trials, s.seed, s.workers, s.out / "raw.csv", resume=True,
+                      scheduler=s.scheduler, record_html=s.out / "exploration.html",
+                      progress=progress)
+    return {k: v for k, v in summary.items() if k != "recording"} | {
+        "recording": _relative(s.out, summary.get("recording", {}))}
+
+
+def _discretize(s: ReproduceSettings) -> dict:
+    import pandas as pd
+    from baltazar_drake.affordances.discretize import (Discretizer, discretize_file,
+                                                        plot_clusters)
+    discretize_file(s.out / "raw.csv", s.out / "discrete.csv", s.out / "discretizer.json",
+                    seed=s.seed)
+    discretizer = Discretizer.load(s.out / "discretizer.json")
+    raw = pd.read_csv(s.out / "raw.csv")
+    plot_clusters(raw, discretizer, s.out / "fig-5-7.png", "raw.csv")
+    discrete = pd.read_csv(s.out / "discrete.csv")
+    ok = raw[raw["status"] == "ok"].reset_index(drop=True)
+    states = {v.name: list(v.states) for v in discretizer.variables}
+
+    def crosstab(variable, column):
+        table = pd.crosstab(discrete[variable], ok[column])
+        return {str(r): {str(c): int(table.loc[r, c]) for c in table.columns}
+                for r in table.index}
+
+    return {"states": states,
+            "truth": {"Shape": crosstab("Shape", "true_shape"),
+                      "Color": crosstab("Color", "true_color"),
+                      "Size": crosstab("Size", "true_size_m")},
+            "by_action": {v: crosstab(v, "action")
+                          for v in ("ObjVel", "HandVel", "ObjHandVel", "Contact")}}
+
+
+def _load_model(s: ReproduceSettings):
+    from baltazar_drake.affordances.discretize import Discretizer
+    from baltazar_drake.affordances.model import AffordanceModel
+    return (AffordanceModel.load(s.out / "model.json"),
+            Discretizer.load(s.out / "discretizer.json"))
+
+
+def _learn(s: ReproduceSettings) -> dict:
+    from baltazar_drake.affordances.inference import InferenceEngine
+    from baltazar_drake.experiments.demonstration import learn_exploration_model
+    from baltazar_drake.experiments.figures import (conditional_table,
+                                                    plot_controller_optimisation, plot_cpds,
+                                                    plot_edge_probabilities, plot_structures)
+    model, _ = learn_exploration_model(s.out / "raw.csv", s.out,
+                                       s.out / "discretizer.json", seed=s.seed)
+    model.export(s.out / "model.bif")
+    plot_structures(model, s.out / "fig-5-9.png")
+    plot_edge_probabilities(model, s.out / "fig-5-9-edges.png")
+    engine = InferenceEngine(model.network)
+    grasp = {"Action": "grasp", "Contact": "long", "Shape": "ball"}
+    heights = conditional_table(engine, "Height", "Size", grasp)
+    plot_controller_optimisation(heights, s.out / "fig-5-8b.png",
+                                 "P(Height | Size, A = grasp, Sh = ball, Ct = long)")
+    contact = conditional_table(engine, "Contact", "Size", {"Action": "grasp", "Shape": "box"})
+    size = conditional_table(engine, "Size", "ObjVel", {"Action": "tap", "Shape": "ball"})
+    plot_cpds([("P(Ct | S, A = grasp, Sh = box)", "contact", contact),
+               ("P(S | V, A = tap, Sh = ball)", "size", size)], s.out / "fig-5-11.png")
+    return {"edges": model.edge_list(), "structure": model.structure_edges(),
+            "method": model.posterior.method,
+            "color_edge_probability": model.variable_edge_probability("Color"),
+            "fig_5_8b": heights, "fig_5_11a": contact, "fig_5_11b": size}
+
+
+def _evaluate(s: ReproduceSettings, progress: bool) -> dict:
+    from baltazar_drake.affordances.evaluation import convergence, leave_one_out
+    from baltazar_drake.experiments.demonstration import exploration_dataset
+    from baltazar_drake.experiments.figures import plot_convergence
+    data, settings = exploration_dataset(s.out / "discrete.csv",
+                                         s.out / "discretizer.json", s.seed)
+    common = dict(settings=settings, workers=s.workers, scheduler=s.scheduler,
+                  progress=progress)
+    with_contact = leave_one_out(data, "Action", **common)
+    without_contact = leave_one_out(data, "Action", hide=("Contact",), **common)
+    curve = convergence(data, seed=s.seed, **common)
+    plot_convergence(curve, s.out / "fig-5-10.png")
+    return {"loo_with_contact": with_contact, "loo_without_contact": without_contact,
+            "convergence": curve}
+
+
+def _games(s: ReproduceSettings, progress: bool) -> dict:
+    from baltazar_drake.experiments.demonstration import interaction_games_in_simulation
+    from baltazar_drake.imitation.games import interaction_games
+    model, discretizer = _load_model(s)
+    return {"network": interaction_games(model.network),
+            "simulation": interaction_games_in_simulation(
+                model, discretizer, workers=s.workers, scheduler=s.scheduler,
+                progress=progress)}
+
+
+def _demonstrator(s: ReproduceSettings, progress: bool) -> dict:
+    from baltazar_drake.experiments.demonstration import demonstrator_recognition
+    model, discretizer = _load_model(s)
+    result = demonstrator_recognition(model, discretizer, s.demonstrations, seed=s.seed,
+                                      workers=s.workers, scheduler=s.scheduler,
+                                      progress=progress)
+    return result
+
+
+def _imitation(s: ReproduceSettings, progress: bool) -> dict:
+    from baltazar_drake.experiments.recycling_demos import recycling_demonstrations
+    model, discretizer = _load_model(s)
+    return recycling_demonstrations(model, discretizer, s.out / "demos", seed=s.seed,
+                                    workers=s.workers, scheduler=s.scheduler,
+                                    progress=progress)
+
+
+def _fig516(s: ReproduceSettings) -> dict:
+    from baltazar_drake.imitation.experiments import figure_5_16
+    from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
+    model, _ = _load_model(s)
+    mdp = build_task_mdp(load_task_spec("recycling"), model.network)
+    return figure_5_16(mdp, seed=s.seed, workers=s.workers, scheduler=s.scheduler,
+                       out=s.out / "fig-5-16.png")
+
+
+def learned_policies(imitation: dict) -> tuple[dict, dict]:
+    """Demo1's and Demo2's policies BIRL learned from the recognised demonstrations."""
+    rows = imitation["table54"]["rows"]
+    return ({r["state"]: r["learned1"] for r in rows},
+            {r["state"]: r["learned2"] for r in rows})
+
+
+def _play(s: ReproduceSettings, imitation: dict, progress: bool) -> dict:
+    from baltazar_drake.experiments.recycling import play_recycling
+    model, discretizer = _load_model(s)
+    policy, _ = learned_policies(imitation)
+    common = dict(discretizer=discretizer, model=model, seed=s.seed, workers=s.workers,
+                  scheduler=s.scheduler, progress=progress)
+    result = play_recycling(policy, record_html=s.out / "recycling.html", **common)
+    # The chapter's caveat: a ball tapped on the right while an object lies on the left.
+    probe = {**policy, **{start: "TpR" for start in TAP_RIGHT_PROBE}}
+    result["tap_right_probe"] = play_recycling(probe, starts=TAP_RIGHT_PROBE, **common)
+    return _relative(s.out, result)
+
+
+def _relative(out: Path, value):
+    """Paths under `out` written relative to it (the report directory moves as a whole)."""
+    if isinstance(value, dict):
+        return {k: _relative(out, v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_relative(out, v) for v in value]
+    if isinstance(value, Path) or (isinstance(value, str) and value.startswith(str(out))):
+        try:
+            return str(Path(value).relative_to(out))
+        except ValueError:
+            return str(value)
+    return value
+
+
+# --------------------------------------------------------------------------- headline
+def headline(results: dict[str, dict], walls: dict[str, float], trials: int) -> dict:
+    """results.json: the headline figures under the keys the issue names."""
+    demo1, demo2 = learned_policies(results["imitation"])
+    fig516 = results["fig516"]
+    return {
+        "loo_accuracy_with_contact": results["evaluate"]["loo_with_contact"]["accuracy"],
+        "loo_accuracy_without_contact":
+            results["evaluate"]["loo_without_contact"]["accuracy"],
+        "color_edge_probability": results["learn"]["color_edge_probability"],
+        "table54_demo1_policy": demo1,
+        "table54_demo2_policy": demo2,
+        "fig516": {f"{rate:g}": wrong for rate, wrong in
+                   zip(fig516["error_rates"], fig516["wrong_percent"])},
+        "recycling_cleared": results["play"]["recycling_cleared"],
+        "demonstrator_recognition": results["demonstrator"]["demonstrator_recognition"],
+        "trials": trials,
+        "wall_seconds": sum(walls.values()),
+    }
+
+
+def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
+              progress: bool = True) -> dict:
+    """Every stage (module docstring); returns the headline (results.json)."""
+    from baltazar_drake.experiments.report import write_report
+    s = settings
+    s.out.mkdir(parents=True, exist_ok=True)
+    stages = Stages(s.out, fresh, redo, progress)
+    common = {"seed": s.seed}
+    stages.run("explore", {**common, "trials": s.trials}, lambda: _explore(s, progress))
+    stages.run("discretize", common, lambda: _discretize(s))
+    stages.run("learn", common, lambda: _learn(s))
+    stages.run("evaluate", common, lambda: _evaluate(s, progress))
+    stages.run("games", common, lambda: _games(s, progress))
+    stages.run("demonstrator", {**common, "per_action": s.demonstrations},
+               lambda: _demonstrator(s, progress))
+    imitation = stages.run("imitation", common, lambda: _imitation(s, progress))
+    stages.run("fig516", common, lambda: _fig516(s))
+    stages.run("play", common, lambda: _play(s, imitation, progress))
+
+    def report():
+        walls = {k: v for k, v in stages.walls.items() if k != "report"}
+        result = headline(stages.results, walls, s.trials)
+        write_json(s.out / "results.json", result)
+        write_report(s.out, stages.results, result, walls)
+        return result
+
+    # The report is cheap and always rewritten, so that it shows the stages' latest.
+    stages.redo.add("report")
+    return stages.run("report", common, report)

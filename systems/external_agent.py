@@ -1,0 +1,260 @@
+"""The external agent of the recycling game (§5.5.3): "every time a large ball is touched,
+it is removed from the table by an external agent".
+
+BigBallRemover is that agent, a person across the table who watches the robot: when the
+robot touches a big ball (its touch command is in ACT and its tactile signal is up with the
+hand on one of the big balls), the agent takes note of that ball; once the touch is over
+(the primitives past ACT) and the hand is out of the way (`hand_clearance` from the ball's
+surface) it picks the ball up and carries it away: up by `lift`, across the table's far
+edge to `away_x`, down to `floor_clearance` above the floor, where it lets go of it at
+rest. It starts while the robot's arm is still on its way home, so that the robot, which
+looks again once its action is done, sees the ball leave. The carrying is physical: a PD on the ball's centre
+along a min-jerk path plus gravity compensation, applied as an externally applied spatial
+force (the station's "applied_spatial_force" input), so the ball moves through the simulated
+world like any other object and can still bump into things. Why this and not parking the
+ball (teleporting it below the floor): the robot's eyes see the ball go, as they would see a
+person take it, and nothing in the scene jumps between two physics steps.
+
+A grasp or a tap on a big ball does not call the agent (the chapter's agent reacts to a
+touch); a touch on anything else does not either. Any contact during the touch counts: the
+task spec reads a touch that gets the ball removed as a long Contact, but in the simulation
+Baltazar's touch rests on a big ball with a contact that exploration's discretizer calls
+short, and the chapter's agent removes the ball "every time" it is touched.
+
+Inputs
+  "command" 3       the primitives' command [action, λ, sequence] (systems.primitives)
+  "phase" 1         the primitives' phase (systems.primitives.PHASES)
+  "tactile" 1       the TactileSensor's signal (> 0.5: contact)
+  "hand_position" 3 the hand point in world (the HandTracker's)
+  "body_poses", "body_spatial_velocities"   the station's outputs of the same names
+Outputs
+  "spatial_forces"  abstract list of ExternallyAppliedSpatialForce (empty when idle)
+  "mode" 1          WAITING 0, NOTED 1 (a touched ball waits for the hand to leave),
+                    CARRYING 2
+  "ball" 1          BodyIndex of the ball noted or carried, -1 when none
+  "removed" 1       how many balls the agent has carried away
+State: one discrete vector [mode, ball, carry start time, ball start position (3),
+removed], updated by a periodic discrete update (`period`) and a forced update; the
+forces are a function of that state, the time and the ball's measured pose.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem
+
+from baltazar_drake.errors import BaltazarError
+from systems.demonstrator import _force, _min_jerk
+from systems.primitives import ACT, TOUCH
+
+WAITING, NOTED, CARRYING = 0, 1, 2
+
+# Layout of the discrete state.
+_MODE, _BALL, _T0 = 0, 1, 2
+_P0 = slice(3, 6)
+_REMOVED = 6
+_STATE_SIZE = 7
+
+
+@dataclasses.dataclass
+class AgentParams:
+    """Where and how fast the agent carries a ball (world frame, metres, seconds)."""
+
+    period: float = 0.01
+    reach: float = 0.06          # m: the hand point within radius + reach of the ball
+    hand_clearance: float = 0.10     # m: the hand point this far from the ball's surface
+    lift: float = 0.15           # m above the ball's start
+    lift_sec: float = 0.5
+    away_x: float = 1.10         # m, world x where the ball is put down (beyond the table)
+    carry_sec: float = 1.0
+    floor_clearance: float = 0.005   # m, ball bottom above the floor when let go
+    lower_sec: float = 1.0
+    kp: float = 400.0            # 1/s², per unit mass
+    kd: float = 40.0             # 1/s, per unit mass
+    max_acceleration: float = 30.0   # m/s², PD part
+
+
+class Ball(typing.NamedTuple):
+    """What the agent knows of a big ball (it is a person: it knows the objects)."""
+
+    body_index: int
+    radius: float
+    mass: float
+
+
+class BigBallRemover(LeafSystem):
+    """The external agent that takes touched big balls away (see the module docstring)."""
+
+    def __init__(self, balls: typing.Sequence[Ball], gravity, floor_z: float = 0.0,
+                 params: AgentParams = None):
+        """`balls`: the big balls it removes; `gravity`: the world's gravity vector;
+        `floor_z`: the world height of the floor's surface."""
+        LeafSystem.__init__(self)
+        self._p = p = dataclasses.replace(params or AgentParams())
+        if not p.period > 0 or min(p.lift_sec, p.carry_sec, p.lower_sec) <= 0:
+            raise BaltazarError("AgentParams: period and the segment durations must be > 0")
+        self._balls = {int(b.body_index): Ball(int(b.body_index), float(b.radius),
+                                               float(b.mass)) for b in balls}
+        self._gravity = np.asarray(gravity, float).reshape(3)
+        self._floor_z = float(floor_z)
+
+        self._command = self.DeclareVectorInputPort("command", 3)
+        self._phase = self.DeclareVectorInputPort("phase", 1)
+        self._tactile = self.DeclareVectorInputPort("tactile", 1)
+        self._hand = self.DeclareVectorInputPort("hand_position", 3)
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()]))
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
+
+        x0 = np.full(_STATE_SIZE, np.nan)
+        x0[[_MODE, _BALL, _REMOVED]] = [WAITING, -1, 0]
+        self._xd = self.DeclareDiscreteState(x0)
+        self.DeclarePeriodicDiscreteUpdateEvent(p.period, 0.0, self._update)
+        self.DeclareForcedDiscreteUpdateEvent(self._update)
+
+        state = {self.discrete_state_ticket(self._xd)}
+        for name, k in (("mode", _MODE), ("ball", _BALL), ("removed", _REMOVED)):
+            self.DeclareVectorOutputPort(
+                name, 1, lambda context, output, k=k: output.SetAtIndex(
+                    0, self._state(context)[k]), prerequisites_of_calc=state)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_forces,
+            prerequisites_of_calc=state | {self.time_ticket(), self._poses.ticket(),
+                                           self._velocities.ticket()})
+
+    @staticmethod
+    def FromStation(station, names: typing.Iterable[str],
+                    params: AgentParams = None) -> "BigBallRemover":
+        """An agent for the station's objects `names` (the recycling game's big balls);
+        the floor is the world's z = 0 (models/playground/floor.sdf)."""
+        from systems.objects import object_extent, object_mass
+        balls = []
+        for name in names:
+            o = station.objects[name]
+            balls.append(Ball(int(o.body_index), object_extent(o.size) / 2,
+                              object_mass(o.shape, o.size)))
+        return BigBallRemover(balls, station.plant.gravity_field().gravity_vector(),
+                              params=params)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def params(self) -> AgentParams:
+        return dataclasses.replace(self._p)
+
+    @property
+    def balls(self) -> dict[int, Ball]:
+        return dict(self._balls)
+
+    def _state(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._xd).get_value()
+
+    def mode(self, context) -> int:
+        return int(self._state(context)[_MODE])
+
+    def removed(self, context) -> int:
+        return int(self._state(context)[_REMOVED])
+
+    def _scalar(self, port, context) -> float:
+        if not port.HasValue(context):
+            raise BaltazarError(f"BigBallRemover: input port {port.get_name()!r} is not "
+                                "connected")
+        return float(port.Eval(context)[0])
+
+    def _hand_distance(self, context, index: int) -> float:
+        """Distance from the robot's hand point to the surface of ball `index`."""
+        hand = np.asarray(self._hand.Eval(context), float)
+        if not np.all(np.isfinite(hand)):
+            return math.inf
+        p = self._poses.Eval(context)[index].translation()
+        return float(np.linalg.norm(p - hand)) - self._balls[index].radius
+
+    def _touched_ball(self, context) -> int:
+        """The big ball under the robot's hand, -1 when none is within reach."""
+        d = {i: self._hand_distance(context, i) for i in self._balls}
+        near = [i for i in d if d[i] <= self._p.reach]
+        return min(near, key=d.get) if near else -1
+
+    def _update(self, context, discrete_state):
+        x = self._state(context).copy()
+        mode = int(x[_MODE])
+        t = context.get_time()
+        if mode == WAITING:
+            touching = (int(round(self._scalar(self._command, context))) == TOUCH
+                        and int(round(self._scalar(self._phase, context))) == ACT
+                        and self._scalar(self._tactile, context) > 0.5)
+            ball = self._touched_ball(context) if touching else -1
+            if ball < 0:
+                return
+            x[_MODE], x[_BALL] = NOTED, ball
+        elif mode == NOTED:
+            if (int(round(self._scalar(self._phase, context))) == ACT
+                    or self._hand_distance(context, int(x[_BALL])) < self._p.hand_clearance):
+                return
+            x[_MODE], x[_T0] = CARRYING, t
+            x[_P0] = self._poses.Eval(context)[int(x[_BALL])].translation()
+        elif mode == CARRYING:
+            if t - x[_T0] < self.carry_duration() - 1e-9:
+                return
+            x[_MODE], x[_BALL], x[_T0], x[_P0] = WAITING, -1, np.nan, np.nan
+            x[_REMOVED] += 1
+        discrete_state.set_value(self._xd, x)
+
+    # ------------------------------------------------------------------ the carry
+    def carry_duration(self) -> float:
+        p = self._p
+        return p.lift_sec + p.carry_sec + p.lower_sec
+
+    def waypoints(self, p0, radius: float) -> list[tuple[np.ndarray, float]]:
+        """(point, duration) of the carry from the ball's start p0: up, across, down."""
+        p = self._p
+        up = np.asarray(p0, float) + [0.0, 0.0, p.lift]
+        across = np.array([p.away_x, up[1], up[2]])
+        down = np.array([p.away_x, up[1], self._floor_z + radius + p.floor_clearance])
+        return [(up, p.lift_sec), (across, p.carry_sec), (down, p.lower_sec)]
+
+    def reference(self, context):
+        """The carried ball's desired (position, velocity, acceleration), None when the
+        agent carries nothing."""
+        x = self._state(context)
+        if int(x[_MODE]) != CARRYING:
+            return None
+        tau = context.get_time() - x[_T0]
+        start = np.array(x[_P0], float)
+        ball = self._balls[int(x[_BALL])]
+        for goal, duration in self.waypoints(start, ball.radius):
+            if tau < duration:
+                s, ds, dds = _min_jerk(tau / duration)
+                d = goal - start
+                return start + s * d, ds / duration * d, dds / duration ** 2 * d
+            tau -= duration
+            start = goal
+        return start, np.zeros(3), np.zeros(3)
+
+    def _calc_forces(self, context, output):
+        ref = self.reference(context)
+        if ref is None:
+            output.set_value([])
+            return
+        p = self._p
+        index = int(self._state(context)[_BALL])
+        ball = self._balls[index]
+        X_WB = self._poses.Eval(context)[index]
+        V_WB = self._velocities.Eval(context)[index]
+        p_d, v_d, a_d = ref
+        a = p.kp * (p_d - X_WB.translation()) + p.kd * (v_d - V_WB.translational())
+        norm = float(np.linalg.norm(a))
+        if norm > p.max_acceleration:
+            a *= p.max_acceleration / norm
+        f = ball.mass * (a + a_d - self._gravity)
+        output.set_value([_force(index, np.zeros(3), np.zeros(3), f)])
