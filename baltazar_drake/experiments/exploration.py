@@ -92,6 +92,12 @@ class ExplorationConfig:
     yaw_range_deg: tuple = DEFAULT_YAW_RANGE
     timeout: float = DEFAULT_TIMEOUT
     objects: tuple = ()                    # object names to draw from; () = all
+    actions: tuple = ACTION_NAMES          # actions to draw from (Fig. 5.8b: grasps only)
+
+    def draw(self, station, run_seed: int, trial: int) -> TrialSpec:
+        """Trial `trial` of run `run_seed` under this configuration (`draw_trial`)."""
+        return draw_trial(station, run_seed, trial, self.lambda_range, self.objects,
+                          self.yaw_range_deg, self.actions)
 
     def key(self) -> str:
         """Identifies the diagram a worker must hold for this configuration."""
@@ -102,11 +108,13 @@ class ExplorationConfig:
 # ------------------------------------------------------------------------- one trial
 def draw_trial(station, run_seed: int, trial: int, lambda_range=DEFAULT_LAMBDA_RANGE,
                objects: typing.Sequence[str] = (),
-               yaw_range_deg=DEFAULT_YAW_RANGE) -> TrialSpec:
+               yaw_range_deg=DEFAULT_YAW_RANGE,
+               actions: typing.Sequence[str] = ACTION_NAMES) -> TrialSpec:
     """The trial's object, place, action and λ, from `trial_seed(run_seed, trial)` only:
     the object uniformly among `objects` (default: the station's whole pool), its
     place uniformly in the scenario's table_region, its yaw uniformly in
-    `yaw_range_deg`, the action uniformly, λ uniformly in `lambda_range`."""
+    `yaw_range_deg`, the action uniformly among `actions`, λ uniformly in
+    `lambda_range`."""
     seed = trial_seed(run_seed, trial)
     rng = np.random.default_rng(seed)
     names = list(objects) or station.object_names()
@@ -114,7 +122,7 @@ def draw_trial(station, run_seed: int, trial: int, lambda_range=DEFAULT_LAMBDA_R
     region = station.scenario.table_region
     xy = np.asarray(region.center) + rng.uniform(-1, 1, 2) * np.asarray(region.half_extents)
     yaw = rng.uniform(*yaw_range_deg)
-    action = ACTION_NAMES[int(rng.integers(len(ACTION_NAMES)))]
+    action = actions[int(rng.integers(len(actions)))]
     low, high = lambda_range
     height = float(rng.uniform(low, high))
     return TrialSpec(trial, seed, name, tuple(float(v) for v in xy), float(yaw), action,
@@ -270,8 +278,7 @@ def explore_trial(item) -> dict:
     dict with the row and timings (picklable)."""
     trial, run_seed, config = item
     playground = _worker_playground(config)
-    spec = draw_trial(playground.station, run_seed, trial, config.lambda_range,
-                      config.objects, config.yaw_range_deg)
+    spec = config.draw(playground.station, run_seed, trial)
     result = run_trial(playground, spec, config.timeout)
     return {"row": result.row, "sim_time": result.sim_time, "wall_time": result.wall_time,
             "cpu_time": result.cpu_time, "frames": result.frames, "phases": result.phases}
@@ -280,7 +287,7 @@ def explore_trial(item) -> dict:
 # ------------------------------------------------------------------------- exploration
 def make_config(scenario_path=None, params=None, lambda_range=DEFAULT_LAMBDA_RANGE,
                 timeout: float = DEFAULT_TIMEOUT, objects=(),
-                yaw_range_deg=DEFAULT_YAW_RANGE) -> ExplorationConfig:
+                yaw_range_deg=DEFAULT_YAW_RANGE, actions=ACTION_NAMES) -> ExplorationConfig:
     """The exploration configuration of a scenario file (default: the playground)."""
     from systems.playground import PlaygroundParams
     from systems.scenario import DEFAULT_SCENARIO, load_scenario, scenario_to_yaml
@@ -292,13 +299,16 @@ def make_config(scenario_path=None, params=None, lambda_range=DEFAULT_LAMBDA_RAN
                             f"{lambda_range}")
     if not timeout > 0:
         raise BaltazarError(f"timeout must be > 0 s, got {timeout}")
+    unknown = [a for a in actions if a not in ACTION_NAMES]
+    if unknown or not actions:
+        raise BaltazarError(f"actions must be some of {list(ACTION_NAMES)}, got {list(actions)}")
     yaw_low, yaw_high = (float(v) for v in yaw_range_deg)
     if not yaw_low <= yaw_high:
         raise BaltazarError(f"yaw_range_deg must be (low, high), got {yaw_range_deg}")
     return ExplorationConfig(scenario_to_yaml(scenario), path.name,
                              params if params is not None else PlaygroundParams(),
                              (low, high), (yaw_low, yaw_high), float(timeout),
-                             tuple(objects))
+                             tuple(objects), tuple(actions))
 
 
 def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
@@ -319,7 +329,7 @@ def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
         "scenario_yaml": config.scenario_yaml,
         "lambda_range_m": list(config.lambda_range),
         "yaw_range_deg": list(config.yaw_range_deg), "timeout_sec": config.timeout,
-        "objects": list(config.objects) or "all",
+        "objects": list(config.objects) or "all", "actions": list(config.actions),
         "params": json.loads(json.dumps(dataclasses.asdict(params), default=repr)),
         "versions": {"drake": installed("drake"),
                      "numpy": np.__version__, "baltazar_drake": version,
@@ -460,8 +470,7 @@ def recorded_trials(run_seed: int, trials: int, station, config: ExplorationConf
     """The first `per_action` trial(s) of each action among 0..trials-1 (their specs)."""
     chosen, count = [], {a: 0 for a in ACTION_NAMES}
     for trial in range(trials):
-        spec = draw_trial(station, run_seed, trial, config.lambda_range, config.objects,
-                          config.yaw_range_deg)
+        spec = config.draw(station, run_seed, trial)
         if count[spec.action] < per_action:
             count[spec.action] += 1
             chosen.append(spec)

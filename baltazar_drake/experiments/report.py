@@ -157,7 +157,7 @@ def _network(out, r) -> str:
                    key=lambda e: -e["probability"])
     color = learn["color_edge_probability"]
     return _section(
-        "The affordance network (§5.5.1, Fig. 5.8b, Fig. 5.9, Fig. 5.11)",
+        "The affordance network (§5.5.1, Fig. 5.9, Fig. 5.11)",
         _figure(out, "fig-5-9.png", f"Fig. 5.9 (a-c) the most probable structures, (d) the "
                                     f"posterior over structures ({learn['method']})"),
         _chapter(CHAPTER["fig_5_9"]),
@@ -166,11 +166,24 @@ def _network(out, r) -> str:
         _table(["from", "to", "P(edge | data)"],
                [[_e(e["from"]), _e(e["to"]), f"{e['probability']:.3f}"] for e in edges]),
         _figure(out, "fig-5-9-edges.png", "Edge posterior probabilities"),
-        _figure(out, "fig-5-8b.png", "Fig. 5.8b: the grasp height given a long contact"),
-        _chapter(CHAPTER["fig_5_8b"]),
         _figure(out, "fig-5-11.png", "Fig. 5.11: (a) P(Ct | S, grasp, box), "
                                      "(b) P(S | V, tap, ball)"),
         _chapter(CHAPTER["fig_5_11"]))
+
+
+def _controller(out, r) -> str:
+    c = r["controller"]
+    edges = sorted((e for e in c["edges"] if e["probability"] >= 0.05),
+                   key=lambda e: -e["probability"])
+    return _section(
+        "Controller optimisation (§5.5.1.1, Fig. 5.8)",
+        f"<p>{c['trials']} grasps on balls at random heights λ (action and shape fixed); "
+        f"the network learned from them (P(Height → Contact) = "
+        f"{c['height_contact_probability']:.2f}):</p>",
+        _table(["from", "to", "P(edge | data)"],
+               [[_e(e["from"]), _e(e["to"]), f"{e['probability']:.3f}"] for e in edges]),
+        _figure(out, "fig-5-8b.png", "Fig. 5.8b: P(Height | Size, a long contact)"),
+        _nested_table(c["fig_5_8b"], "Size \\ Height"), _chapter(CHAPTER["fig_5_8b"]))
 
 
 def _evaluation(out, r) -> str:
@@ -339,7 +352,7 @@ def write_report(out: Path, results: dict, headline: dict, walls: dict) -> Path:
         '<div class="pair"><div>', _table(["headline", "ours", "chapter"], summary),
         "</div><div>", _table(["stage", "wall time"], stage_rows), "</div></div>",
         _exploration(out, results), _discretization(out, results), _network(out, results),
-        _evaluation(out, results), _games(out, results), _demonstrator(out, results),
+        _controller(out, results), _evaluation(out, results), _games(out, results), _demonstrator(out, results),
         _table54(out, results, headline), _fig516(out, results), _play(out, results),
         '<p><a href="results.json">results.json</a> · <a href="model.json">model.json</a> · '
         '<a href="raw.csv">raw.csv</a> · <a href="discrete.csv">discrete.csv</a></p>'])

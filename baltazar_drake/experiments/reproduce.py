@@ -9,7 +9,9 @@ appends trials as they finish and resumes where a killed run stopped.
   explore        Baltazar's exploration in simulation (Fig. 5.6): raw.csv, a Meshcat
                  recording of one trial per action (exploration.html) and eye views
   discretize     X-means categories (Fig. 5.7, Table 5.2): discrete.csv, discretizer.json
-  learn          the affordance network (Fig. 5.8b, Fig. 5.9, Fig. 5.11): model.json
+  learn          the affordance network (Fig. 5.9, Fig. 5.11): model.json
+  controller     controller optimisation (§5.5.1.1, Fig. 5.8): grasps on balls at random
+                 heights, their network, P(Height | long contact, Size)
   evaluate       leave-one-out recognition with and without contact; Fig. 5.10
   games          the interaction games from the network (Table 5.3, Fig. 5.12) and
                  played in simulation against the demonstrator
@@ -35,15 +37,16 @@ from pathlib import Path
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.jsonfile import read_json, write_json
 
-STAGES = ("explore", "discretize", "learn", "evaluate", "games", "demonstrator",
-          "imitation", "fig516", "play", "report")
+STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games",
+          "demonstrator", "imitation", "fig516", "play", "report")
 # What each stage reads from the stages before it.
 NEEDS = {"explore": (), "discretize": ("explore",), "learn": ("discretize",),
-         "evaluate": ("learn",), "games": ("learn",), "demonstrator": ("learn",),
+         "controller": ("discretize",), "evaluate": ("learn",), "games": ("learn",), "demonstrator": ("learn",),
          "imitation": ("learn",), "fig516": ("learn",), "play": ("imitation",),
          "report": STAGES[:-1]}
 TAP_RIGHT_PROBE = ("big_ball|small_ball", "small_ball|small_ball", "box|small_ball")
 DEFAULT_TRIALS = 300
+CONTROLLER_TRIALS = 100            # grasps on balls, for Fig. 5.8
 DEFAULT_DEMONSTRATIONS = 10        # per action, for the recognition figures
 
 
@@ -166,8 +169,7 @@ def _load_model(s: ReproduceSettings):
 def _learn(s: ReproduceSettings) -> dict:
     from baltazar_drake.affordances.inference import InferenceEngine
     from baltazar_drake.experiments.demonstration import learn_exploration_model
-    from baltazar_drake.experiments.figures import (conditional_table,
-                                                    plot_controller_optimisation, plot_cpds,
+    from baltazar_drake.experiments.figures import (conditional_table, plot_cpds,
                                                     plot_edge_probabilities, plot_structures)
     model, _ = learn_exploration_model(s.out / "raw.csv", s.out,
                                        s.out / "discretizer.json", seed=s.seed)
@@ -175,10 +177,6 @@ def _learn(s: ReproduceSettings) -> dict:
     plot_structures(model, s.out / "fig-5-9.png")
     plot_edge_probabilities(model, s.out / "fig-5-9-edges.png")
     engine = InferenceEngine(model.network)
-    grasp = {"Action": "grasp", "Contact": "long", "Shape": "ball"}
-    heights = conditional_table(engine, "Height", "Size", grasp)
-    plot_controller_optimisation(heights, s.out / "fig-5-8b.png",
-                                 "P(Height | Size, A = grasp, Sh = ball, Ct = long)")
     contact = conditional_table(engine, "Contact", "Size", {"Action": "grasp", "Shape": "box"})
     size = conditional_table(engine, "Size", "ObjVel", {"Action": "tap", "Shape": "ball"})
     plot_cpds([("P(Ct | S, A = grasp, Sh = box)", "contact", contact),
@@ -186,7 +184,41 @@ def _learn(s: ReproduceSettings) -> dict:
     return {"edges": model.edge_list(), "structure": model.structure_edges(),
             "method": model.posterior.method,
             "color_edge_probability": model.variable_edge_probability("Color"),
-            "fig_5_8b": heights, "fig_5_11a": contact, "fig_5_11b": size}
+            "fig_5_11a": contact, "fig_5_11b": size}
+
+
+def _controller(s: ReproduceSettings, progress: bool) -> dict:
+    """§5.5.1.1: the action (grasp) and the shape (ball) fixed, the height λ free; the
+    network learned from those trials says which heights give a long contact per size."""
+    from baltazar_drake.affordances.discretize import Discretizer
+    from baltazar_drake.affordances.inference import InferenceEngine
+    from baltazar_drake.affordances.model import LearnSettings, learn
+    from baltazar_drake.affordances.variables import default_roots, read_frame
+    from baltazar_drake.experiments.exploration import explore, make_config
+    from baltazar_drake.experiments.figures import (conditional_table,
+                                                    plot_controller_optimisation)
+    from systems.scenario import DEFAULT_SCENARIO, expand_objects, load_scenario
+    balls = [o.resolved_name() for o in expand_objects(load_scenario(DEFAULT_SCENARIO))
+             if o.shape == "ball"]
+    raw = s.out / "controller" / "raw.csv"
+    summary = explore(CONTROLLER_TRIALS, s.seed, s.workers, raw, resume=True,
+                      scheduler=s.scheduler, progress=progress,
+                      config=make_config(objects=balls, actions=("grasp",)))
+    discretizer = Discretizer.load(s.out / "discretizer.json")
+    data = discretizer.transform(read_frame(raw), str(raw))
+    data = data.select([n for n in data.names if n not in ("Action", "Shape")])
+    data = data.with_roles(default_roots(data.names))
+    roots = tuple(v.name for v in data.variables if v.role.interventional)
+    model = learn(data, LearnSettings(seed=s.seed, roots=roots), discretizer.to_json())
+    model.save(s.out / "controller" / "model.json")
+    heights = conditional_table(InferenceEngine(model.network), "Height", "Size",
+                                {"Contact": "long"})
+    plot_controller_optimisation(heights, s.out / "fig-5-8b.png",
+                                 f"P(Height | Size, Ct = long): {summary['ok']} grasps on balls")
+    return {"trials": summary["ok"], "wall_sec": summary["wall_sec"],
+            "edges": model.edge_list(), "structure": model.structure_edges(),
+            "height_contact_probability": model.edge_probability("Height", "Contact"),
+            "fig_5_8b": heights}
 
 
 def _evaluate(s: ReproduceSettings, progress: bool) -> dict:
@@ -307,6 +339,7 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     stages.run("explore", {**common, "trials": s.trials}, lambda: _explore(s, progress))
     stages.run("discretize", common, lambda: _discretize(s))
     stages.run("learn", common, lambda: _learn(s))
+    stages.run("controller", common, lambda: _controller(s, progress))
     stages.run("evaluate", common, lambda: _evaluate(s, progress))
     stages.run("games", common, lambda: _games(s, progress))
     stages.run("demonstrator", {**common, "per_action": s.demonstrations},
