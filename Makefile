@@ -1,10 +1,11 @@
-# baltazar-drake: `make demo` runs the main job, `make test` the tests; both install first.
+# baltazar-drake: `make demo` runs the main job (baltazar reproduce), `make test` the tests,
+# `make real` learns from the real robot's trials; all install first.
 PYTHON ?= python3
 SHARED ?= ../shared
 TRIALS := $(SHARED)/data/baltazar-affdata.tsv
 OUT ?= out
 
-.PHONY: install system-deps demo test bench
+.PHONY: install system-deps demo real test bench
 
 system-deps:
 	bash scripts/install-system-deps.sh
@@ -13,6 +14,10 @@ install: system-deps
 	$(PYTHON) -m pip install --quiet -e '.[test,cluster]'
 
 demo: install
+	baltazar reproduce --out $(OUT)/report
+	@echo "open $(OUT)/report/index.html"
+
+real: install
 	mkdir -p $(OUT)
 	@if [ -f $(TRIALS) ]; then data=$(TRIALS); else \
 	  echo "($(TRIALS) not found: using the bundled synthetic playground trials)"; \

@@ -144,7 +144,7 @@ class DemonstratorParams:
     touch_clearance: float = 0.02     # m, least fingertip height above the top, pre pose
     touch_speed: float = 0.06         # m/s, mean descent speed
     touch_press: float = 0.003        # m, fingertips' goal below the top while resting
-    rest_sec: float = 0.8
+    rest_sec: float = 1.6
     touch_lift: float = 0.04
     touch_lift_sec: float = 0.5
     # RETURN / OBSERVE

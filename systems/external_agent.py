@@ -16,10 +16,10 @@ ball (teleporting it below the floor): the robot's eyes see the ball go, as they
 person take it, and nothing in the scene jumps between two physics steps.
 
 A grasp or a tap on a big ball does not call the agent (the chapter's agent reacts to a
-touch); a touch on anything else does not either. Any contact during the touch counts: the
-task spec reads a touch that gets the ball removed as a long Contact, but in the simulation
-Baltazar's touch rests on a big ball with a contact that exploration's discretizer calls
-short, and the chapter's agent removes the ball "every time" it is touched.
+touch); a touch on anything else does not either. Any contact during the touch counts (the
+task spec reads a touch that gets the ball removed as a long Contact, which is what
+Baltazar's touch of a big ball mostly gives; the chapter's agent removes the ball "every
+time" it is touched).
 
 Inputs
   "command" 3       the primitives' command [action, λ, sequence] (systems.primitives)

@@ -24,8 +24,10 @@ Phases ("phase" output; PHASES), with the servo mode they use:
               object; tap: λ above and `tap_start_y` beside it (default 10 cm to
               its right, -y: the right arm reaches there all over the table).
   ACT 3       with the target latched (the hand may occlude the object):
-              grasp: descend to `grasp_dz` from the centre (or until the tactile
-                     signal), close the hand, lift by `lift_height`, hold it up
+              grasp: descend to `grasp_dz` below the pre-action pose, i.e. λ +
+                     grasp_dz from the centre (or until the tactile signal), close the
+                     hand (so λ decides where the fingers close: around the object's
+                     middle or above it, §5.5.1.1), lift by `lift_height`, hold it up
                      `hold_sec`; with a `carry_posture` (off by default), then carry
                      it there (POSTURE, hand closed; e.g. the hand above the bin of
                      the recycling game) and open the hand `release_sec` before
@@ -122,7 +124,7 @@ class PrimitiveParams:
     via_tolerance: float = 0.03       # m
     approach_timeout: float = 4.0     # s, per stage
     # Grasp.
-    grasp_dz: float = 0.0             # m, hand point relative to the object's centre
+    grasp_dz: float = -0.01           # m, where the hand closes relative to the pre pose
     grasp_speed: float = 0.12
     grasp_timeout: float = 1.5
     close_sec: float = 0.6
@@ -247,8 +249,8 @@ class ActionPrimitives(LeafSystem):
     def _act_offset(self, action, stage, lam) -> np.ndarray:
         p = self._p
         if action == GRASP:
-            return np.array([0.0, 0.0, p.grasp_dz if stage <= GRASP_CLOSE
-                             else p.grasp_dz + p.lift_height])
+            return np.array([0.0, 0.0, lam + p.grasp_dz if stage <= GRASP_CLOSE
+                             else lam + p.grasp_dz + p.lift_height])
         if action == TAP:
             return np.array([0.0, p.tap_end_y, lam])
         if stage == TOUCH_LIFT:

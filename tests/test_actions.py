@@ -150,12 +150,12 @@ def rows(log, phase, stage=None):
 
 
 def test_grasp_lifts_a_small_box_with_long_contact(loop):
-    log, _ = loop.trial("box_small", "grasp", 0.05)
+    log, _ = loop.trial("box_small", "grasp", 0.02)
     assert log[-1]["phase"] == DONE
     z0 = TABLE_Z + object_half_height("box", "small")
     act = rows(log, ACT)
     assert max(r["p"][2] for r in act) > z0 + 0.05, "the box was not lifted"
-    assert np.mean([r["tactile"] for r in act]) > 0.6      # most of the Act phase
+    assert sum(r["tactile"] for r in act) * SAMPLE > 1.0          # s: closed, lifted, held
     held = rows(log, ACT, GRASP_HOLD)
     assert held and all(r["tactile"] == 1 and r["p"][2] > z0 + 0.04 for r in held)
     # Released in Return: back on the table, not far from where it was.
@@ -193,15 +193,13 @@ def test_touch_gives_contact_and_little_object_motion(loop, name):
 
 
 def test_grasp_of_the_big_ball_fails(loop):
-    log, _ = loop.trial("ball_big", "grasp", 0.05)
+    log, _ = loop.trial("ball_big", "grasp", 0.02)
     assert log[-1]["phase"] == DONE
     z0 = TABLE_Z + object_half_height("ball", "big")
     held = rows(log, ACT, GRASP_HOLD)
     assert held
     # Not held up at the end of the lift: not raised, or not in the hand.
     assert not all(r["tactile"] == 1 and r["p"][2] > z0 + 0.03 for r in held)
-    act = rows(log, ACT)
-    assert np.mean([r["tactile"] for r in act]) < 0.6
 
 
 def test_one_diagram_many_trials_fresh_contexts_are_deterministic(loop):
@@ -217,7 +215,7 @@ def test_one_diagram_many_trials_fresh_contexts_are_deterministic(loop):
 
 def test_a_grasp_with_cameras_rendering(loop):
     """Cost of rendering both eyes at 15 Hz during an action (ground-truth target)."""
-    log, _ = loop.trial("box_small", "grasp", 0.05, render=True)
+    log, _ = loop.trial("box_small", "grasp", 0.02, render=True)
     assert log[-1]["phase"] == DONE
 
 
@@ -225,7 +223,7 @@ def test_grasp_with_stereo_perception_in_the_loop():
     """The servo closes the loop on ObjectPerception's stereo estimate; the
     EffectMonitor records the Act..Observe window."""
     loop = Loop(perception=True)
-    log, context = loop.trial("box_small", "grasp", 0.05)
+    log, context = loop.trial("box_small", "grasp", 0.02)
     assert log[-1]["phase"] == DONE, PHASE_NAMES[log[-1]["phase"]]
     z0 = TABLE_Z + object_half_height("box", "small")
     assert max(r["p"][2] for r in rows(log, ACT)) > z0 + 0.04

@@ -52,7 +52,7 @@ def _hue_bin(color):
 
 # ------------------------------------------------------------------------- one trial
 @pytest.mark.parametrize("name, action, height", [
-    ("box_blue_small", "grasp", 0.04),
+    ("box_blue_small", "grasp", 0.02),
     ("ball_yellow_small", "tap", 0.01),
     ("box_green2_medium", "touch", 0.05)])
 def test_one_trial_of_each_action(playground, name, action, height):

@@ -130,10 +130,10 @@ def test_act_stages_per_action(primitives):
     stages = sorted({int(r["stage"][0]) for r in act})
     assert stages == [0, 1, 2, 3]
     first = {s: next(r for r in act if int(r["stage"][0]) == s) for s in stages}
-    assert np.allclose(first[0]["hand_target_offset"], [0, 0, p.grasp_dz])
+    assert np.allclose(first[0]["hand_target_offset"], [0, 0, lam + p.grasp_dz])
     assert np.allclose(first[0]["hand.position"], p.hand_grasp_open)
     assert first[1]["servo_mode"][0] == HOLD and np.allclose(first[1]["hand.position"], closed)
-    assert np.allclose(first[2]["hand_target_offset"], [0, 0, p.grasp_dz + p.lift_height])
+    assert np.allclose(first[2]["hand_target_offset"], [0, 0, lam + p.grasp_dz + p.lift_height])
     assert np.allclose(first[2]["hand.position"], closed)
     # Tap: the swipe through the object, fast.
     log = run(primitives, fresh(primitives, command=[TAP, lam, 1]), 4.0)

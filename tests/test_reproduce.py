@@ -53,6 +53,19 @@ def test_changed_settings_rerun_the_stage_and_what_reads_it(tmp_path):
     assert calls == ["explore", "discretize", "learn"]
 
 
+def test_a_stage_whose_stored_result_changed_makes_its_readers_stale(tmp_path):
+    """E.g. a run that redid the exploration and was killed before the stages after it."""
+    calls = []
+    run_chain(tmp_path, calls)
+    stored = tmp_path / "stages" / "explore.json"
+    record = json.loads(stored.read_text())
+    record["result"] = {"value": "another exploration"}
+    stored.write_text(json.dumps(record))
+    calls.clear()
+    run_chain(tmp_path, calls)
+    assert calls == ["discretize", "learn"]
+
+
 def test_redo_reruns_a_stage_and_the_stages_after_it(tmp_path):
     calls = []
     run_chain(tmp_path, calls)
@@ -62,6 +75,16 @@ def test_redo_reruns_a_stage_and_the_stages_after_it(tmp_path):
     calls.clear()
     run_chain(tmp_path, calls, fresh=True)
     assert calls == ["explore", "discretize", "learn"]
+
+
+def test_a_finished_stage_restarts_only_when_it_will_rerun(tmp_path):
+    stages = Stages(tmp_path, progress=False)
+    assert not stages.restarting("explore", {"seed": 0})        # never finished: resume
+    stages.run("explore", {"seed": 0}, lambda: {})
+    assert not stages.restarting("explore", {"seed": 0})        # reused as it is
+    assert stages.restarting("explore", {"seed": 1})            # other settings
+    assert Stages(tmp_path, redo=["explore"]).restarting("explore", {"seed": 0})
+    assert Stages(tmp_path, fresh=True).restarting("explore", {"seed": 0})
 
 
 def test_every_stage_reads_only_earlier_stages():

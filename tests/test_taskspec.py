@@ -114,6 +114,19 @@ def test_recycling_on_the_real_trials(real_trials):
     _recycling_checks(BayesNet.from_edges(real_trials, PUBLISHED_EDGES), "circle")
 
 
+def test_a_list_of_states_takes_those_the_network_has():
+    """X-means may find fewer classes than the chapter names: a condition listing states
+    keeps those the network has, and is an error only when it has none of them."""
+    spec = copy.deepcopy(SMALL_SPEC)
+    spec["outcomes"]["ball"]["push"] = [{"when": {"Moved": ["somewhat", "yes"]}, "to": "empty"}]
+    mdp = build_task_mdp(parse_task_spec(spec), small_network())
+    reference = build_task_mdp(parse_task_spec(SMALL_SPEC), small_network())
+    np.testing.assert_allclose(mdp.transitions, reference.transitions)
+    spec["outcomes"]["ball"]["push"] = [{"when": {"Moved": ["somewhat", "quite"]}, "to": "empty"}]
+    with pytest.raises(BaltazarError, match="state 'quite' of 'Moved' is not in the affordance"):
+        build_task_mdp(parse_task_spec(spec), small_network())
+
+
 def test_recycling_is_packaged():
     assert "recycling" in packaged_specs()
     spec = load_task_spec("recycling")

@@ -128,11 +128,12 @@ class RecyclingConfig:
 
 def make_config(policy, discretizer=None, model=None, spec="recycling", scenario_path=None,
                 params=None, timeout: float = DEFAULT_TIMEOUT,
-                linger_sec: float = LINGER_SEC) -> RecyclingConfig:
+                linger_sec: float = LINGER_SEC, heights=None) -> RecyclingConfig:
     """The game's configuration: `policy` (state -> action, or a BIRL result's JSON);
     `discretizer` (a Discretizer or its JSON; default: the model's); `model` (an
     AffordanceModel, optional): the λ per action and kind it prefers
-    (`heights_from_model`), else PolicySystem's defaults."""
+    (`heights_from_model`), unless `heights` ((action, kind) -> λ, e.g. from the controller
+    optimisation of Fig. 5.8b) says them; else PolicySystem's defaults."""
     from baltazar_drake.experiments.recycling_demos import kind_objects
     from baltazar_drake.imitation.taskspec import load_task_spec
     from systems.affordance_block import as_discretizer
@@ -157,9 +158,12 @@ def make_config(policy, discretizer=None, model=None, spec="recycling", scenario
     if short:
         raise BaltazarError(f"the scenario needs {len(task.slots)} objects of each kind to "
                             f"stage any state; it has {short}")
-    heights = {}
-    if model is not None and discretizer.group("Height") is not None:
+    if heights is not None:
+        heights = dict(heights)
+    elif model is not None and discretizer.group("Height") is not None:
         heights = heights_from_model(model, task, discretizer)
+    else:
+        heights = {}
     config = RecyclingConfig(scenario_to_yaml(scenario), str(spec), policy,
                              discretizer.to_json(),
                              kinds, tuple(sorted(heights.items(), key=repr)),
@@ -352,15 +356,17 @@ def game_job(item) -> dict:
 # ------------------------------------------------------------------------- all games
 def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers: int = 1,
                    scheduler=None, starts=None, mdp=None, record_html=None, meshcat=None,
-                   progress: bool = True, config: RecyclingConfig = None) -> dict:
+                   progress: bool = True, config: RecyclingConfig = None,
+                   heights=None) -> dict:
     """`baltazar play`: the game from every start state (default: the 15 with an object),
     the game from the k-th of `start_states` with seed `trial_seed(seed, k)`. `model` (an AffordanceModel) gives the λ per
     action and kind and, unless `mdp` is given, the task MDP the departures are measured
-    against. `meshcat`: a pydrake Meshcat (or True: a new one) to watch live, the games
+    against; `heights` ((action, kind) -> λ) overrides the model's λ. `meshcat`: a
+    pydrake Meshcat (or True: a new one) to watch live, the games
     then run in this process; `record_html`: also replay RECORDED_STARTS into a Meshcat
     StaticHtml page. Returns the per-game results and `recycling_cleared` (how many
     were cleared)."""
-    config = config or make_config(policy, discretizer, model)
+    config = config or make_config(policy, discretizer, model, heights=heights)
     spec = config.spec()
     starts = list(starts) if starts is not None else start_states(spec)
     for start in starts:

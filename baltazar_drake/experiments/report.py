@@ -251,7 +251,7 @@ def _table54(out, r, headline) -> str:
     for row in t["rows"]:
         rows.append([_e(row["state"]), _e(_fmt(row["demo1"])), _e(row["learned1"]),
                      _e(_fmt(row["chapter_learned1"])),
-                     _mark(row["learned1"] in row["chapter_learned1"]),
+                     _mark(row["learned1"] in row["demo1"]),
                      _e(_fmt(row["demo2"] or "—")), _e(row["learned2"]),
                      _e(row["chapter_learned2"]),
                      _mark(row["learned2"] == row["chapter_learned2"])])
@@ -264,8 +264,8 @@ def _table54(out, r, headline) -> str:
         "BIRL learns the task from what it recognised.</p>",
         _table(["demo", "states perceived right", "actions recognised right",
                 "pairs / steps"], accuracy),
-        _table(["state", "Demo1 (chapter)", "learned", "chapter's learned", "",
-                "Demo2 (chapter)", "learned", "chapter's learned", ""], rows),
+        _table(["state", "Demo1 (chapter)", "learned", "chapter's learned", "demonstrated",
+                "Demo2 (chapter)", "learned", "chapter's learned", "as chapter"], rows),
         f"<p>Demo1: the learned action is a demonstrated one in every state "
         f"{_mark(t['demo1_takes_demonstrated_action'])}; Demo2 matches the chapter's learned "
         f"column {_mark(t['demo2_matches_chapter'])}.</p>")

@@ -2,8 +2,8 @@
 
 Stages, in order; each writes its files into the report directory and its result (with
 its settings and wall time) as `stages/<stage>.json`, so a rerun reuses every finished
-stage whose settings, and whose inputs' stages, are unchanged (`fresh` redoes them all,
-`redo` the named ones and those after them that read them). The exploration itself
+stage whose settings, and the results of the stages it reads, are unchanged (`fresh`
+redoes them all, `redo` the named ones and those after them that read them). The exploration itself
 appends trials as they finish and resumes where a killed run stopped.
 
   explore        Baltazar's exploration in simulation (Fig. 5.6): raw.csv, a Meshcat
@@ -20,7 +20,8 @@ appends trials as they finish and resumes where a killed run stopped.
                  through the affordances, learned by BIRL
   fig516         Fig. 5.16: wrong actions of the learned policy vs recognition errors
   play           the recycling game from all 15 starting states with the policy learned
-                 from Demo1 (Fig. 5.15), and a Meshcat recording
+                 from Demo1 (Fig. 5.15), grasping at the height the controller stage found
+                 best, and a Meshcat recording
   report         index.html (every figure and table beside the chapter's) and
                  results.json (the headline figures)
 """
@@ -42,7 +43,7 @@ STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games",
 # What each stage reads from the stages before it.
 NEEDS = {"explore": (), "discretize": ("explore",), "learn": ("discretize",),
          "controller": ("discretize",), "evaluate": ("learn",), "games": ("learn",), "demonstrator": ("learn",),
-         "imitation": ("learn",), "fig516": ("learn",), "play": ("imitation",),
+         "imitation": ("learn",), "fig516": ("learn",), "play": ("controller", "imitation"),
          "report": STAGES[:-1]}
 TAP_RIGHT_PROBE = ("big_ball|small_ball", "small_ball|small_ball", "box|small_ball")
 DEFAULT_TRIALS = 300
@@ -93,6 +94,15 @@ class Stages:
                            "inputs": [self.keys[n] for n in NEEDS[name]]}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def restarting(self, name: str, settings: dict) -> bool:
+        """Whether the stage will run again from scratch: it finished before, but is to be
+        redone or its settings or inputs changed (a stage that never finished resumes)."""
+        path = self.dir / f"{name}.json"
+        if not path.is_file():
+            return False
+        return (self.fresh or name in self.redo
+                or read_json(path, "stage result").get("key") != self._key(name, settings))
+
     def run(self, name: str, settings: dict, fn: typing.Callable[[], dict]) -> dict:
         key = self._key(name, settings)
         path = self.dir / f"{name}.json"
@@ -115,7 +125,11 @@ class Stages:
         return result
 
     def _keep(self, name, key, result, wall):
-        self.keys[name], self.results[name], self.walls[name] = key, result, wall
+        """The stage's key for those that read it covers its result too, so that a stage
+        rerun with another result makes every stage after it stale."""
+        content = json.dumps([key, result], sort_keys=True, default=str)
+        self.keys[name] = hashlib.sha256(content.encode()).hexdigest()[:16]
+        self.results[name], self.walls[name] = result, wall
 
     def _say(self, text: str) -> None:
         if self.progress:
@@ -124,9 +138,19 @@ class Stages:
 
 
 # --------------------------------------------------------------------------- stages
-def _explore(s: ReproduceSettings, progress: bool) -> dict:
+def _start_table(path: Path, restart: bool) -> Path:
+    """A trial table to resume, or to start again when its stage restarts."""
+    from baltazar_drake.trials import sidecar_path
+    if restart:
+        path.unlink(missing_ok=True)
+        sidecar_path(path).unlink(missing_ok=True)
+    return path
+
+
+def _explore(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     from baltazar_drake.experiments.exploration import explore
-    summary = explore(s.trials, s.seed, s.workers, s.out / "raw.csv", resume=True,
+    raw = _start_table(s.out / "raw.csv", restart)
+    summary = explore(s.trials, s.seed, s.workers, raw, resume=True,
                       scheduler=s.scheduler, record_html=s.out / "exploration.html",
                       progress=progress)
     return {k: v for k, v in summary.items() if k != "recording"} | {
@@ -187,7 +211,7 @@ def _learn(s: ReproduceSettings) -> dict:
             "fig_5_11a": contact, "fig_5_11b": size}
 
 
-def _controller(s: ReproduceSettings, progress: bool) -> dict:
+def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     """§5.5.1.1: the action (grasp) and the shape (ball) fixed, the height λ free; the
     network learned from those trials says which heights give a long contact per size."""
     from baltazar_drake.affordances.discretize import Discretizer
@@ -200,7 +224,7 @@ def _controller(s: ReproduceSettings, progress: bool) -> dict:
     from systems.scenario import DEFAULT_SCENARIO, expand_objects, load_scenario
     balls = [o.resolved_name() for o in expand_objects(load_scenario(DEFAULT_SCENARIO))
              if o.shape == "ball"]
-    raw = s.out / "controller" / "raw.csv"
+    raw = _start_table(s.out / "controller" / "raw.csv", restart)
     summary = explore(CONTROLLER_TRIALS, s.seed, s.workers, raw, resume=True,
                       scheduler=s.scheduler, progress=progress,
                       config=make_config(objects=balls, actions=("grasp",)))
@@ -280,12 +304,28 @@ def learned_policies(imitation: dict) -> tuple[dict, dict]:
             {r["state"]: r["learned2"] for r in rows})
 
 
-def _play(s: ReproduceSettings, imitation: dict, progress: bool) -> dict:
+def grasp_heights(controller: dict, discretizer) -> dict:
+    """(grasp, kind) -> λ: the most probable height given a long contact for the kind's
+    size (Fig. 5.8b, the controller optimisation), the centre of its bin."""
+    from baltazar_drake.imitation.taskspec import load_task_spec
+    spec = load_task_spec("recycling")
+    grid = discretizer.group("Height")
+    heights = {}
+    for kind, features in spec.objects.items():
+        table = controller["fig_5_8b"].get(features.get("Size"))
+        if table:
+            k = grid.variable.code(max(table, key=table.get))
+            heights[("grasp", kind)] = float((grid.edges[k] + grid.edges[k + 1]) / 2)
+    return heights
+
+
+def _play(s: ReproduceSettings, imitation: dict, controller: dict, progress: bool) -> dict:
     from baltazar_drake.experiments.recycling import play_recycling
     model, discretizer = _load_model(s)
     policy, _ = learned_policies(imitation)
+    heights = grasp_heights(controller, discretizer)
     common = dict(discretizer=discretizer, model=model, seed=s.seed, workers=s.workers,
-                  scheduler=s.scheduler, progress=progress)
+                  scheduler=s.scheduler, progress=progress, heights=heights)
     result = play_recycling(policy, record_html=s.out / "recycling.html", **common)
     # The chapter's caveat: a ball tapped on the right while an object lies on the left.
     probe = {**policy, **{start: "TpR" for start in TAP_RIGHT_PROBE}}
@@ -336,17 +376,20 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     s.out.mkdir(parents=True, exist_ok=True)
     stages = Stages(s.out, fresh, redo, progress)
     common = {"seed": s.seed}
-    stages.run("explore", {**common, "trials": s.trials}, lambda: _explore(s, progress))
+    explore_settings = {**common, "trials": s.trials}
+    restart = stages.restarting("explore", explore_settings)
+    stages.run("explore", explore_settings, lambda: _explore(s, progress, restart))
     stages.run("discretize", common, lambda: _discretize(s))
     stages.run("learn", common, lambda: _learn(s))
-    stages.run("controller", common, lambda: _controller(s, progress))
+    restart = stages.restarting("controller", common)
+    controller = stages.run("controller", common, lambda: _controller(s, progress, restart))
     stages.run("evaluate", common, lambda: _evaluate(s, progress))
     stages.run("games", common, lambda: _games(s, progress))
     stages.run("demonstrator", {**common, "per_action": s.demonstrations},
                lambda: _demonstrator(s, progress))
     imitation = stages.run("imitation", common, lambda: _imitation(s, progress))
     stages.run("fig516", common, lambda: _fig516(s))
-    stages.run("play", common, lambda: _play(s, imitation, progress))
+    stages.run("play", common, lambda: _play(s, imitation, controller, progress))
 
     def report():
         walls = {k: v for k, v in stages.walls.items() if k != "report"}

@@ -28,7 +28,7 @@ import itertools
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Mapping, NoReturn
+from typing import Mapping, NoReturn, Sequence
 
 import numpy as np
 import yaml
@@ -228,6 +228,20 @@ class Names:
                             f"affordance network (its states are {list(states)}; add an alias "
                             "to the spec)")
 
+    def accepted(self, net: BayesNet, variable: str, states: Sequence[str]) -> list[str]:
+        """The network's names of a condition's accepted states. Of a list, those the
+        network has (X-means may find fewer classes than Table 5.2 names, e.g. no
+        'medium'); at least one must be there."""
+        found, missing = [], None
+        for state in states:
+            try:
+                found.append(self.state(net, variable, state))
+            except BaltazarError as e:
+                missing = e
+        if not found:
+            raise missing
+        return found
+
     def evidence(self, net: BayesNet, features: Mapping[str, str]) -> dict[str, str]:
         return {self.variable(net, v): self.state(net, v, s) for v, s in features.items()}
 
@@ -268,7 +282,7 @@ def slot_outcomes(spec: TaskSpec, net: BayesNet, engine: InferenceEngine, conten
         match = left.copy()
         for var, accepted in rule.when:
             axis = effects.index(var)
-            codes = [variables[axis].code(names.state(net, var, s)) for s in accepted]
+            codes = [variables[axis].code(s) for s in names.accepted(net, var, accepted)]
             shape = [1] * probs.ndim
             shape[axis] = -1
             match &= np.isin(np.arange(variables[axis].cardinality), codes).reshape(shape)
