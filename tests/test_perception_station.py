@@ -63,8 +63,7 @@ def test_segmentation_iou_against_the_label_image(scored):
 
 
 def test_triangulated_position_error(scored):
-    """Balls: within 1 cm of the centre. Boxes: the stereo point lies on the visible faces,
-    so the error grows with the box (reported, bounded by the box's half diagonal)."""
+    """Within 1 cm of the object's centre for every kind (balls 2-4 mm; a box's stereo
+    point lies on its visible faces, up to 1 cm off for the big one)."""
     for shape, size, _, error in scored:
-        bound = 0.01 if shape == "ball" else 0.87 * catalogue.SIZES_M[size]
-        assert error <= bound, f"{shape} {size}: {100 * error:.1f} cm"
+        assert error <= 0.01, f"{shape} {size}: {100 * error:.2f} cm"
