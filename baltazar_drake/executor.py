@@ -23,13 +23,15 @@ def worker_state() -> dict[str, Any]:
     return _worker_state
 
 
-def worker_cached(name: str, key, build: Callable[[], Any]) -> Any:
+def worker_cached(name: str, key, build: Callable[[], Any], variant=None) -> Any:
     """The object this worker holds under `name`, built by `build()` unless the one held was
-    made for the same `key` (e.g. one Drake diagram per worker, reused across jobs)."""
+    made for the same `key` (e.g. one Drake diagram per worker, reused across jobs). A
+    `variant` (e.g. the Meshcat a diagram publishes to) must match too when given; without
+    one, the held object of that key serves whatever its variant."""
     held = _worker_state.get(name)
-    if held is None or held[0] != key:
-        held = _worker_state[name] = (key, build())
-    return held[1]
+    if held is None or held[0] != key or (variant is not None and held[1] != variant):
+        held = _worker_state[name] = (key, variant, build())
+    return held[2]
 
 
 def _run_initializer(initializer, initargs):

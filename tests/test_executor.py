@@ -1,6 +1,6 @@
 import pytest
 
-from baltazar_drake.executor import parallel_map, worker_state
+from baltazar_drake.executor import parallel_map, worker_cached, worker_state
 
 
 def square(x):
@@ -41,3 +41,18 @@ def test_dask_local_cluster_runs_the_same_map():
         out = parallel_map(square, range(5), scheduler=cluster.scheduler_address,
                            progress=False)
         assert out == [0, 1, 4, 9, 16]
+
+
+def test_worker_cached_builds_once_per_key_and_named_variant():
+    built = []
+
+    def build(tag):
+        return lambda: built.append(tag) or tag
+
+    assert worker_cached("test.cached", "a", build("a")) == "a"
+    assert worker_cached("test.cached", "a", build("again")) == "a"        # reused
+    assert worker_cached("test.cached", "b", build("b")) == "b"            # another key
+    assert worker_cached("test.cached", "b", build("viewer"), variant=1) == "viewer"
+    assert worker_cached("test.cached", "b", build("plain")) == "viewer"   # any variant serves
+    assert worker_cached("test.cached", "b", build("other"), variant=2) == "other"
+    assert built == ["a", "b", "viewer", "other"]

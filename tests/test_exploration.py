@@ -33,8 +33,7 @@ def config():
 
 @pytest.fixture(scope="module")
 def playground(config):
-    exploration.init_worker(config)      # the module's worker diagram (as workers=1)
-    return exploration._worker_playground(config)
+    return exploration.worker_playground(config)      # the module's worker diagram (as workers=1)
 
 
 def _spec(trial, name, action, height, xy=CENTRE, yaw=15.0):

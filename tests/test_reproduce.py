@@ -99,6 +99,9 @@ def test_bad_settings_and_stage_names(tmp_path):
         ReproduceSettings(tmp_path, trials=5)
     with pytest.raises(BaltazarError, match="--workers"):
         ReproduceSettings(tmp_path, workers=0)
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(BaltazarError, match="not a directory"):
+        ReproduceSettings(tmp_path / "a_file")
 
 
 @pytest.fixture(scope="module")

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.executor import parallel_map, worker_cached, worker_state
+from baltazar_drake.executor import parallel_map, worker_cached
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import (TRIAL_COLUMNS, TrialTableWriter, failed_row, pending,
@@ -258,26 +258,24 @@ def configure_render_threads() -> None:
 
 
 def init_worker(config: ExplorationConfig, meshcat=None) -> None:
-    """Executor initializer: builds this worker's ONE diagram (kept in worker_state()),
-    unless it already holds the diagram of this configuration."""
+    """Executor initializer: builds this worker's diagram (returns nothing: a Dask worker
+    sends the initializer's result back)."""
+    worker_playground(config, meshcat)
+
+
+def worker_playground(config: ExplorationConfig, meshcat=None):
+    """This worker's ONE playground for `config`, kept in worker_state() and built on first
+    use (e.g. on a Dask worker that joined after the start)."""
     configure_render_threads()
-    worker_cached(_STATE_KEY, (config.key(), id(meshcat) if meshcat is not None else None),
-                  lambda: _build_playground(config, meshcat))
-
-
-def _worker_playground(config: ExplorationConfig):
-    """This worker's diagram (built here for a Dask worker that joined after the start)."""
-    held = worker_state().get(_STATE_KEY)
-    if held is None or held[0][0] != config.key():
-        init_worker(config)
-    return worker_state()[_STATE_KEY][1]
+    return worker_cached(_STATE_KEY, config.key(), lambda: _build_playground(config, meshcat),
+                         variant=None if meshcat is None else id(meshcat))
 
 
 def explore_trial(item) -> dict:
     """One trial on this worker's diagram: item = (trial, run_seed, config). Returns a
     dict with the row and timings (picklable)."""
     trial, run_seed, config = item
-    playground = _worker_playground(config)
+    playground = worker_playground(config)
     spec = config.draw(playground.station, run_seed, trial)
     result = run_trial(playground, spec, config.timeout)
     return {"row": result.row, "sim_time": result.sim_time, "wall_time": result.wall_time,

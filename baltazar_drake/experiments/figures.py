@@ -136,13 +136,13 @@ def plot_controller_optimisation(table: dict[str, dict[str, float]], path: str |
     plt.close(fig)
 
 
-def plot_cpds(panels: list[tuple[str, str, dict]], path: str | Path) -> None:
-    """Fig. 5.11: one panel per (title, x label, conditional table), bars per condition."""
+def plot_cpds(panels: list[tuple[str, str, str, dict]], path: str | Path) -> None:
+    """Fig. 5.11: one panel per (title, x label, the conditioning variable, conditional
+    table), bars per state of the conditioning variable."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3.5), squeeze=False)
-    for ax, (title, xlabel, table) in zip(axes[0], panels):
-        legend = title.split("|")[1].split(",")[0].strip() if "|" in title else "given"
-        _grouped_bars(ax, table, xlabel, legend)
+    for ax, (title, xlabel, given, table) in zip(axes[0], panels):
+        _grouped_bars(ax, table, xlabel, given)
         ax.set_title(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -55,7 +55,7 @@ import numpy as np
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.jsonfile import read_json
-from baltazar_drake.executor import parallel_map, worker_cached, worker_state
+from baltazar_drake.executor import parallel_map, worker_cached
 from baltazar_drake.experiments.exploration import DEFAULT_YAW_RANGE, configure_render_threads
 from baltazar_drake.imitation.taskspec import EMPTY, INVALID, SLOT_SEPARATOR
 from baltazar_drake.trials import trial_seed
@@ -181,18 +181,17 @@ def build_game(config: RecyclingConfig, meshcat=None):
 
 
 def init_worker(config: RecyclingConfig, meshcat=None) -> None:
-    """Executor initializer: this worker's ONE game diagram, kept in worker_state()."""
+    """Executor initializer: builds this worker's diagram (returns nothing: a Dask worker
+    sends the initializer's result back)."""
+    worker_game(config, meshcat)
+
+
+def worker_game(config: RecyclingConfig, meshcat=None):
+    """This worker's ONE game diagram for `config`, kept in worker_state() and built on first
+    use (e.g. on a Dask worker that joined after the start)."""
     configure_render_threads()
-    worker_cached(_STATE_KEY, (config.key(), id(meshcat) if meshcat is not None else None),
-                  lambda: build_game(config, meshcat))
-
-
-def worker_game(config: RecyclingConfig):
-    """This worker's diagram (built here for a Dask worker that joined after the start)."""
-    held = worker_state().get(_STATE_KEY)
-    if held is None or held[0][0] != config.key():
-        init_worker(config)
-    return worker_state()[_STATE_KEY][1]
+    return worker_cached(_STATE_KEY, config.key(), lambda: build_game(config, meshcat),
+                         variant=None if meshcat is None else id(meshcat))
 
 
 # ------------------------------------------------------------------------- one game

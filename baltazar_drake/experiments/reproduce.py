@@ -61,6 +61,8 @@ class ReproduceSettings:
     demonstrations: int = DEFAULT_DEMONSTRATIONS
 
     def __post_init__(self):
+        if Path(self.out).exists() and not Path(self.out).is_dir():
+            raise BaltazarError(f"--out {self.out}: exists and is not a directory")
         if int(self.trials) < 30:
             raise BaltazarError(f"--trials must be >= 30 (leave-one-out and X-means need "
                                 f"data), got {self.trials}")
@@ -203,8 +205,8 @@ def _learn(s: ReproduceSettings) -> dict:
     engine = InferenceEngine(model.network)
     contact = conditional_table(engine, "Contact", "Size", {"Action": "grasp", "Shape": "box"})
     size = conditional_table(engine, "Size", "ObjVel", {"Action": "tap", "Shape": "ball"})
-    plot_cpds([("P(Ct | S, A = grasp, Sh = box)", "contact", contact),
-               ("P(S | V, A = tap, Sh = ball)", "size", size)], s.out / "fig-5-11.png")
+    plot_cpds([("P(Ct | S, A = grasp, Sh = box)", "contact", "S", contact),
+               ("P(S | V, A = tap, Sh = ball)", "size", "V", size)], s.out / "fig-5-11.png")
     return {"edges": model.edge_list(), "structure": model.structure_edges(),
             "method": model.posterior.method,
             "color_edge_probability": model.variable_edge_probability("Color"),
