@@ -44,7 +44,10 @@ the command and of what was latched at its start: the hand's pose and the object
             away, in which "record_features" is 1 (Baltazar records the object).
   APPROACH  to a via point above the pre-action pose, then to it (the hand turned to the
             box's faces for a grasp).
-  ACT       grasp: open, descend around the object, close, lift `lift_height`, hold;
+            For a grasp, the open hand then descends around the object (still APPROACH:
+            the robot's own grasp starts its Act with the hand already there, so the
+            window holds the lift and not a descent that the lift would cancel).
+  ACT       grasp: close, lift `lift_height`, hold;
             tap:   a fast lateral swipe through the object along the world's +y (away
                    from Baltazar's hand, which waits at the table's -y side), at a human
                    bell-shaped (min-jerk) speed, faster at its peak than the robot's
@@ -109,8 +112,8 @@ GLOVE_MIN_FRACTION = 0.5
 
 # Stages (per phase, like the robot's; "stage" output).
 INIT_MOVE, INIT_SETTLE = 0, 1
-APPROACH_VIA, APPROACH_PRE = 0, 1
-GRASP_DESCEND, GRASP_CLOSE, GRASP_LIFT, GRASP_HOLD = 0, 1, 2, 3
+APPROACH_VIA, APPROACH_PRE, APPROACH_AROUND = 0, 1, 2
+GRASP_CLOSE, GRASP_LIFT, GRASP_HOLD = 1, 2, 3         # the robot's codes
 TAP_SWIPE, TAP_PAUSE = 0, 1
 TOUCH_DESCEND, TOUCH_REST, TOUCH_LIFT = 0, 1, 2
 RETURN_RAISE, RETURN_HOME = 0, 1
@@ -368,7 +371,7 @@ class Demonstrator(LeafSystem):
             segs += [Segment(APPROACH, APPROACH_VIA, p.via_sec,
                              pre + [0, 0, p.via_height], yaw, grip),
                      Segment(APPROACH, APPROACH_PRE, p.pre_sec, pre, yaw, grip),
-                     Segment(ACT, GRASP_DESCEND, p.grasp_descend_sec, grasp, yaw, grip),
+                     Segment(APPROACH, APPROACH_AROUND, p.grasp_descend_sec, grasp, yaw, grip),
                      Segment(ACT, GRASP_CLOSE, p.close_sec, grasp, yaw, p.grip_closed),
                      Segment(ACT, GRASP_LIFT, p.lift_sec, lifted, yaw, p.grip_closed),
                      Segment(ACT, GRASP_HOLD, p.hold_sec, lifted, yaw, p.grip_closed)]

@@ -275,10 +275,7 @@ class PolicySystem(LeafSystem):
                                 f"action_ids (the ids are {ACTIONS})")
         self._action_ids = {a: int(ids[a]) for a in net_actions}
         self._heights = {**DEFAULT_HEIGHTS, **dict(heights or {})}
-        for a in net_actions:
-            if a not in self._heights and not any(
-                    isinstance(k, tuple) and k[0] == a for k in self._heights):
-                raise BaltazarError(f"{name}: no height (λ) for action {a!r}; pass heights")
+        action_heights(spec, self._heights)      # a λ for every action on every kind
 
         # ---------------------------------------------------------------- ports
         self._objects_port = self.DeclareAbstractInputPort("objects", Value[object](()))
@@ -325,10 +322,7 @@ class PolicySystem(LeafSystem):
 
     def height(self, net_action: str, kind: str) -> float:
         """λ for a network action on an object kind."""
-        value = self._heights.get((net_action, kind), self._heights.get(net_action))
-        if value is None:
-            raise BaltazarError(f"PolicySystem: no height for {net_action!r} on {kind!r}")
-        return float(value)
+        return _height(self._heights, net_action, kind, "PolicySystem")
 
     # ------------------------------------------------------------------ the scene
     def kind(self, obj) -> str:
@@ -389,6 +383,36 @@ class PolicySystem(LeafSystem):
             target_id=int(getattr(target, "track_id", -1)),
             target_p_W=np.array(np.asarray(target.p_W, float).reshape(3)),
             candidate="", candidate_since=math.nan, steps=s.steps + 1, history=history)
+
+
+def _height(heights: Mapping, net_action: str, kind: str, source: str) -> float:
+    value = heights.get((net_action, kind), heights.get(net_action))
+    if value is None:
+        raise BaltazarError(f"{source}: no height (λ) for {net_action!r} on {kind!r}; pass "
+                            "heights")
+    return float(value)
+
+
+def action_heights(spec: TaskSpec, heights: Mapping | None = None
+                   ) -> dict[tuple[str, str], float]:
+    """(network action, object kind) -> the λ (m) PolicySystem performs it with, for every
+    action and kind of the task: `heights` per (action, kind), else per action, else
+    DEFAULT_HEIGHTS. What the task MDP conditions its actions on (`build_task_mdp`)."""
+    given = {**DEFAULT_HEIGHTS, **dict(heights or {})}
+    return {(a, kind): _height(given, a, kind, spec.source)
+            for a in sorted({a for a, _ in spec.actions.values()}) for kind in spec.objects}
+
+
+def height_parameters(spec: TaskSpec, heights: Mapping | None, discretizer,
+                      parameter: str = "Height") -> dict[tuple[str, str], dict[str, str]]:
+    """`build_task_mdp`'s parameters for the actions as PolicySystem performs them: each
+    (action, kind) at the `parameter` state (bin) of its λ (`action_heights`)."""
+    group = as_discretizer(discretizer).group(parameter)
+    if getattr(group, "edges", None) is None:
+        raise BaltazarError(f"height_parameters: the discretizer has no grid for "
+                            f"{parameter!r} (its λ bins)")
+    return {pair: {parameter: group.state(lam)}
+            for pair, lam in action_heights(spec, heights).items()}
 
 
 def heights_from_model(model: AffordanceModel | BayesNet | InferenceEngine, spec: TaskSpec,

@@ -172,9 +172,11 @@ def test_what_baltazar_recognises(diagram, runs):
         posterior = diagram.port_value(context, "action_posterior")
         assert posterior.shape == (3,) and posterior.sum() == pytest.approx(1.0)
         assert set(block.action_states) == set(dm.ACTION_NAMES)
-    # The tapped ball: its image velocity rises far above the grasped box's.
-    assert (diagram.port_value(runs["tap"][1], "demo_effects")[0]
-            > 10 * abs(diagram.port_value(runs["grasp"][1], "demo_effects")[0]))
+    # Object velocities apart by their magnitude: the tapped ball flies, the grasped box is
+    # lifted, the touched object stays.
+    speed = {a: diagram.port_value(context, "demo_effects")[0] for a, (_, context) in
+             runs.items()}
+    assert speed["tap"] > 4 * speed["grasp"] > 16 * speed["touch"], speed
 
 
 def test_demonstrator_recognition_end_to_end(model, config):
@@ -211,17 +213,16 @@ def test_summary_and_config_checks(model):
 
 
 def test_best_height(diagram):
-    from baltazar_drake.affordances.synthetic import playground_network
+    from baltazar_drake.affordances.synthetic import GOOD_HEIGHTS, playground_network
     from systems.affordance_block import AffordanceNetworkSystem
     features = {"Shape": "box", "Size": "small"}
     # HandVel depends on the action only: every height is as good, the default is used.
     block = diagram.affordances
     assert dm._best_height(block, "grasp", features, {"HandVel": "fast"}) == \
         dm.DEFAULT_HEIGHTS["grasp"]
-    # In the known network a grasp holds (long contact) when λ is in h3-h6.
+    # In the known network a grasp holds (long contact) when λ is in GOOD_HEIGHTS.
     known = AffordanceNetworkSystem(playground_network(),
                                     diagram.affordances.coder.discretizer)
     lam = dm._best_height(known, "grasp", features, {"Contact": "long"})
-    edges = known.coder.groups["Height"].edges
-    k = int(np.searchsorted(edges[1:-1], lam, side="right"))
-    assert 3 <= k <= 6
+    grid = known.coder.groups["Height"]
+    assert grid.variable.code(grid.state(lam)) in GOOD_HEIGHTS

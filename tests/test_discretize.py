@@ -10,7 +10,7 @@ from baltazar_drake.affordances.discretize import (
     Discretizer, colour_names, colour_word, discretize_file, magnitude_names, plot_clusters,
     xmeans)
 from baltazar_drake.affordances.variables import (
-    CATALOGUE, HUE_BINS, SHAPE_COLUMNS, Role, load_table, order_states)
+    CATALOGUE, HEIGHT_GRID, HUE_BINS, SHAPE_COLUMNS, Role, load_table, order_states)
 from baltazar_drake.errors import BaltazarError
 
 HUE_PEAKS = {"yellow": 2, "green1": 4, "green2": 6, "blue": 10}
@@ -201,14 +201,13 @@ def test_effects_are_named_by_magnitude(trials, fitted):
 
 
 def test_velocities_spanning_decades_are_told_apart_by_magnitude(trials):
-    """As in simulation: a touched object's velocity slope ~1, a lifted one's ~30, a tapped
-    ball's ~600 px/s^2, spread by a factor, with either sign (a pushed box slows down): on
-    a linear scale the tap's spread swallows the other two."""
+    """As in simulation: a touched object's image velocity ~1, a lifted one's ~20, a tapped
+    ball's ~130 px/s, spread by a factor: on a linear scale the tap's spread swallows the
+    other two."""
     rng = np.random.default_rng(3)
     frame = trials.copy()
-    typical = frame["action"].map({"touch": 1.0, "grasp": 30.0, "tap": 600.0}).to_numpy()
-    sign = np.where(rng.random(len(frame)) < 0.3, -1.0, 1.0)
-    frame["obj_vel"] = sign * typical * np.exp(rng.normal(0, 0.4, len(frame)))
+    typical = frame["action"].map({"touch": 1.0, "grasp": 20.0, "tap": 130.0}).to_numpy()
+    frame["obj_vel"] = typical * np.exp(rng.normal(0, 0.4, len(frame)))
     data = Discretizer.fit(frame, seed=0).transform(frame).to_frame()
     table = pd.crosstab(data["ObjVel"], data["Action"])
     assert table.idxmax().to_dict() == {"grasp": "medium", "tap": "fast", "touch": "slow"}
@@ -218,9 +217,14 @@ def test_velocities_spanning_decades_are_told_apart_by_magnitude(trials):
 def test_height_on_a_fixed_grid(trials, fitted):
     data = fitted.transform(trials)
     height = ok_rows(trials)["height"].to_numpy()
-    expected = np.minimum(((height - height.min()) / np.ptp(height) * 10).astype(int), 9)
+    expected = np.minimum(((height - height.min()) / np.ptp(height) * HEIGHT_GRID).astype(int),
+                          HEIGHT_GRID - 1)
     np.testing.assert_array_equal(data.codes[:, data.index("Height")], expected)
-    assert data.variable("Height").states == tuple(f"h{i}" for i in range(10))
+    assert data.variable("Height").states == tuple(f"h{i}" for i in range(HEIGHT_GRID))
+    grid = fitted.group("Height")
+    assert [grid.state(v) for v in height[:20]] == [data.variable("Height").states[c] for c in
+                                                    expected[:20]]
+    assert grid.state(-1.0) == "h0" and grid.state(1.0) == f"h{HEIGHT_GRID - 1}"
 
 
 def test_failed_trials_are_ignored(trials, fitted):

@@ -1,4 +1,4 @@
-"""Effect regressions (§5.4.3): velocity slopes and contact duration."""
+"""Effect regressions (§5.4.3): image velocities and contact duration."""
 
 import numpy as np
 import pytest
@@ -6,8 +6,7 @@ import pytest
 from baltazar_drake.affordances.variables import CATALOGUE, Role
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.effects import (EFFECT_NAMES, contact_duration,
-                                               effect_descriptors, fit_line, velocity_norms,
-                                               velocity_slope)
+                                               effect_descriptors, fit_line, image_velocity)
 
 DT = 1 / 30
 
@@ -30,24 +29,27 @@ def test_fit_line():
         fit_line([1, 2, 3], [1, 2])
 
 
-def test_velocity_slopes_recover_known_accelerations():
+def test_image_velocity_is_the_fitted_line_inclination():
     t = np.arange(60) * DT
-    # object accelerating along a direction at 90 px/s^2 from rest: |v| = 90 t
+    # an object moving at 90 px/s along a direction, wherever it starts in the image
     direction = np.array([0.6, 0.8])
-    obj = np.array([100.0, 80.0]) + 0.5 * 90.0 * t[:, None] ** 2 * direction
-    assert velocity_slope(t, obj) == pytest.approx(90.0, rel=1e-6)
-    # hand decelerating: speed 200 - 50 t px/s
-    hand = np.array([300.0, 200.0]) - (200 * t - 25 * t ** 2)[:, None] * np.array([1.0, 0.0])
-    assert velocity_slope(t, hand) == pytest.approx(-50.0, rel=1e-6)
-    # a constant velocity has zero slope wherever it is in the image
-    assert velocity_slope(t, 5.0 + 40.0 * t[:, None] * np.ones(2)) == pytest.approx(0, abs=1e-6)
-    # lost samples (NaN) are skipped, the slope stays
-    obj_lost = obj.copy()
+    for start in ([100.0, 80.0], [300.0, 10.0]):
+        obj = np.array(start) + 90.0 * t[:, None] * direction
+        assert image_velocity(t, obj) == pytest.approx(90.0, rel=1e-9)
+    # at rest: zero, and frame-to-frame tracking noise stays small (finite differences of
+    # the same noise would give |v| ~ 30 px/s)
+    noise = np.random.default_rng(0).normal(0, 1.0, (60, 2))
+    assert image_velocity(t, np.full((60, 2), 50.0)) == pytest.approx(0.0, abs=1e-9)
+    assert image_velocity(t, 50.0 + noise) < 3.0
+    # moved and then still (a lifted object held up): the mean velocity over the window
+    lift = np.column_stack([np.full(60, 200.0), 150.0 - 60.0 * np.minimum(t, 1.0)])
+    assert 20.0 < image_velocity(t, lift) < 60.0
+    # lost samples (NaN) are skipped
+    obj_lost = 90.0 * t[:, None] * direction
     obj_lost[10:14] = np.nan
-    assert velocity_slope(t, obj_lost) == pytest.approx(90.0, rel=1e-3)
-    tm, v = velocity_norms(t, obj)
-    assert len(tm) == len(t) - 1 and np.all(np.diff(tm) > 0)
-    assert np.isnan(velocity_slope(t[:2], obj[:2]))          # one velocity sample only
+    assert image_velocity(t, obj_lost) == pytest.approx(90.0, rel=1e-9)
+    assert np.isnan(image_velocity(t[:1], obj_lost[:1]))          # one position only
+    assert np.isnan(image_velocity(t[10:14], obj_lost[10:14]))    # never seen
 
 
 def test_contact_bias_is_the_contact_duration():
@@ -88,9 +90,10 @@ def test_effect_descriptors_of_a_tap():
     contact[hit:hit + 3] = 1
     eff = effect_descriptors(t, obj, hand, contact)
     assert set(eff) == set(EFFECT_NAMES)
-    assert eff["hand_vel"] == pytest.approx(0.0, abs=1e-6)
-    assert eff["obj_vel"] < 0 or eff["obj_vel"] > 0            # defined
+    assert eff["hand_vel"] == pytest.approx(150.0)
+    # the pushed object moves (on average over the window) slower than the hand
+    assert 20.0 < eff["obj_vel"] < 150.0
     assert eff["contact"] == pytest.approx(3 * DT)
-    # the pair's relative velocity: |v_obj - v_hand|
-    tm, rel = velocity_norms(t, obj - hand)
-    assert eff["obj_hand_vel"] == pytest.approx(fit_line(tm, rel)[0])
+    # the pair's relative velocity: the inclination of obj - hand, per image axis
+    du = fit_line(t, obj[:, 0] - hand[:, 0])[0]
+    assert eff["obj_hand_vel"] == pytest.approx(abs(du))

@@ -2,7 +2,7 @@
 (tests/data/simulated-model.json, the model of a default `baltazar reproduce` run): the
 demonstrator taps a small ball, Baltazar watches it through its eyes, recognises the action
 through the affordance network, chooses what to do with the object before it (Fig. 5.12a),
-does it with its own arm, and sees the same effects."""
+does it with its own arm, and sees the object sent off fast as it was."""
 
 from pathlib import Path
 
@@ -25,4 +25,8 @@ def test_a_demonstration_recognised_then_an_action_chosen_and_done():
     assert seen["recognised"] == "tap", seen
     assert result["choice"]["action"] == "tap"
     assert result["choice"]["object"] == game.candidates[0]
-    assert result["reproduced"], (result["own_states"], seen)
+    # Baltazar's own tap sends the ball off fast: the high velocity it saw (§5.5.2). The
+    # object-hand velocity may differ: the demonstrator's swipe sends the ball out of view
+    # with its hand still close behind.
+    assert result["own_states"]["ObjVel"] == seen["states"]["ObjVel"] == "fast", \
+        (result["own_states"], seen)

@@ -228,7 +228,7 @@ def test_effect_monitor_forced_updates_record_the_window():
     m.ExecuteForcedEvents(ctx)
     assert len(m.record(ctx)) == 0
     ts = np.arange(12) * dt
-    obj = np.column_stack([100 + 0.5 * 40 * ts ** 2, np.full(12, 50.0)])   # 40 px/s^2
+    obj = np.column_stack([100 + 40 * ts, np.full(12, 50.0)])              # 40 px/s
     hand = np.column_stack([np.full(12, 10.0), 20 + 30 * ts])               # 30 px/s
     contact = (ts >= 0.3) & (ts < 0.8)                                      # 5 samples
     for k, t in enumerate(ts):
@@ -238,7 +238,7 @@ def test_effect_monitor_forced_updates_record_the_window():
     effects = m.GetOutputPort("effects").Eval(ctx)
     expected = effect_descriptors(ts, obj, hand, contact.astype(float), dt=dt)
     np.testing.assert_allclose(effects, [expected[n] for n in EFFECT_NAMES], atol=1e-9)
-    assert effects[0] == pytest.approx(40.0) and effects[1] == pytest.approx(0.0, abs=1e-9)
+    assert effects[0] == pytest.approx(40.0) and effects[1] == pytest.approx(30.0)
     assert effects[3] == pytest.approx(0.5)
     # the window closes: the record (and the effects) are kept
     ctx.SetTime(3.0)
@@ -259,13 +259,10 @@ def test_effect_monitor_forced_updates_record_the_window():
 def test_effect_monitor_periodic_update_in_a_diagram():
     builder = DiagramBuilder()
     m = builder.AddSystem(EffectMonitor(period_sec=0.05, contact_threshold=0.5))
-    # an exactly quadratic image trajectory (a clamped cubic spline reproduces it):
-    # |v| = 60 t grows at 60 px/s^2
+    # the object crossing the image at 60 px/s (a first-order hold reproduces it exactly)
     t = np.linspace(0, 2, 5)
-    quad = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-        t, np.vstack([50 + 30 * t ** 2, 80 + 0 * t]), np.array([[0.0], [0.0]]),
-        np.array([[120.0], [0.0]]))
-    src = builder.AddSystem(TrajectorySource(quad))
+    line = PiecewisePolynomial.FirstOrderHold(t, np.vstack([50 + 60 * t, 80 + 0 * t]))
+    src = builder.AddSystem(TrajectorySource(line))
     builder.Connect(src.get_output_port(), m.GetInputPort("object_image_position"))
     hand = builder.AddSystem(ConstantVectorSource([160.0, 120.0]))
     builder.Connect(hand.get_output_port(), m.GetInputPort("hand_image_position"))
@@ -281,7 +278,7 @@ def test_effect_monitor_periodic_update_in_a_diagram():
     rec = m.record(m.GetMyContextFromRoot(ctx))
     assert len(rec) == 20
     eff = diagram.GetOutputPort("effects").Eval(ctx)
-    assert eff[0] == pytest.approx(60.0, rel=0.02)             # d|v|/dt of 50 + 30 t^2
+    assert eff[0] == pytest.approx(60.0, rel=1e-6)             # the inclination of 50 + 60 t
     assert eff[1] == pytest.approx(0.0, abs=1e-9)
     assert eff[3] == pytest.approx(20 * 0.05)                  # contact throughout: 1 s
 

@@ -14,10 +14,11 @@ from test_affordance_block import descriptors, perceived
 from test_discretize import make_trials
 
 from baltazar_drake.affordances.discretize import Discretizer
-from baltazar_drake.affordances.synthetic import playground_network
+from baltazar_drake.affordances.synthetic import GOOD_HEIGHTS, playground_network
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.imitation.taskspec import INVALID, load_task_spec
-from systems.policy_block import DEFAULT_HEIGHTS, PolicySystem, heights_from_model
+from systems.policy_block import (DEFAULT_HEIGHTS, PolicySystem, action_heights,
+                                  height_parameters, heights_from_model)
 from systems.primitives import DONE, GRASP, TAP, TOUCH, ActionPrimitives
 
 SLOTS = {"left": (0.40, 0.04), "right": (0.40, -0.15)}
@@ -246,6 +247,25 @@ def test_heights_and_limits(spec, discretizer):
     assert wrapped.policy == policy
 
 
+def test_action_heights_are_the_ones_the_block_acts_with(spec, discretizer):
+    given = {"touch": 0.05, ("touch", "big_ball"): 0.01, ("grasp", "box"): 0.02}
+    heights = action_heights(spec, given)
+    assert set(heights) == {(a, k) for a in ("grasp", "tap", "touch") for k in spec.objects}
+    assert heights[("touch", "big_ball")] == 0.01 and heights[("touch", "box")] == 0.05
+    assert heights[("grasp", "box")] == 0.02
+    assert heights[("grasp", "small_ball")] == DEFAULT_HEIGHTS["grasp"]
+    block = PolicySystem(sorting_policy(spec), spec, SLOTS, discretizer, heights=given)
+    assert all(block.height(a, k) == value for (a, k), value in heights.items())
+    # The task MDP's parameters: each pair at the Height bin of its λ.
+    grid = discretizer.group("Height")
+    parameters = height_parameters(spec, given, discretizer)
+    assert parameters == {pair: {"Height": grid.state(lam)} for pair, lam in heights.items()}
+    low, high = grid.edges[0], grid.edges[-1]
+    ends = height_parameters(spec, {"grasp": low - 1.0, "tap": high + 1.0}, discretizer)
+    assert ends[("grasp", "box")] == {"Height": grid.variable.states[0]}
+    assert ends[("tap", "box")] == {"Height": grid.variable.states[-1]}
+
+
 def test_bad_arguments(spec, discretizer):
     policy = sorting_policy(spec)
     with pytest.raises(BaltazarError, match="no action for state"):
@@ -266,7 +286,7 @@ def test_bad_arguments(spec, discretizer):
 def test_heights_from_model(spec, discretizer):
     heights = heights_from_model(playground_network(), spec, discretizer)
     edges = discretizer.group("Height").edges
-    good = (edges[3], edges[7])          # the network holds grasps at h3..h6
+    good = (edges[GOOD_HEIGHTS[0]], edges[GOOD_HEIGHTS[-1] + 1])   # where grasps hold
     for kind in ("box", "small_ball"):
         assert good[0] <= heights[("grasp", kind)] <= good[1]
     block = PolicySystem(sorting_policy(spec), spec, SLOTS, discretizer, heights=heights,

@@ -114,6 +114,33 @@ def test_recycling_on_the_real_trials(real_trials):
     _recycling_checks(BayesNet.from_edges(real_trials, PUBLISHED_EDGES), "circle")
 
 
+def test_actions_conditioned_on_the_parameters_they_are_performed_with():
+    """A lift held by the height it is made at: the MDP of a lift at the good height is the
+    MDP of that height's lift, and unlisted pairs average over the heights drawn."""
+    variables = (Variable("Action", ("push", "lift"), Role.ACTION),
+                 Variable("Height", ("low", "high"), Role.PARAMETER),
+                 Variable("Shape", ("circle", "box"), Role.FEATURE),
+                 Variable("Moved", ("no", "yes")), Variable("Held", ("no", "yes")))
+    moved_yes = np.array([[0.7, 0.2], [0.4, 0.1]])          # [action, shape]
+    held_yes = np.array([[0.05, 0.05], [0.9, 0.3]])         # [action, height]
+    cpts = (np.array([0.5, 0.5]), np.array([0.5, 0.5]), np.array([0.5, 0.5]),
+            np.stack([1 - moved_yes, moved_yes], axis=-1),
+            np.stack([1 - held_yes, held_yes], axis=-1))
+    net = BayesNet(variables, ((), (), (), (0, 2), (0, 1)), cpts)
+    spec = parse_task_spec(SMALL_SPEC)
+    low = build_task_mdp(spec, net, {("lift", "box"): {"Height": "low"}})
+    mean = build_task_mdp(spec, net)
+    lift_b = (low.state_index("ball|box"), low.action_index("Lb"), low.state_index("ball|empty"))
+    assert low.transitions[lift_b] == pytest.approx(0.9)
+    assert mean.transitions[lift_b] == pytest.approx(0.6)        # (0.9 + 0.3) / 2
+    lift_a = (low.state_index("ball|box"), low.action_index("La"), low.state_index("invalid"))
+    assert low.transitions[lift_a] == pytest.approx(mean.transitions[lift_a])   # not listed
+    with pytest.raises(BaltazarError, match="object type"):
+        build_task_mdp(spec, net, {("lift", "cube"): {"Height": "low"}})
+    with pytest.raises(BaltazarError, match="'middle' of 'Height'"):
+        build_task_mdp(spec, net, {("lift", "box"): {"Height": "middle"}})
+
+
 def test_a_list_of_states_takes_those_the_network_has():
     """X-means may find fewer classes than the chapter names: a condition listing states
     keeps those the network has, and is an error only when it has none of them."""

@@ -12,15 +12,15 @@ Decisions the chapter leaves open:
   row is normalised to sum 1 (colour should not depend on how many pixels the blob has) and
   all bins share one scale (the root of the mean per-bin variance), so that the distances
   between histograms keep their shape instead of blowing up the noise of near-empty bins.
-- Velocities by magnitude, on a log scale. An effect's velocity slope spans three orders
-  of magnitude (a touched object: ~1 px/s^2, a lifted one tens, a tapped ball a thousand),
-  so z-scored it puts every action but the tap in one lump; and its sign only says whether
-  the motion came late or early in the window (a pushed box slows down, a tapped ball
-  speeds away), not how much happened. The velocity groups are clustered on
-  y = log(1 + |x| / u): magnitudes told apart by their ratios, the scale on which slow,
-  medium and fast differ. The floor u = LOG_FLOOR_FRACTION x the median |x| of the training
-  rows (unit-free) keeps slopes near zero, i.e. noise, from spreading over many decades;
-  1/30 resolves the simulated touch (~1), grasp (~30) and tap (~500 px/s^2) into three.
+- Velocities by magnitude, on a log scale. An effect's image velocity spans three orders of
+  magnitude (a touched object: ~1 px/s, a lifted one tens, a tapped ball hundreds), so
+  z-scored it puts every action but the tap in one lump. The velocity groups are clustered
+  on y = log(1 + |x| / u): magnitudes told apart by their ratios, the scale on which slow,
+  medium and fast differ (the absolute value keeps the scale defined for a signed
+  descriptor from other data). The floor u = LOG_FLOOR_FRACTION x the median |x| of the
+  training rows (unit-free) keeps velocities near zero, i.e. tracking noise, from spreading
+  over many decades; 1/30 resolves the simulated touch (~1), grasp (~20) and tap
+  (~100 px/s) into three.
 - BIC. `xmeans` scores splits with Pelleg & Moore's (2000) spherical Gaussian and pooled
   variance, the variance taken per dimension, sigma^2 = RSS / (M (R - K)), so that the
   likelihood is consistent in M dimensions. The `Discretizer` uses the same BIC with one pooled
@@ -385,8 +385,16 @@ class _Grid(_Group):
         return _Grid(Variable(entry.name, entry.state_names, entry.role), (column,), edges)
 
     def encode(self, frame, positions, source: str) -> np.ndarray:
-        values = _numeric(frame, self.columns, positions, source)[:, 0]
-        return np.searchsorted(self.edges[1:-1], values, side="right").astype(np.int64)
+        return self.codes(_numeric(frame, self.columns, positions, source)[:, 0])
+
+    def codes(self, values) -> np.ndarray:
+        """The bin of each value (values outside the range in the end bins)."""
+        return np.searchsorted(self.edges[1:-1], np.asarray(values, float),
+                               side="right").astype(np.int64)
+
+    def state(self, value: float) -> str:
+        """The state (bin) of one value, e.g. the λ an action is performed with."""
+        return self.variable.states[int(self.codes([value])[0])]
 
     def to_json(self) -> dict:
         return {**self._base_json("grid"), "edges": self.edges.tolist()}
@@ -681,8 +689,8 @@ def plot_clusters(frame, discretizer: Discretizer, path: str | Path,
             ax_effect.set_xscale("log")
         for cut in discretizer.group("Contact").boundaries():
             ax_effect.axhline(cut, color="k", linestyle=":")
-        ax_effect.set(xlabel="|object velocity slope| + u (px/s², log scale)" if log_scale
-                      else "object velocity (slope)", ylabel="contact (bias, s)",
+        ax_effect.set(xlabel="|object velocity| + u (px/s, log scale)" if log_scale
+                      else "object velocity", ylabel="contact (bias, s)",
                       title="(c) ObjVel and Contact")
         ax_effect.legend()
 

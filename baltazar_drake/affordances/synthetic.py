@@ -13,9 +13,12 @@ import itertools
 import numpy as np
 
 from baltazar_drake.affordances.network import BayesNet
-from baltazar_drake.affordances.variables import CATALOGUE, Dataset, Role, Variable
+from baltazar_drake.affordances.variables import (CATALOGUE, HEIGHT_GRID, Dataset, Role,
+                                                   Variable)
 
 COLORS = ("blue", "green1", "green2", "yellow")
+# The Height bins (codes) a grasp holds from: those in the middle of the λ range.
+GOOD_HEIGHTS = tuple(k for k in range(HEIGHT_GRID) if 0.3 <= (k + 0.5) / HEIGHT_GRID <= 0.7)
 
 
 def _variables() -> tuple[Variable, ...]:
@@ -28,12 +31,13 @@ def _variables() -> tuple[Variable, ...]:
 
 def _contact(action, shape, size, height) -> list[float]:
     """P(Contact = none, short, long): a grasp holds when the object fits the hand and the
-    hand comes in at a good height (h3-h6); touches rest on the object; taps glance off."""
+    hand comes in at a good height (GOOD_HEIGHTS); touches rest on the object; taps glance
+    off."""
     if action == "grasp":
         fits = {"small": 0.95, "medium": 0.8, "big": 0.03}[size]
         if shape == "ball":
             fits *= 0.9
-        at_height = 1.0 if 3 <= height <= 6 else 0.35
+        at_height = 1.0 if height in GOOD_HEIGHTS else 0.35
         hold = fits * at_height
         return [0.05 * (1 - hold), 0.95 * (1 - hold), hold]
     if action == "tap":

@@ -360,7 +360,7 @@ def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers:
     """`baltazar play`: the game from every start state (default: the 15 with an object),
     the game from the k-th of `start_states` with seed `trial_seed(seed, k)`. `model` (an AffordanceModel) gives the λ per
     action and kind and, unless `mdp` is given, the task MDP the departures are measured
-    against; `heights` ((action, kind) -> λ) overrides the model's λ. `meshcat`: a
+    against (its actions at the game's λ, `height_parameters`); `heights` ((action, kind) -> λ) overrides the model's λ. `meshcat`: a
     pydrake Meshcat (or True: a new one) to watch live, the games
     then run in this process; `record_html`: also replay RECORDED_STARTS into a Meshcat
     StaticHtml page. Returns the per-game results and `recycling_cleared` (how many
@@ -372,7 +372,9 @@ def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers:
         stage(spec, config.kinds, start, np.random.default_rng(0))     # checks the name
     if mdp is None and model is not None:
         from baltazar_drake.imitation.taskspec import build_task_mdp
-        mdp = build_task_mdp(spec, model.network)
+        from systems.policy_block import height_parameters
+        mdp = build_task_mdp(spec, model.network,
+                             height_parameters(spec, dict(config.heights), config.discretizer))
     workers = max(1, int(workers or 1))
     notes = []
     if meshcat is True:

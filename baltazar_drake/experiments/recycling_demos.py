@@ -218,10 +218,11 @@ def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 
                              workers: int = 1, scheduler=None, limit: int | None = None,
                              look_sec: float = DEFAULT_LOOK_SEC, eta: float = DEFAULT_ETA,
                              birl_steps: int = DEFAULT_STEPS, chains: int = DEFAULT_CHAINS,
-                             progress: bool = True, config: DemonstrationConfig = None
-                             ) -> dict:
+                             progress: bool = True, config: DemonstrationConfig = None,
+                             mdp=None) -> dict:
     """Demo1 and Demo2 of Table 5.4 watched in the simulation and learned by BIRL (module
-    docstring). `model`: the AffordanceModel learned from Baltazar's exploration;
+    docstring). `model`: the AffordanceModel learned from Baltazar's exploration; `mdp`:
+    the task MDP BIRL learns on (default: built from the model, λ averaged over);
     `discretizer`: its Discretizer (or JSON) when the model does not carry one; `out_dir`:
     where demo1.csv and demo2.csv (the recognised demonstrations) go; `limit`: only the
     first steps of each demonstration (a quick check). Returns a JSON-able dict: per demo
@@ -237,7 +238,8 @@ def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 
         raise BaltazarError(f"look_sec must be > 0 s, got {look_sec}")
     config = config or make_config(model, discretizer, SCENARIOS_DIR / SCENARIO_NAME)
     spec = load_task_spec("recycling")
-    mdp = build_task_mdp(spec, config.model.network)
+    if mdp is None:
+        mdp = build_task_mdp(spec, config.model.network)
     # BIRL on the chapter's pairs first: it is reported beside the recognised ones, and bad
     # BIRL settings fail here rather than after the simulation.
     labels = table_5_4(mdp, eta, birl_steps, chains, seed)

@@ -246,7 +246,7 @@ def _demonstrator(out, r) -> str:
 
 def _table54(out, r, headline) -> str:
     im = r["imitation"]
-    t = im["table54"]
+    t, labels = im["table54"], im["table54_labels"]
     rows = []
     for row in t["rows"]:
         rows.append([_e(row["state"]), _e(_fmt(row["demo1"])), _e(row["learned1"]),
@@ -268,7 +268,9 @@ def _table54(out, r, headline) -> str:
                 "Demo2 (chapter)", "learned", "chapter's learned", "as chapter"], rows),
         f"<p>Demo1: the learned action is a demonstrated one in every state "
         f"{_mark(t['demo1_takes_demonstrated_action'])}; Demo2 matches the chapter's learned "
-        f"column {_mark(t['demo2_matches_chapter'])}.</p>")
+        f"column {_mark(t['demo2_matches_chapter'])}. On the chapter's own pairs "
+        f"(labels, not recognised): Demo1 {_mark(labels['demo1_takes_demonstrated_action'])}, "
+        f"Demo2 {_mark(labels['demo2_matches_chapter'])}.</p>")
 
 
 def _fig516(out, r) -> str:

@@ -17,8 +17,10 @@ appends trials as they finish and resumes where a killed run stopped.
                  played in simulation against the demonstrator
   demonstrator   recognition of the demonstrator's actions, per action (§5.3.3)
   imitation      Table 5.4: Demo1 and Demo2 performed by the demonstrator, recognised
-                 through the affordances, learned by BIRL
-  fig516         Fig. 5.16: wrong actions of the learned policy vs recognition errors
+                 through the affordances, learned by BIRL on the task MDP (`task_mdp`:
+                 each action at the height the game performs it with)
+  fig516         Fig. 5.16: wrong actions of the learned policy vs recognition errors,
+                 on the same MDP
   play           the recycling game from all 15 starting states with the policy learned
                  from Demo1 (Fig. 5.15), grasping at the height the controller stage found
                  best, and a Meshcat recording
@@ -43,7 +45,8 @@ STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games",
 # What each stage reads from the stages before it.
 NEEDS = {"explore": (), "discretize": ("explore",), "learn": ("discretize",),
          "controller": ("discretize",), "evaluate": ("learn",), "games": ("learn",), "demonstrator": ("learn",),
-         "imitation": ("learn",), "fig516": ("learn",), "play": ("controller", "imitation"),
+         "imitation": ("learn", "controller"), "fig516": ("learn", "controller"),
+         "play": ("controller", "imitation"),
          "report": STAGES[:-1]}
 TAP_RIGHT_PROBE = ("big_ball|small_ball", "small_ball|small_ball", "box|small_ball")
 DEFAULT_TRIALS = 300
@@ -155,8 +158,7 @@ def _explore(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     summary = explore(s.trials, s.seed, s.workers, raw, resume=True,
                       scheduler=s.scheduler, record_html=s.out / "exploration.html",
                       progress=progress)
-    return {k: v for k, v in summary.items() if k != "recording"} | {
-        "recording": _relative(s.out, summary.get("recording", {}))}
+    return _relative(s.out, summary)
 
 
 def _discretize(s: ReproduceSettings) -> dict:
@@ -282,21 +284,32 @@ def _demonstrator(s: ReproduceSettings, progress: bool) -> dict:
     return result
 
 
-def _imitation(s: ReproduceSettings, progress: bool) -> dict:
+def task_mdp(s: ReproduceSettings, controller: dict):
+    """The recycling game's MDP, each action conditioned on the height λ the game performs
+    it with: the grasp at the controller optimisation's height (Fig. 5.8b), tap and touch at
+    PolicySystem's. A grasp at random heights, as the exploration drew them, succeeds far
+    less often than the tuned one the robot makes."""
+    from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
+    from systems.policy_block import height_parameters
+    model, discretizer = _load_model(s)
+    spec = load_task_spec("recycling")
+    return build_task_mdp(spec, model.network, height_parameters(
+        spec, grasp_heights(controller, discretizer), discretizer))
+
+
+def _imitation(s: ReproduceSettings, controller: dict, progress: bool) -> dict:
     from baltazar_drake.experiments.recycling_demos import recycling_demonstrations
     model, discretizer = _load_model(s)
-    return recycling_demonstrations(model, discretizer, s.out / "demos", seed=s.seed,
-                                    workers=s.workers, scheduler=s.scheduler,
-                                    progress=progress)
+    return _relative(s.out, recycling_demonstrations(
+        model, discretizer, s.out / "demos", seed=s.seed, workers=s.workers,
+        scheduler=s.scheduler, progress=progress, mdp=task_mdp(s, controller)))
 
 
-def _fig516(s: ReproduceSettings) -> dict:
+def _fig516(s: ReproduceSettings, controller: dict) -> dict:
     from baltazar_drake.imitation.experiments import figure_5_16
-    from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
-    model, _ = _load_model(s)
-    mdp = build_task_mdp(load_task_spec("recycling"), model.network)
-    return figure_5_16(mdp, seed=s.seed, workers=s.workers, scheduler=s.scheduler,
-                       out=s.out / "fig-5-16.png")
+    return _relative(s.out, figure_5_16(task_mdp(s, controller), seed=s.seed,
+                                        workers=s.workers, scheduler=s.scheduler,
+                                        out=s.out / "fig-5-16.png"))
 
 
 def learned_policies(imitation: dict) -> tuple[dict, dict]:
@@ -327,7 +340,8 @@ def _play(s: ReproduceSettings, imitation: dict, controller: dict, progress: boo
     policy, _ = learned_policies(imitation)
     heights = grasp_heights(controller, discretizer)
     common = dict(discretizer=discretizer, model=model, seed=s.seed, workers=s.workers,
-                  scheduler=s.scheduler, progress=progress, heights=heights)
+                  scheduler=s.scheduler, progress=progress, heights=heights,
+                  mdp=task_mdp(s, controller))
     result = play_recycling(policy, record_html=s.out / "recycling.html", **common)
     # The chapter's caveat: a ball tapped on the right while an object lies on the left.
     probe = {**policy, **{start: "TpR" for start in TAP_RIGHT_PROBE}}
@@ -389,8 +403,8 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     stages.run("games", common, lambda: _games(s, progress))
     stages.run("demonstrator", {**common, "per_action": s.demonstrations},
                lambda: _demonstrator(s, progress))
-    imitation = stages.run("imitation", common, lambda: _imitation(s, progress))
-    stages.run("fig516", common, lambda: _fig516(s))
+    imitation = stages.run("imitation", common, lambda: _imitation(s, controller, progress))
+    stages.run("fig516", common, lambda: _fig516(s, controller))
     stages.run("play", common, lambda: _play(s, imitation, controller, progress))
 
     def report():

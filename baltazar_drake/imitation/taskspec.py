@@ -262,12 +262,14 @@ def parse_aliases(value, source: str) -> dict[str, dict[str, tuple[str, ...]]]:
 # --------------------------------------------------------------------------- the transition model
 
 def slot_outcomes(spec: TaskSpec, net: BayesNet, engine: InferenceEngine, content: str,
-                  action: str) -> dict[str, float]:
-    """P(slot content after `action` | content): target -> probability, `stay` resolved."""
+                  action: str, parameters: Mapping[str, str] | None = None) -> dict[str, float]:
+    """P(slot content after `action` | content, the action's `parameters`): target ->
+    probability, `stay` resolved."""
     names = spec.names
     rules = spec.outcomes[content][action]
     features = {} if content == EMPTY else spec.objects[content]
-    evidence = names.evidence(net, {**features, spec.action_variable: action})
+    evidence = names.evidence(net, {**features, **(parameters or {}),
+                                    spec.action_variable: action})
     effects = list(dict.fromkeys(v for r in rules for v, _ in r.when))
     variables = [net.variables[net.index(names.variable(net, v))] for v in effects]
     observed = [v.name for v in variables if v.name in evidence]
@@ -294,13 +296,28 @@ def slot_outcomes(spec: TaskSpec, net: BayesNet, engine: InferenceEngine, conten
     return result
 
 
-def build_task_mdp(spec: TaskSpec, net: BayesNet) -> MDP:
-    """The task's MDP, with the transition probabilities queried from the affordance network."""
+def build_task_mdp(spec: TaskSpec, net: BayesNet,
+                   parameters: Mapping[tuple[str, str], Mapping[str, str]] | None = None
+                   ) -> MDP:
+    """The task's MDP, with the transition probabilities queried from the affordance network.
+
+    `parameters`: (network action, object type) -> the free parameters that action is
+    performed with on that object, e.g. {("grasp", "box"): {"Height": "h1"}} for a grasp at
+    the height the controller optimisation chose (Fig. 5.8b); pairs not listed are averaged
+    over the parameters as the exploration drew them."""
+    parameters = dict(parameters or {})
+    net_actions = {a for a, _ in spec.actions.values()}
+    unknown = [k for k in parameters if not (isinstance(k, tuple) and len(k) == 2
+                                             and k[0] in net_actions and k[1] in spec.objects)]
+    if unknown:
+        raise BaltazarError(f"{spec.source}: parameters for {unknown[0]!r}: the keys are "
+                            f"(action, object type) pairs of the task, actions "
+                            f"{sorted(net_actions)}, object types {sorted(spec.objects)}")
     engine = InferenceEngine(net)
     states = spec.states
     index = {s: k for k, s in enumerate(states)}
-    outcome = {(c, a): slot_outcomes(spec, net, engine, c, a)
-               for c in spec.contents for a in {a for a, _ in spec.actions.values()}}
+    outcome = {(c, a): slot_outcomes(spec, net, engine, c, a, parameters.get((a, c)))
+               for c in spec.contents for a in net_actions}
     p = np.zeros((len(states), len(spec.actions), len(states)))
     for s, state in enumerate(states):
         if state in (spec.cleared_state, INVALID):      # absorbing

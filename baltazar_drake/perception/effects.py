@@ -5,14 +5,16 @@ effect and use the corresponding inclination and bias parameters as a compact
 representation of this effect." Here, for samples at times t_k (seconds) of an action
 window:
 
-- Velocities. From image positions p_k (pixels; NaN when the thing was not seen) the image
-  velocity between consecutive valid samples is v = (p_k' - p_k) / (t_k' - t_k), placed at
-  the midpoint time. `obj_vel`, `hand_vel` and `obj_hand_vel` are the *inclination*
-  (slope) a of the least-squares line |v|(t) ~ a t + b fitted to the velocity norms of the
-  object, of the hand, and of the object-hand pair (the relative position
-  p_object - p_hand), in pixels/s^2. (Divide by the frame rate squared for
-  pixels/frame^2.) The bias b only reflects where in the image things were, so it is not
-  kept.
+- Velocities. A line p(t) ~ a t + b is fitted by least squares to the image positions p_k
+  (pixels; NaN where the thing was not seen, skipped) of the object, of the hand, and of the
+  object-hand pair (the relative position p_object - p_hand). The bias b "only reflects the
+  absolute position in the image", so only the inclination is kept: `obj_vel`, `hand_vel`
+  and `obj_hand_vel` are the norms |a| of the fitted image velocities, in pixels/s (divide
+  by the frame rate for the chapter's pixels/frame, §5.5.1). Where the chapter says the
+  regression is "determined from a sequence of image velocity norms", this reading fits the
+  positions whose velocities those are: the bias it discards is then the image position it
+  names, and the inclination is a velocity in the units it reports. A fit over the window
+  also averages out the frame-to-frame tracking noise that finite differences amplify.
 - Contact. From the tactile signal c_k (1 when a contact pad touches, 0 otherwise, or a
   value in between), the line c(t) ~ a (t - t_mid) + b is fitted with time measured from
   the middle t_mid of the window (the mean sample time; the midpoint for even sampling). Its *bias* b is then the mean contact level over the
@@ -22,8 +24,8 @@ window:
   throughout, and larger for longer contact wherever in the window it happens (the slope a
   only says whether contact came early or late and is not kept).
 
-Undefined values are NaN: a velocity slope needs at least two velocity samples (three
-valid positions at distinct times); the contact needs at least one sample.
+Undefined values are NaN: a velocity needs at least two valid positions at distinct times;
+the contact needs at least one sample.
 """
 
 from __future__ import annotations
@@ -54,26 +56,14 @@ def fit_line(t, y) -> tuple[float, float]:
     return slope, float(ym - slope * tm)
 
 
-def velocity_norms(t, p) -> tuple[np.ndarray, np.ndarray]:
-    """Midpoint times and norms of the finite-difference velocity of positions p (N, d)
-    between consecutive valid samples (rows with a NaN are skipped)."""
+def image_velocity(t, p) -> float:
+    """Norm of the inclination of the least-squares line fitted to positions p (N, d) over
+    times t (N,), rows with a NaN skipped: the mean image velocity over the window."""
     t = np.asarray(t, float)
     p = np.asarray(p, float).reshape(len(t), -1)
     ok = np.isfinite(t) & np.all(np.isfinite(p), axis=1)
-    t, p = t[ok], p[ok]
-    if len(t) < 2:
-        return np.zeros(0), np.zeros(0)
-    dt = np.diff(t)
-    good = dt > 0
-    v = np.diff(p, axis=0)[good] / dt[good, None]
-    tm = 0.5 * (t[1:] + t[:-1])[good]
-    return tm, np.linalg.norm(v, axis=1)
-
-
-def velocity_slope(t, p) -> float:
-    """Inclination of the line fitted to the velocity norms of positions p over times t."""
-    tm, speed = velocity_norms(t, p)
-    return fit_line(tm, speed)[0]
+    slopes = [fit_line(t[ok], column)[0] for column in p[ok].T]
+    return float(np.linalg.norm(slopes))
 
 
 def contact_duration(t, c, dt: float | None = None) -> float:
@@ -102,8 +92,8 @@ def effect_descriptors(t, obj_uv, hand_uv, contact, dt: float | None = None
     obj = np.asarray(obj_uv, float).reshape(len(t), 2)
     hand = np.asarray(hand_uv, float).reshape(len(t), 2)
     return {
-        "obj_vel": velocity_slope(t, obj),
-        "hand_vel": velocity_slope(t, hand),
-        "obj_hand_vel": velocity_slope(t, obj - hand),
+        "obj_vel": image_velocity(t, obj),
+        "hand_vel": image_velocity(t, hand),
+        "obj_hand_vel": image_velocity(t, obj - hand),
         "contact": contact_duration(t, contact, dt),
     }
