@@ -55,7 +55,8 @@ class TrialTableWriter:
         sidecar = sidecar_path(self.path)
         if resume and self.path.is_file():
             previous = read_json(sidecar, "trial table provenance") if sidecar.is_file() else {}
-            for key in ("seed", "scenario", "objects", "actions", "lambda_range_m"):
+            for key in ("seed", "scenario", "objects", "actions", "lambda_range_m",
+                        "action_lambda_ranges_m"):
                 if key in previous and previous[key] != self.provenance.get(key):
                     raise BaltazarError(
                         f"{self.path}: cannot resume: the table was made with {key} "

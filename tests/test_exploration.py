@@ -110,6 +110,27 @@ def test_draws_depend_only_on_the_seed_and_the_trial(playground, config):
     assert len(names) > 30                  # any object of the pool
 
 
+def test_each_action_draws_its_heights(playground, config):
+    """Grasps keep to the heights that can hold an object; taps and touches take the whole
+    range; the same seeds give the same actions and, for tap and touch, the same λ."""
+    station = playground.station
+    draws = [config.draw(station, 7, t) for t in range(300)]
+    wide = [draw_trial(station, 7, t, config.lambda_range) for t in range(300)]
+    grasp_low, grasp_high = dict(config.action_lambda_ranges)["grasp"]
+    assert (grasp_low, grasp_high) == (0.0, 0.04)
+    for d, w in zip(draws, wide):
+        assert d.action == w.action and d.object == w.object
+        if d.action == "grasp":
+            assert grasp_low <= d.height <= grasp_high
+        else:
+            assert d.height == w.height
+    assert max(d.height for d in draws if d.action != "grasp") > 0.07
+    with pytest.raises(BaltazarError, match="'jump' is not an action"):
+        exploration.make_config(action_lambda_ranges={"jump": (0.0, 0.01)})
+    with pytest.raises(BaltazarError, match="action_lambda_ranges\\['grasp'\\]"):
+        exploration.make_config(action_lambda_ranges={"grasp": (0.05, 0.01)})
+
+
 # ------------------------------------------------------------------------- runs
 @pytest.fixture(scope="module")
 def serial_table(tmp_path_factory, playground):

@@ -4,8 +4,9 @@ time, and writes the raw trial table (design.md, "File contracts").
 A trial, on the one closed-loop diagram of `systems.playground` with a fresh context:
   1. draw (from `trial_seed(run_seed, trial)`, in this order) an object of the pool,
      its place and yaw on the table region, an action (grasp / tap / touch,
-     uniformly) and λ (uniform on `lambda_range`, metres: the hand height above the
-     object's estimated centre; the affordance engine puts it on a 10-value grid);
+     uniformly) and λ (uniform on the action's range, `action_lambda_ranges`, else on
+     `lambda_range`, metres: the hand height above the object's estimated centre; the
+     affordance engine puts it on a 10-value grid);
   2. put that object on the table, every other object parked, and command the action;
   3. simulate until the primitives are done (or `timeout` of simulated time):
      Init (the object's descriptors are averaged by the FeatureRecorder over the
@@ -58,6 +59,13 @@ from baltazar_drake.trials import (TRIAL_COLUMNS, TrialTableWriter, failed_row, 
 
 ACTION_NAMES = ("grasp", "tap", "touch")
 DEFAULT_LAMBDA_RANGE = (0.0, 0.08)     # m
+# Per-action λ ranges over DEFAULT_LAMBDA_RANGE. A grasp explores the heights at which the
+# hand can close on an object of the set (up to its largest graspable half-size, 3.75 cm,
+# and a margin): the chapter freezes λ at a working value for the first learning (§5.4.1)
+# and tunes it on its own (§5.5.1.1, the controller stage, which sweeps the whole range).
+# Over the whole range about half the grasps close above the object, and the grasp the
+# task MDP models succeeds half as often as the one the robot makes at its tuned height.
+DEFAULT_ACTION_LAMBDA_RANGES = (("grasp", (0.0, 0.04)),)
 # Yaw of the object on the table (degrees, table frame): the boxes are presented facing
 # the eyes, within 15 degrees of face-on (the eyes look at the region along ~-15 deg).
 # Over the scenario's whole +-45 deg, a cube shows one face or two depending on its
@@ -89,6 +97,7 @@ class ExplorationConfig:
     scenario_name: str = "playground.yaml"
     params: typing.Any = None              # systems.playground.PlaygroundParams
     lambda_range: tuple = DEFAULT_LAMBDA_RANGE
+    action_lambda_ranges: tuple = DEFAULT_ACTION_LAMBDA_RANGES   # ((action, (lo, hi)), ...)
     yaw_range_deg: tuple = DEFAULT_YAW_RANGE
     timeout: float = DEFAULT_TIMEOUT
     objects: tuple = ()                    # object names to draw from; () = all
@@ -97,7 +106,7 @@ class ExplorationConfig:
     def draw(self, station, run_seed: int, trial: int) -> TrialSpec:
         """Trial `trial` of run `run_seed` under this configuration (`draw_trial`)."""
         return draw_trial(station, run_seed, trial, self.lambda_range, self.objects,
-                          self.yaw_range_deg, self.actions)
+                          self.yaw_range_deg, self.actions, self.action_lambda_ranges)
 
     def key(self) -> str:
         """Identifies the diagram a worker must hold for this configuration."""
@@ -109,12 +118,13 @@ class ExplorationConfig:
 def draw_trial(station, run_seed: int, trial: int, lambda_range=DEFAULT_LAMBDA_RANGE,
                objects: typing.Sequence[str] = (),
                yaw_range_deg=DEFAULT_YAW_RANGE,
-               actions: typing.Sequence[str] = ACTION_NAMES) -> TrialSpec:
+               actions: typing.Sequence[str] = ACTION_NAMES,
+               action_lambda_ranges=()) -> TrialSpec:
     """The trial's object, place, action and λ, from `trial_seed(run_seed, trial)` only:
     the object uniformly among `objects` (default: the station's whole pool), its
     place uniformly in the scenario's table_region, its yaw uniformly in
-    `yaw_range_deg`, the action uniformly among `actions`, λ uniformly in
-    `lambda_range`."""
+    `yaw_range_deg`, the action uniformly among `actions`, λ uniformly in the action's
+    range of `action_lambda_ranges`, else in `lambda_range`."""
     seed = trial_seed(run_seed, trial)
     rng = np.random.default_rng(seed)
     names = list(objects) or station.object_names()
@@ -123,7 +133,7 @@ def draw_trial(station, run_seed: int, trial: int, lambda_range=DEFAULT_LAMBDA_R
     xy = np.asarray(region.center) + rng.uniform(-1, 1, 2) * np.asarray(region.half_extents)
     yaw = rng.uniform(*yaw_range_deg)
     action = actions[int(rng.integers(len(actions)))]
-    low, high = lambda_range
+    low, high = dict(action_lambda_ranges).get(action, lambda_range)
     height = float(rng.uniform(low, high))
     return TrialSpec(trial, seed, name, tuple(float(v) for v in xy), float(yaw), action,
                      height)
@@ -285,28 +295,40 @@ def explore_trial(item) -> dict:
 # ------------------------------------------------------------------------- exploration
 def make_config(scenario_path=None, params=None, lambda_range=DEFAULT_LAMBDA_RANGE,
                 timeout: float = DEFAULT_TIMEOUT, objects=(),
-                yaw_range_deg=DEFAULT_YAW_RANGE, actions=ACTION_NAMES) -> ExplorationConfig:
-    """The exploration configuration of a scenario file (default: the playground)."""
+                yaw_range_deg=DEFAULT_YAW_RANGE, actions=ACTION_NAMES,
+                action_lambda_ranges=DEFAULT_ACTION_LAMBDA_RANGES) -> ExplorationConfig:
+    """The exploration configuration of a scenario file (default: the playground).
+    `action_lambda_ranges`: {action: (low, high)} (or pairs) narrowing λ per action."""
     from systems.playground import PlaygroundParams
     from systems.scenario import DEFAULT_SCENARIO, load_scenario, scenario_to_yaml
     path = Path(scenario_path) if scenario_path else DEFAULT_SCENARIO
     scenario = load_scenario(path)
-    low, high = (float(v) for v in lambda_range)
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        raise BaltazarError(f"lambda_range must be two finite heights low < high (m), got "
-                            f"{lambda_range}")
+    low, high = _height_range(lambda_range, "lambda_range")
+    ranges = tuple((str(a), _height_range(r, f"action_lambda_ranges[{a!r}]"))
+                   for a, r in dict(action_lambda_ranges).items())
     if not timeout > 0:
         raise BaltazarError(f"timeout must be > 0 s, got {timeout}")
     unknown = [a for a in actions if a not in ACTION_NAMES]
     if unknown or not actions:
         raise BaltazarError(f"actions must be some of {list(ACTION_NAMES)}, got {list(actions)}")
+    unknown = [a for a, _ in ranges if a not in ACTION_NAMES]
+    if unknown:
+        raise BaltazarError(f"action_lambda_ranges: {unknown[0]!r} is not an action; the "
+                            f"actions are {list(ACTION_NAMES)}")
     yaw_low, yaw_high = (float(v) for v in yaw_range_deg)
     if not yaw_low <= yaw_high:
         raise BaltazarError(f"yaw_range_deg must be (low, high), got {yaw_range_deg}")
     return ExplorationConfig(scenario_to_yaml(scenario), path.name,
                              params if params is not None else PlaygroundParams(),
-                             (low, high), (yaw_low, yaw_high), float(timeout),
+                             (low, high), ranges, (yaw_low, yaw_high), float(timeout),
                              tuple(objects), tuple(actions))
+
+
+def _height_range(value, name: str) -> tuple[float, float]:
+    low, high = (float(v) for v in value)
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise BaltazarError(f"{name} must be two finite heights low < high (m), got {value}")
+    return low, high
 
 
 def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
@@ -326,6 +348,7 @@ def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
         "scenario": f"{config.scenario_name}@sha256:{digest}",
         "scenario_yaml": config.scenario_yaml,
         "lambda_range_m": list(config.lambda_range),
+        "action_lambda_ranges_m": {a: list(r) for a, r in config.action_lambda_ranges},
         "yaw_range_deg": list(config.yaw_range_deg), "timeout_sec": config.timeout,
         "objects": list(config.objects) or "all", "actions": list(config.actions),
         "params": json.loads(json.dumps(dataclasses.asdict(params), default=repr)),

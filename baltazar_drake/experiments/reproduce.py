@@ -11,7 +11,8 @@ appends trials as they finish and resumes where a killed run stopped.
   discretize     X-means categories (Fig. 5.7, Table 5.2): discrete.csv, discretizer.json
   learn          the affordance network (Fig. 5.9, Fig. 5.11): model.json
   controller     controller optimisation (§5.5.1.1, Fig. 5.8): grasps on balls at random
-                 heights, their network, P(Height | long contact, Size)
+                 heights over the whole λ range (the exploration's grasps keep to the
+                 heights that can hold), their network, P(Height | long contact, Size)
   evaluate       leave-one-out recognition with and without contact; Fig. 5.10
   games          the interaction games from the network (Table 5.3, Fig. 5.12) and
                  played in simulation against the demonstrator
@@ -231,7 +232,8 @@ def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     raw = _start_table(s.out / "controller" / "raw.csv", restart)
     summary = explore(CONTROLLER_TRIALS, s.seed, s.workers, raw, resume=True,
                       scheduler=s.scheduler, progress=progress,
-                      config=make_config(objects=balls, actions=("grasp",)))
+                      config=make_config(objects=balls, actions=("grasp",),
+                                         action_lambda_ranges=()))
     discretizer = Discretizer.load(s.out / "discretizer.json")
     data = discretizer.transform(read_frame(raw), str(raw))
     data = data.select([n for n in data.names if n not in ("Action", "Shape")])
