@@ -289,8 +289,8 @@ def _demonstrator(s: ReproduceSettings, progress: bool) -> dict:
 def task_mdp(s: ReproduceSettings, controller: dict):
     """The recycling game's MDP, each action conditioned on the height λ the game performs
     it with: the grasp at the controller optimisation's height (Fig. 5.8b), tap and touch at
-    PolicySystem's. A grasp at random heights, as the exploration drew them, succeeds far
-    less often than the tuned one the robot makes."""
+    PolicySystem's. A network where Height has an edge then models the grasp the robot
+    makes, not one averaged over the heights the exploration drew."""
     from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
     from systems.policy_block import height_parameters
     model, discretizer = _load_model(s)
