@@ -47,6 +47,17 @@ def test_resume_skips_finished_trials_and_drops_a_cut_line(tmp_path):
     assert [r["trial"] for r in read(path)] == ["0", "1", "2"]
 
 
+def test_resume_refuses_other_lambda_ranges(tmp_path):
+    path = tmp_path / "raw.csv"
+    made = {"seed": 7, "action_lambda_ranges_m": {"grasp": [0.0, 0.04]}}
+    with TrialTableWriter(path, made) as w:
+        w.append(row(0))
+    with pytest.raises(BaltazarError, match="made with action_lambda_ranges_m"):
+        TrialTableWriter(path, {"seed": 7, "action_lambda_ranges_m": {}}, resume=True)
+    with TrialTableWriter(path, made, resume=True) as w:
+        assert w.done == {0}
+
+
 def test_failed_trial_row_keeps_reason_and_truth(tmp_path):
     r = failed_row(3, 11, "object fell off the table", "grasp", 0.02,
                    {"true_shape": "box", "true_color": "yellow", "true_size_m": 0.04})
