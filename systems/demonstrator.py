@@ -91,8 +91,11 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.segmentation import HUE_BINS
-from systems.primitives import (ACT, ACTIONS, APPROACH, DONE, GRASP, IDLE, INIT, OBSERVE,
-                                RETURN, STOP, TAP, TOUCH, WINDOW_PHASES)
+from systems.primitives import (ACT, ACTIONS, APPROACH, APPROACH_PRE, APPROACH_VIA, DONE,
+                                GRASP, GRASP_CLOSE, GRASP_HOLD, GRASP_LIFT, IDLE, INIT,
+                                INIT_MOVE, INIT_SETTLE, OBSERVE, RETURN, RETURN_HOME,
+                                RETURN_RAISE, STOP, TAP, TAP_PAUSE, TAP_SWIPE, TOUCH,
+                                TOUCH_DESCEND, TOUCH_LIFT, TOUCH_REST, WINDOW_PHASES)
 
 # ------------------------------------------------------------------------- the hand
 DEMONSTRATOR_URL = "package://baltazar/demonstrator/hand.sdf"
@@ -110,13 +113,9 @@ GLOVE_HUE_DEG = 340.0
 GLOVE_HUE_TOLERANCE_DEG = 25.0
 GLOVE_MIN_FRACTION = 0.5
 
-# Stages (per phase, like the robot's; "stage" output).
-INIT_MOVE, INIT_SETTLE = 0, 1
-APPROACH_VIA, APPROACH_PRE, APPROACH_AROUND = 0, 1, 2
-GRASP_CLOSE, GRASP_LIFT, GRASP_HOLD = 1, 2, 3         # the robot's codes
-TAP_SWIPE, TAP_PAUSE = 0, 1
-TOUCH_DESCEND, TOUCH_REST, TOUCH_LIFT = 0, 1, 2
-RETURN_RAISE, RETURN_HOME = 0, 1
+# Stages ("stage" output): the robot's codes, and one of the demonstrator's own: the open
+# hand going down around the object before a grasp's Act.
+APPROACH_AROUND = APPROACH_PRE + 1
 
 
 @dataclasses.dataclass

@@ -403,14 +403,21 @@ def action_heights(spec: TaskSpec, heights: Mapping | None = None
             for a in sorted({a for a, _ in spec.actions.values()}) for kind in spec.objects}
 
 
+def _height_grid(discretizer, parameter: str, owner: str):
+    """The discretizer's grid group of `parameter` (its λ bins), or a clear error."""
+    discretizer = as_discretizer(discretizer)
+    group = discretizer.group(parameter) if discretizer is not None else None
+    if getattr(group, "edges", None) is None:
+        raise BaltazarError(f"{owner}: the discretizer has no grid for {parameter!r} (its λ "
+                            "bins)")
+    return group
+
+
 def height_parameters(spec: TaskSpec, heights: Mapping | None, discretizer,
                       parameter: str = "Height") -> dict[tuple[str, str], dict[str, str]]:
     """`build_task_mdp`'s parameters for the actions as PolicySystem performs them: each
     (action, kind) at the `parameter` state (bin) of its λ (`action_heights`)."""
-    group = as_discretizer(discretizer).group(parameter)
-    if getattr(group, "edges", None) is None:
-        raise BaltazarError(f"height_parameters: the discretizer has no grid for "
-                            f"{parameter!r} (its λ bins)")
+    group = _height_grid(discretizer, parameter, "height_parameters")
     return {pair: {parameter: group.state(lam)}
             for pair, lam in action_heights(spec, heights).items()}
 
@@ -429,12 +436,8 @@ def heights_from_model(model: AffordanceModel | BayesNet | InferenceEngine, spec
         model = model.network
     engine = model if isinstance(model, InferenceEngine) else InferenceEngine(model)
     net = engine.net
-    discretizer = as_discretizer(discretizer)
-    group = discretizer.group(parameter) if discretizer is not None else None
-    edges = getattr(group, "edges", None)
-    if edges is None:
-        raise BaltazarError(f"heights_from_model: the discretizer has no grid for {parameter!r}"
-                            " (its λ bins)")
+    group = _height_grid(discretizer, parameter, "heights_from_model")
+    edges = group.edges
     wanted = DEFAULT_WANTED if wanted is None else wanted
     names = spec.names
     out = {}

@@ -342,8 +342,7 @@ def _play(s: ReproduceSettings, imitation: dict, controller: dict, progress: boo
     policy, _ = learned_policies(imitation)
     heights = grasp_heights(controller, discretizer)
     common = dict(discretizer=discretizer, model=model, seed=s.seed, workers=s.workers,
-                  scheduler=s.scheduler, progress=progress, heights=heights,
-                  mdp=task_mdp(s, controller))
+                  scheduler=s.scheduler, progress=progress, heights=heights)
     result = play_recycling(policy, record_html=s.out / "recycling.html", **common)
     # The chapter's caveat: a ball tapped on the right while an object lies on the left.
     probe = {**policy, **{start: "TpR" for start in TAP_RIGHT_PROBE}}
