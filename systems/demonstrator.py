@@ -52,7 +52,10 @@ the command and of what was latched at its start: the hand's pose and the object
                    from Baltazar's hand, which waits at the table's -y side), at a human
                    bell-shaped (min-jerk) speed, faster at its peak than the robot's
                    servoed constant-speed swipe;
-            touch: fingers closed, descend slowly onto the top, rest, lift off.
+            touch: fingers closed, descend slowly onto the top, rest, lift off the way
+                   it came (back to the pre pose in the descent's time), as Baltazar's
+                   own touch ends where it began: a lift cut short by the end of the
+                   window would read as hand motion the touch did not have.
   RETURN    open the hand (a held object drops), raise it, back home.
   OBSERVE   still at home.
   DONE      "done" is 1 until the next command.
@@ -147,8 +150,6 @@ class DemonstratorParams:
     touch_speed: float = 0.06         # m/s, mean descent speed
     touch_press: float = 0.003        # m, fingertips' goal below the top while resting
     rest_sec: float = 1.6
-    touch_lift: float = 0.04
-    touch_lift_sec: float = 0.5
     # RETURN / OBSERVE
     raise_height: float = 0.06
     raise_sec: float = 0.4
@@ -394,8 +395,7 @@ class Demonstrator(LeafSystem):
                      Segment(APPROACH, APPROACH_PRE, p.pre_sec, at(z=pre_z), yaw, grip),
                      Segment(ACT, TOUCH_DESCEND, descend, at(z=rest_z), yaw, grip),
                      Segment(ACT, TOUCH_REST, p.rest_sec, at(z=rest_z), yaw, grip),
-                     Segment(ACT, TOUCH_LIFT, p.touch_lift_sec,
-                             at(z=pre_z + p.touch_lift), yaw, grip)]
+                     Segment(ACT, TOUCH_LIFT, descend, at(z=pre_z), yaw, grip)]
         else:
             raise BaltazarError(f"Demonstrator: unknown action {action}")
         last = segs[-1].G

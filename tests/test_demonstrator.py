@@ -188,6 +188,11 @@ def test_command_runs_the_phases(station, demonstrator, action):
         rest = [r for r in act if r[2] == 1]
         top = P_OBJECT[2] + half
         assert rest[0][6][2] == pytest.approx(top + TIP_BELOW_GRIP - p.touch_press)
+        # It lifts off the way it came: the window ends where it began (as Baltazar's own
+        # touch does), the lift as long as the descent.
+        assert G[-1, 2] == pytest.approx(G[0, 2], abs=1e-3)
+        descent, lift = (sum(1 for r in act if r[2] == s) for s in (0, 2))
+        assert abs(descent - lift) <= 1
 
 
 def _angle(a):

@@ -1,6 +1,7 @@
 """X-means and the discretization of raw trial tables (§5.4.4)."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -99,6 +100,23 @@ def test_xmeans_finds_three_clusters_in_1d(covariance):
     assert set(result.bic) >= {2, 3} and max(result.bic, key=result.bic.get) == 3
 
 
+@pytest.mark.parametrize("seed", [0, 2, 3, 5])
+def test_xmeans_finds_a_sparse_cluster_between_two_modes(seed):
+    """Two wide modes and a few values between them: at k = 2 the boundary cuts the middle
+    group in half and neither region's local 2-split improves its BIC (for these seeds), so
+    only the globally refined split finds the third cluster (ObjHandVel's medium class)."""
+    rng = np.random.default_rng(seed)
+    truth = np.repeat([0, 1, 2], [120, 20, 120])
+    points = np.concatenate([rng.normal(-3, 0.8, 120), rng.normal(0, 0.5, 20),
+                             rng.normal(3, 0.8, 120)])[:, None]
+    result = xmeans(points, k_min=2, k_max=3, seed=0, covariance="full")
+    assert result.k == 3 and result.bic[3] > result.bic[2]
+    table = pd.crosstab(result.labels, truth)
+    middle = table[1].idxmax()
+    assert table.loc[middle, 1] >= 19 and table.loc[middle].sum() <= 30, table
+    assert abs(np.sort(result.centres[:, 0])[1]) < 0.5
+
+
 @pytest.mark.parametrize("covariance", ["spherical", "full"])
 def test_xmeans_finds_two_clusters_in_5d(covariance):
     rng = np.random.default_rng(1)
@@ -190,6 +208,41 @@ def test_discretizer_finds_the_objects_categories(trials, fitted):
     size = states_by_truth(data, trials, "Size", "true_size_m")
     assert list(size.idxmax()) == ["small", "small", "medium", "medium", "big"]
     assert data.variable("Size").states == ("small", "medium", "big")
+
+
+SIMULATED_TRIALS = Path(__file__).parent / "data" / "simulated-trials.csv"
+
+
+def test_baltazars_own_exploration_gives_the_classes_of_table_5_2():
+    """The 300-trial table of a default `baltazar reproduce` run (seed 0): Shape splits into
+    ball and box, Color into the four colours, Size into three; every effect into three
+    classes, each action falling where §5.4.4 and Table 5.2 put it."""
+    trials = pd.read_csv(SIMULATED_TRIALS)
+    data = Discretizer.fit(trials, seed=0).transform(trials)
+    frame = data.to_frame()
+    assert {v.name: len(v.states) for v in data.variables} == {
+        "Action": 3, "Height": 10, "Color": 4, "Shape": 2, "Size": 3, "ObjVel": 3,
+        "HandVel": 3, "ObjHandVel": 3, "Contact": 3}
+    shape = states_by_truth(data, trials, "Shape", "true_shape")
+    assert shape.loc["ball", "ball"] + shape.loc["box", "box"] == data.n_rows
+    colour = states_by_truth(data, trials, "Color", "true_color")
+    assert (colour.to_numpy() > 0).sum(0).tolist() == [1, 1, 1, 1]     # one state a colour
+
+    def share(variable, action, state):
+        rows = frame[frame["Action"] == action]
+        return (rows[variable] == state).mean()
+
+    assert share("ObjVel", "grasp", "medium") > 0.6 and share("ObjVel", "tap", "fast") > 0.7
+    assert share("ObjVel", "touch", "slow") == 1.0
+    assert share("HandVel", "grasp", "medium") > 0.95 and share("HandVel", "tap", "fast") == 1
+    assert share("HandVel", "touch", "slow") == 1.0
+    # Object-hand: a touched or held object stays with the hand (slow), a hand leaving an
+    # object it did not hold or pushing a box along is medium, a tapped ball flies (fast).
+    assert share("ObjHandVel", "touch", "slow") == 1.0
+    assert share("ObjHandVel", "tap", "fast") > 0.8
+    assert share("ObjHandVel", "grasp", "slow") > 0.4
+    assert share("ObjHandVel", "grasp", "medium") > 0.2
+    assert share("Contact", "tap", "none") > 0.95 and share("Contact", "touch", "none") < 0.3
 
 
 def test_effects_are_named_by_magnitude(trials, fitted):

@@ -25,8 +25,7 @@ def test_a_demonstration_recognised_then_an_action_chosen_and_done():
     assert seen["recognised"] == "tap", seen
     assert result["choice"]["action"] == "tap"
     assert result["choice"]["object"] == game.candidates[0]
-    # Baltazar's own tap sends the ball off fast: the high velocity it saw (§5.5.2). The
-    # object-hand velocity may differ: the demonstrator's swipe sends the ball out of view
-    # with its hand still close behind.
+    # Baltazar's own tap sends the ball off fast: the high velocity it saw, the game's goal
+    # (§5.5.2).
     assert result["own_states"]["ObjVel"] == seen["states"]["ObjVel"] == "fast", \
         (result["own_states"], seen)

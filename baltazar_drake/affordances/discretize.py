@@ -29,6 +29,14 @@ Decisions the chapter leaves open:
   spread in 5-D, ~13% in 16-D), and z-scored shape descriptors or normalised hue histograms
   never are; on synthetic balls and boxes in four colours it gave 8 shape and 8 colour
   clusters, where the full covariance gives 2 and 4. For 1-D groups the two coincide.
+- Search. X-means' local test sees one region at a time and misses a cluster lying across
+  the boundary of two regions: the simulated object-hand velocity has a sparse middle
+  (the hand lifting off an object it failed to hold, or pushing a box along) between the
+  slow mode (held and touched objects) and the fast one (tapped balls), and the local test
+  stopped it at two clusters where the global BIC prefers three (as does a Gaussian mixture
+  with per-cluster variances). When every local split is refused, `xmeans` still tries each
+  split refined globally and keeps one that raises the global BIC and leaves no two
+  clusters that the split test would merge (see `xmeans`).
 - Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
   to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
   clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°
@@ -117,29 +125,75 @@ def _kmeans(points, init, seed: int, n_init: int):
     return KMeans(len(init), init=init, n_init=1, random_state=seed).fit(points)
 
 
-def _improving_splits(points, labels, centres, seed: int, n_init: int, covariance: str):
-    """(BIC gain, cluster, two child centres) for each cluster whose region is better described
-    by two Gaussians than by one (Pelleg & Moore's improve-structure step). Regions smaller than
-    2 (M + 2) are kept whole: BIC splits a few points in M dimensions by chance."""
+def _split_gain(region, seed: int, n_init: int, covariance: str):
+    """(local BIC gain, two child centres) of describing a region by two Gaussians (2-means)
+    rather than one (Pelleg & Moore's improve-structure test), or None for a region too small
+    to split: under 2 (M + 2) points, or one distinct value (BIC splits a few points in M
+    dimensions by chance)."""
+    if len(region) < 2 * (region.shape[1] + 2) or len(np.unique(region, axis=0)) < 2:
+        return None
+    two = _kmeans(region, 2, seed, n_init)
+    whole = bic_score(region, np.zeros(len(region), dtype=np.int64), region.mean(0)[None],
+                      covariance)
+    return bic_score(region, two.labels_, two.cluster_centers_, covariance) - whole, \
+        two.cluster_centers_
+
+
+def _candidate_splits(points, labels, k: int, seed: int, n_init: int, covariance: str):
+    """(local gain, cluster, two child centres) of every cluster that can be split, best first."""
     splits = []
-    for j in range(len(centres)):
-        region = points[labels == j]
-        if len(region) < 2 * (points.shape[1] + 2) or len(np.unique(region, axis=0)) < 2:
-            continue
-        two = _kmeans(region, 2, seed, n_init)
-        whole = bic_score(region, np.zeros(len(region), dtype=np.int64), region.mean(0)[None],
-                          covariance)
-        gain = bic_score(region, two.labels_, two.cluster_centers_, covariance) - whole
-        if gain > 0:
-            splits.append((gain, j, two.cluster_centers_))
-    return splits
+    for j in range(k):
+        tested = _split_gain(points[labels == j], seed, n_init, covariance)
+        if tested is not None:
+            splits.append((tested[0], j, tested[1]))
+    return sorted(splits, key=lambda s: (-s[0], s[1]))
+
+
+def _refined(points, centres, splits, seed: int, n_init: int):
+    """k-means from the centres with the split clusters replaced by their children."""
+    split = {j for _, j, _ in splits}
+    init = np.vstack([centres[[j for j in range(len(centres)) if j not in split]]]
+                     + [children for _, _, children in splits])
+    return _kmeans(points, init, seed, n_init)
+
+
+def _pairs_stay_apart(points, labels, k: int, seed: int, n_init: int, covariance: str) -> bool:
+    """Whether the union of every pair of clusters passes the split test: no two of them would
+    be better described as one Gaussian."""
+    for i in range(k):
+        for j in range(i + 1, k):
+            tested = _split_gain(points[(labels == i) | (labels == j)], seed, n_init, covariance)
+            if tested is None or not tested[0] > 0:
+                return False
+    return True
+
+
+def _straddling_split(points, model, splits, seed: int, n_init: int, covariance: str):
+    """A model with one cluster more when the local tests refused every split: each refused
+    split in turn, refined globally, is kept if it raises the global BIC and all its pairs of
+    clusters stay apart. None if no split qualifies."""
+    current = bic_score(points, model.labels_, model.cluster_centers_, covariance)
+    for split in splits:
+        grown = _refined(points, model.cluster_centers_, [split], seed, n_init)
+        k = len(grown.cluster_centers_)
+        if (bic_score(points, grown.labels_, grown.cluster_centers_, covariance) > current
+                and _pairs_stay_apart(points, grown.labels_, k, seed, n_init, covariance)):
+            return grown
+    return None
 
 
 def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
            n_init: int = 4, covariance: str = "spherical") -> XMeansResult:
     """k-means with k chosen by BIC in [k_min, k_max] (Pelleg & Moore 2000): split every cluster
     whose local 2-split improves its BIC, refine globally, repeat until no split helps or k_max
-    is reached, and keep the k with the best global BIC among those visited."""
+    is reached, and keep the k with the best global BIC among those visited.
+
+    The local test sees one region at a time, so it misses a cluster that straddles the
+    boundary between two regions (a sparse group of medium values between a slow and a fast
+    mode: each region's 2-split cuts it in half and loses). When it refuses every split, each
+    refused split is still refined globally and kept if the global BIC rises and every pair of
+    the grown model's clusters passes the split test (so that no two of them are one
+    Gaussian cut in two, which the global BIC alone can prefer in many dimensions)."""
     points = np.asarray(points, dtype=float)
     points = points[:, None] if points.ndim == 1 else points
     if points.ndim != 2 or not np.isfinite(points).all():
@@ -166,15 +220,16 @@ def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
             centres, labels = model.cluster_centers_, model.labels_
             k = len(centres)
             visited[k] = (bic_score(points, labels, centres, covariance), centres, labels)
-            splits = ([] if k >= k_max else
-                      _improving_splits(points, labels, centres, seed, n_init, covariance))
-            if not splits:
+            if k >= k_max:
                 break
-            splits = sorted(splits, key=lambda s: (-s[0], s[1]))[:k_max - k]
-            split = {j for _, j, _ in splits}
-            init = np.vstack([centres[[j for j in range(k) if j not in split]]]
-                             + [children for _, _, children in splits])
-            model = _kmeans(points, init, seed, n_init)
+            splits = _candidate_splits(points, labels, k, seed, n_init, covariance)
+            improving = [s for s in splits if s[0] > 0][:k_max - k]
+            if improving:
+                model = _refined(points, centres, improving, seed, n_init)
+                continue
+            model = _straddling_split(points, model, splits, seed, n_init, covariance)
+            if model is None:
+                break
     best = max(visited, key=lambda kk: visited[kk][0])
     return XMeansResult(visited[best][1], visited[best][2],
                         {kk: float(v[0]) for kk, v in sorted(visited.items())})
@@ -625,17 +680,57 @@ def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str 
 
 _ACTION_MARKERS = {"grasp": "x", "tap": "^", "touch": "o"}
 _CLUSTER_MARKERS = "o+s^vDx*"
+_EFFECT_LABELS = {"ObjVel": "object velocity", "HandVel": "hand velocity",
+                  "ObjHandVel": "object-hand velocity", "Contact": "contact (bias, s)"}
+
+
+def _effect_axis(frame, positions, source, discretizer, name):
+    """A 1-D effect's values to plot, its cluster boundaries, its label and whether the axis
+    is logarithmic (a group clustered by magnitude: |x| + u, the floor u at the origin)."""
+    group = discretizer.group(name)
+    values = _numeric(frame, group.columns, positions, source)[:, 0]
+    cuts = group.boundaries()
+    label = _EFFECT_LABELS.get(name, name)
+    if group.log_unit is None:
+        return values, cuts, label, False
+    unit = group.log_unit[0]
+    return np.abs(values) + unit, cuts + unit, f"|{label}| + u (px/s, log scale)", True
+
+
+def _effect_panel(ax, frame, positions, source, discretizer, x_name, y_name, title):
+    """Two effects against each other, markers by action, the cluster boundaries as lines."""
+    x, x_cuts, x_label, x_log = _effect_axis(frame, positions, source, discretizer, x_name)
+    y, y_cuts, y_label, y_log = _effect_axis(frame, positions, source, discretizer, y_name)
+    actions = (_strings(frame, "action", positions, source) if "action" in frame.columns
+               else np.full(len(positions), "trial", dtype=object))
+    for action in sorted(set(actions)):
+        chosen = actions == action
+        ax.scatter(x[chosen], y[chosen], label=action, marker=_ACTION_MARKERS.get(action, "."))
+    for cut in x_cuts:
+        ax.axvline(cut, color="k", linestyle="--")
+    for cut in y_cuts:
+        ax.axhline(cut, color="k", linestyle=":")
+    if x_log:
+        ax.set_xscale("log")
+    if y_log:
+        ax.set_yscale("log")
+    ax.set(xlabel=x_label, ylabel=y_label, title=title)
+    ax.legend()
 
 
 def plot_clusters(frame, discretizer: Discretizer, path: str | Path,
                   source: str = "<frame>") -> Path:
     """Fig. 5.7: (a) shape descriptors by Shape cluster, (b) hue histograms by Color cluster,
-    (c) object velocity vs contact with the cluster boundaries, markers by action, (d) sizes."""
+    (c) object velocity vs contact with the cluster boundaries, markers by action, (d) sizes;
+    and (e) the other two effects, hand velocity vs object-hand velocity, alike."""
     from matplotlib.figure import Figure
     data = discretizer.transform(frame, source)
     positions = _ok_positions(frame, source)
-    fig = Figure(figsize=(12, 9), layout="constrained")
-    (ax_shape, ax_hue), (ax_effect, ax_size) = fig.subplots(2, 2)
+    fig = Figure(figsize=(12, 13), layout="constrained")
+    panels = fig.subplot_mosaic([["shape", "hue"], ["effect", "size"], ["hand", "hand"]],
+                                height_ratios=[1, 1, 0.9])
+    ax_shape, ax_hue, ax_effect, ax_size, ax_hand = (
+        panels[k] for k in ("shape", "hue", "effect", "size", "hand"))
 
     def states(name):
         i = data.index(name)
@@ -672,27 +767,8 @@ def plot_clusters(frame, discretizer: Discretizer, path: str | Path,
         ax_hue.legend()
 
     if not unavailable(ax_effect, "ObjVel", "Contact"):
-        x = _numeric(frame, ("obj_vel", "contact"), positions, source)
-        velocity = discretizer.group("ObjVel")
-        log_scale = getattr(velocity, "log_unit", None) is not None
-        if log_scale:        # clustered by magnitude: plot |x|, the floor u at the origin
-            x[:, 0] = np.abs(x[:, 0]) + velocity.log_unit[0]
-        actions = (_strings(frame, "action", positions, source) if "action" in frame.columns
-                   else np.full(len(positions), "trial", dtype=object))
-        for action in sorted(set(actions)):
-            ax_effect.scatter(*x[actions == action].T, label=action,
-                              marker=_ACTION_MARKERS.get(action, "."))
-        for cut in velocity.boundaries():
-            ax_effect.axvline(cut + (velocity.log_unit[0] if log_scale else 0.0), color="k",
-                              linestyle="--")
-        if log_scale:
-            ax_effect.set_xscale("log")
-        for cut in discretizer.group("Contact").boundaries():
-            ax_effect.axhline(cut, color="k", linestyle=":")
-        ax_effect.set(xlabel="|object velocity| + u (px/s, log scale)" if log_scale
-                      else "object velocity", ylabel="contact (bias, s)",
-                      title="(c) ObjVel and Contact")
-        ax_effect.legend()
+        _effect_panel(ax_effect, frame, positions, source, discretizer, "ObjVel", "Contact",
+                      "(c) ObjVel and Contact")
 
     if not unavailable(ax_size, "Size"):
         x = _numeric(frame, ("size",), positions, source)[:, 0]
@@ -703,6 +779,10 @@ def plot_clusters(frame, discretizer: Discretizer, path: str | Path,
             ax_size.axvline(cut, color="k", linestyle="--")
         ax_size.set(xlabel="size", ylabel="trials", title="(d) Size")
         ax_size.legend()
+
+    if not unavailable(ax_hand, "HandVel", "ObjHandVel"):
+        _effect_panel(ax_hand, frame, positions, source, discretizer, "HandVel", "ObjHandVel",
+                      "(e) HandVel and ObjHandVel")
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

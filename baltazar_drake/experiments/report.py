@@ -146,7 +146,8 @@ def _discretization(out, r) -> str:
         "Categories by X-means (§5.4.4, Fig. 5.7, Table 5.2)",
         _table(["variable", "our states", "Table 5.2"], rows),
         _figure(out, "fig-5-7.png", "Fig. 5.7: shape, colour, object velocity and contact, "
-                                    "size, with the cluster boundaries"),
+                                    "size, and (e) hand and object-hand velocity, with the "
+                                    "cluster boundaries"),
         _chapter(CHAPTER["fig_5_7"]), f'<div class="pair"><div>{truth}</div>'
                                       f"<div>{effects}</div></div>")
 
