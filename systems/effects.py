@@ -13,8 +13,7 @@ Output port
 - "effects" (4): [obj_vel, hand_vel, obj_hand_vel, contact] of the last (or the current)
   window, the trial table's effect columns, as defined in `perception.effects`:
   image velocities in px/s (inclinations of lines fitted to image positions) and the
-  contact duration in s. NaN where undefined (no
-  window yet, or too few samples).
+  contact duration in s. NaN where undefined (no window yet, or too few samples).
 
 State: one abstract state holding an `EffectRecord` (the samples of the current or last
 window). A periodic unrestricted update every `period_sec` samples the inputs: when the
