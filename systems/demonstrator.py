@@ -330,10 +330,6 @@ class Demonstrator(LeafSystem):
     def hand(self) -> HandModel:
         return self._hand
 
-    @property
-    def home_grip_point(self) -> np.ndarray:
-        return self._home_G.copy()
-
     def _state(self, context) -> np.ndarray:
         return context.get_discrete_state(self._xd).get_value()
 

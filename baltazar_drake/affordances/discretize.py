@@ -168,15 +168,15 @@ def _pairs_stay_apart(points, labels, k: int, seed: int, n_init: int, covariance
     return True
 
 
-def _straddling_split(points, model, splits, seed: int, n_init: int, covariance: str):
+def _straddling_split(points, model, current_bic: float, splits, seed: int, n_init: int,
+                      covariance: str):
     """A model with one cluster more when the local tests refused every split: each refused
-    split in turn, refined globally, is kept if it raises the global BIC and all its pairs of
-    clusters stay apart. None if no split qualifies."""
-    current = bic_score(points, model.labels_, model.cluster_centers_, covariance)
+    split in turn, refined globally, is kept if it raises the global BIC above the model's
+    `current_bic` and all its pairs of clusters stay apart. None if no split qualifies."""
     for split in splits:
         grown = _refined(points, model.cluster_centers_, [split], seed, n_init)
         k = len(grown.cluster_centers_)
-        if (bic_score(points, grown.labels_, grown.cluster_centers_, covariance) > current
+        if (bic_score(points, grown.labels_, grown.cluster_centers_, covariance) > current_bic
                 and _pairs_stay_apart(points, grown.labels_, k, seed, n_init, covariance)):
             return grown
     return None
@@ -227,7 +227,8 @@ def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
             if improving:
                 model = _refined(points, centres, improving, seed, n_init)
                 continue
-            model = _straddling_split(points, model, splits, seed, n_init, covariance)
+            model = _straddling_split(points, model, visited[k][0], splits, seed, n_init,
+                                      covariance)
             if model is None:
                 break
     best = max(visited, key=lambda kk: visited[kk][0])

@@ -61,9 +61,9 @@ from pathlib import Path
 import numpy as np
 
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.executor import parallel_map, worker_cached
+from baltazar_drake.executor import parallel_map
 from baltazar_drake.experiments.exploration import (
-    DEFAULT_LAMBDA_RANGE, TrialSpec, configure_render_threads)
+    DEFAULT_LAMBDA_RANGE, TrialSpec, rendering_worker)
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import trial_seed
@@ -147,8 +147,8 @@ def init_worker(config: DemonstrationConfig) -> None:
 
 
 def worker_diagram(config: DemonstrationConfig):
-    configure_render_threads()
-    return worker_cached(_STATE_KEY, config.key(), lambda: build_diagram(config))
+    """This worker's ONE demonstration diagram for `config` (`exploration.rendering_worker`)."""
+    return rendering_worker(_STATE_KEY, config, build_diagram)
 
 
 # ------------------------------------------------------------------------- one demonstration

@@ -273,12 +273,19 @@ def init_worker(config: ExplorationConfig, meshcat=None) -> None:
     worker_playground(config, meshcat)
 
 
-def worker_playground(config: ExplorationConfig, meshcat=None):
-    """This worker's ONE playground for `config`, kept in worker_state() and built on first
-    use (e.g. on a Dask worker that joined after the start)."""
+def rendering_worker(state_key: str, config, build, meshcat=None):
+    """This worker's ONE rendering diagram `build(config, meshcat)`, kept in worker_state()
+    under `state_key` for `config.key()` (and the Meshcat it publishes to) and built on
+    first use (e.g. on a Dask worker that joined after the start), with the renderer's
+    threads set for a worker."""
     configure_render_threads()
-    return worker_cached(_STATE_KEY, config.key(), lambda: _build_playground(config, meshcat),
+    return worker_cached(state_key, config.key(), lambda: build(config, meshcat),
                          variant=None if meshcat is None else id(meshcat))
+
+
+def worker_playground(config: ExplorationConfig, meshcat=None):
+    """This worker's ONE playground for `config` (`rendering_worker`)."""
+    return rendering_worker(_STATE_KEY, config, _build_playground, meshcat)
 
 
 def explore_trial(item) -> dict:

@@ -55,8 +55,8 @@ import numpy as np
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.jsonfile import read_json
-from baltazar_drake.executor import parallel_map, worker_cached
-from baltazar_drake.experiments.exploration import DEFAULT_YAW_RANGE, configure_render_threads
+from baltazar_drake.executor import parallel_map
+from baltazar_drake.experiments.exploration import DEFAULT_YAW_RANGE, rendering_worker
 from baltazar_drake.imitation.taskspec import EMPTY, INVALID, SLOT_SEPARATOR
 from baltazar_drake.trials import trial_seed
 
@@ -187,11 +187,8 @@ def init_worker(config: RecyclingConfig, meshcat=None) -> None:
 
 
 def worker_game(config: RecyclingConfig, meshcat=None):
-    """This worker's ONE game diagram for `config`, kept in worker_state() and built on first
-    use (e.g. on a Dask worker that joined after the start)."""
-    configure_render_threads()
-    return worker_cached(_STATE_KEY, config.key(), lambda: build_game(config, meshcat),
-                         variant=None if meshcat is None else id(meshcat))
+    """This worker's ONE game diagram for `config` (`exploration.rendering_worker`)."""
+    return rendering_worker(_STATE_KEY, config, build_game, meshcat)
 
 
 # ------------------------------------------------------------------------- one game
