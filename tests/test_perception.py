@@ -1,6 +1,7 @@
 """Perception algorithms (numpy only): segmentation, descriptors, cameras, stereo, tracking."""
 
 import sys
+import zlib
 
 import numpy as np
 import pytest
@@ -42,7 +43,7 @@ def test_perception_layer_does_not_import_pydrake():
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("colour", sorted(COLOURS))
 def test_segmentation_iou_every_kind_colour_and_size(kind, colour):
-    rng = np.random.default_rng(hash((kind, colour)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{kind}/{colour}".encode()))   # not hash(): salted
     for r in SIZES:
         obj = SceneObject(kind, colour, (160 + rng.uniform(-3, 3), 100 + rng.uniform(-3, 3)),
                           r, angle=rng.uniform(0, np.pi / 2),
