@@ -7,14 +7,16 @@ by erosion, the convex hull of all boundary-pixel corners, a Python loop of rota
 calipers, pdist for the Feret diameter. Both compute the same descriptor definitions, and
 the benchmark checks that they agree.
 
-    python benchmarks/bench_perception.py [--repeats 200] [--json] [--station]
+    python benchmarks/bench_perception.py [--repeats 200] [--json] [--station [--poses 2]]
 
 Prints the median (and best) ms/frame per scene and the peer / ours ratio; the design's
 target is <= 2 ms per frame with 1-3 objects. Also times a whole stereo frame (both eyes,
 matching, triangulation and tracking) for information. With --station, also renders each
-of the station's 40 objects alone (systems/station.py, VTK) and reports the segmentation
-IoU against the label image, the ball/box descriptor ranges, the stereo position error of
-the balls, and the time per real frame.
+of the station's 40 objects alone at `--poses` random places and yaws of the table region
+(systems/station.py, VTK) and reports the segmentation IoU against the label image, the
+ball/box descriptor ranges, the stereo position error (median, max, poses over 1 cm) of
+the perception as the playground runs it (boxes standing on the table placed by their top
+face) and, as the peer, of the two silhouette centroids alone, and the time per real frame.
 """
 
 from __future__ import annotations
@@ -133,16 +135,18 @@ def _agree(a, b):
                for n in names)
 
 
-def station_check(repeats: int) -> dict:
-    """Segmentation and descriptors on the Drake station's own renders (one object each)."""
+def station_check(repeats: int, poses: int) -> dict:
+    """Segmentation, descriptors and stereo positions on the Drake station's own renders
+    (one object each, `poses` random placements of each)."""
     from systems.scenario import DEFAULT_SCENARIO, load_scenario
     from systems.station import MakeBaltazarStation
     from baltazar_drake.perception.synthetic import iou
 
     station = MakeBaltazarStation(load_scenario(DEFAULT_SCENARIO))
+    table_z = station.X_WT().translation()[2]
     rng = np.random.default_rng(1)
     rows, frames = [], []
-    for name in station.object_names():
+    for name in [n for _ in range(poses) for n in station.object_names()]:
         obj = station.objects[name]
         ctx = station.CreateDefaultContext()
         station.fix_commands(ctx)
@@ -157,7 +161,10 @@ def station_check(repeats: int) -> dict:
             imgs.append(station.GetOutputPort(f"{eye}.rgb").Eval(ctx).data.copy())
         label = station.GetOutputPort("left_eye.label").Eval(ctx).data[..., 0]
         blobs = segment(imgs[0])
-        objs, _ = perceive_stereo(imgs[0], imgs[1], cams[0], cams[1], TrackerState(), 1 / 15)
+        objs, _ = perceive_stereo(imgs[0], imgs[1], cams[0], cams[1], TrackerState(), 1 / 15,
+                                  table_z=table_z)
+        centroids, _ = perceive_stereo(imgs[0], imgs[1], cams[0], cams[1], TrackerState(),
+                                       1 / 15)
         if len(blobs) != 1 or len(objs) != 1:
             rows.append({"name": name, "shape": obj.shape, "found": len(blobs)})
             continue
@@ -167,6 +174,7 @@ def station_check(repeats: int) -> dict:
         rows.append({"name": name, "shape": obj.shape, "found": 1,
                      "iou": iou(mask, label == body),
                      "pos_err_m": float(np.linalg.norm(objs[0].p_W - p_true)),
+                     "centroids_pos_err_m": float(np.linalg.norm(centroids[0].p_W - p_true)),
                      **{k: objs[0].descriptors[k] for k in
                         ("convexity", "eccentricity", "compactness", "roundness",
                          "squareness", "size")}})
@@ -174,8 +182,12 @@ def station_check(repeats: int) -> dict:
     out = {"objects": len(rows), "all_found": all(r["found"] == 1 for r in rows)}
     for shape in ("ball", "box"):
         sel = [r for r in rows if r["shape"] == shape and r["found"] == 1]
-        out[shape] = {"min_iou": min(r["iou"] for r in sel),
-                      "max_pos_err_m": max(r["pos_err_m"] for r in sel)}
+        out[shape] = {"poses": len(sel), "min_iou": min(r["iou"] for r in sel)}
+        for rule, key in (("", "pos_err_m"), ("centroids_", "centroids_pos_err_m")):
+            err = [r[key] for r in sel]
+            out[shape][f"{rule}pos_err_mm"] = {"median": round(1e3 * statistics.median(err), 1),
+                                               "max": round(1e3 * max(err), 1),
+                                               "over_1cm": sum(e > 0.01 for e in err)}
         for k in ("compactness", "roundness", "squareness", "eccentricity", "size"):
             out[shape][k] = [round(min(r[k] for r in sel), 3), round(max(r[k] for r in sel), 3)]
     ours = [_time(ours_perceive, f, max(10, repeats // 10))[0] for f in frames]
@@ -191,6 +203,8 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--station", action="store_true",
                     help="also check on the Drake station's renders (needs systems.station)")
+    ap.add_argument("--poses", type=int, default=2,
+                    help="random placements of each station object (with --station)")
     args = ap.parse_args(argv)
     results = {}
     for name, objs in SCENES.items():
@@ -208,11 +222,12 @@ def main(argv=None):
     imgs = [render(Scene(objects=[project_ball(c, p, 0.025, cam) for c, p in balls]),
                    rng=0)[0] for cam in cams]
     stereo_med, stereo_best = _time(
-        lambda _: perceive_stereo(imgs[0], imgs[1], cams[0], cams[1], TrackerState(), 1 / 30),
+        lambda _: perceive_stereo(imgs[0], imgs[1], cams[0], cams[1], TrackerState(), 1 / 30,
+                                  table_z=0.0),
         None, args.repeats)
     results["stereo frame, 3 objects (both eyes + match + track)"] = {
         "ours_ms": stereo_med, "ours_best_ms": stereo_best}
-    station = station_check(args.repeats) if args.station else None
+    station = station_check(args.repeats, args.poses) if args.station else None
     if args.json:
         print(json.dumps({"synthetic": results, "station": station}, indent=2))
         return

@@ -27,6 +27,10 @@ last processed frame, one camera period old at most, like a real camera pipeline
 - "hand_image_position": 2-vector, the projection of "hand_position" into the left eye (px);
   NaN when the port is not connected or the hand is behind the camera.
 
+Constructor: `table_z`, the world height of the level table the objects stand on (the
+station's table top; `AddPerception` passes it): a box standing on it is then placed by
+its top face (`perception.stereo.resting_centre`). None: every object by its centroids.
+
 State: one abstract state holding a `PerceptionState` (tracker, last objects, target),
 updated by a periodic unrestricted update every `period_sec` (the camera rate); the same
 update is declared as a forced event, so `ExecuteForcedEvents(context)` processes one
@@ -69,7 +73,8 @@ class ObjectPerception(LeafSystem):
 
     def __init__(self, fx: float, fy: float, cx: float, cy: float, width: int, height: int,
                  period_sec: float = 1.0 / 30.0, params: PerceptionParams | None = None,
-                 right_intrinsics: CameraIntrinsics | None = None):
+                 right_intrinsics: CameraIntrinsics | None = None,
+                 table_z: float | None = None):
         LeafSystem.__init__(self)
         if not period_sec > 0:
             raise BaltazarError(f"period_sec must be positive, got {period_sec}")
@@ -77,6 +82,7 @@ class ObjectPerception(LeafSystem):
         self._intrinsics_right = right_intrinsics or self._intrinsics_left
         self._period = float(period_sec)
         self._params = params or PerceptionParams()
+        self._table_z = None if table_z is None else float(table_z)
 
         self._rgb = {}
         self._pose = {}
@@ -106,11 +112,12 @@ class ObjectPerception(LeafSystem):
 
     @staticmethod
     def FromCameraInfo(info, period_sec: float = 1.0 / 30.0,
-                       params: PerceptionParams | None = None) -> "ObjectPerception":
+                       params: PerceptionParams | None = None,
+                       table_z: float | None = None) -> "ObjectPerception":
         """From a Drake `CameraInfo` (both eyes share it)."""
         return ObjectPerception(info.focal_x(), info.focal_y(), info.center_x(),
                                 info.center_y(), info.width(), info.height(),
-                                period_sec=period_sec, params=params)
+                                period_sec=period_sec, params=params, table_z=table_z)
 
     @property
     def period_sec(self) -> float:
@@ -154,7 +161,8 @@ class ObjectPerception(LeafSystem):
         cam_r = self._camera("right_eye", context)
         objects, tracker = perceive_stereo(self._image("left_eye", context),
                                            self._image("right_eye", context),
-                                           cam_l, cam_r, prev.tracker, dt, self._params)
+                                           cam_l, cam_r, prev.tracker, dt, self._params,
+                                           self._table_z)
         requested = -1
         if self._target_port.HasValue(context):
             value = float(self._target_port.Eval(context)[0])

@@ -215,7 +215,8 @@ def AddPerception(builder, station, actions, period_sec: float, perception_param
     """ObjectPerception on both eyes, told where Baltazar's hand is, steering the servo to
     the perceived target: the one wiring of vision into the action loop."""
     perception = builder.AddNamedSystem("perception", ObjectPerception.FromCameraInfo(
-        station.camera_info("left_eye"), period_sec=period_sec, params=perception_params))
+        station.camera_info("left_eye"), period_sec=period_sec, params=perception_params,
+        table_z=station.X_WT().translation()[2]))
     for eye in EYES:
         for what in ("rgb", "X_WC"):
             builder.Connect(station.GetOutputPort(f"{eye}.{what}"),

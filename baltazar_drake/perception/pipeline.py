@@ -3,6 +3,8 @@
 The left eye is the reference eye: every object is a left-eye blob (its descriptors,
 centroid, velocity and track come from the left image); its right-eye match, when there is
 one, gives the 3-D position. Right-eye blobs without a left match are not reported.
+Given the table's height (`table_z`), a box standing on it is placed by its top face
+(`stereo.resting_centre`); every other object by its two centroids.
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ import numpy as np
 from baltazar_drake.perception.camera import PinholeCamera
 from baltazar_drake.perception.descriptors import blob_descriptors
 from baltazar_drake.perception.segmentation import HUE_BINS, Blob, SegmentationParams, segment
-from baltazar_drake.perception.stereo import StereoParams, match_stereo, triangulate_midpoint
+from baltazar_drake.perception.stereo import (StereoParams, match_stereo, resting_centre,
+                                              triangulate_midpoint)
 from baltazar_drake.perception.tracking import TrackerParams, TrackerState, update_tracks
 
 
@@ -31,10 +34,11 @@ class PerceivedObject:
     """An object seen in one stereo frame.
 
     descriptors: the trial-table descriptors (hue_0..hue_15, convexity, eccentricity,
-    compactness, roundness, squareness, size) of the left-eye blob; p_W: triangulated world
-    position (m), NaN without a right-eye match; uv_left / uv_right: blob centroids (px),
-    uv_right NaN without a match; velocity: left-eye image velocity of the track
-    (px/s); stereo_gap: distance between the two viewing rays (m).
+    compactness, roundness, squareness, size) of the left-eye blob; p_W: the stereo estimate
+    of the object's centre in world (m), NaN without a right-eye match; uv_left /
+    uv_right: blob centroids (px), uv_right NaN without a match; velocity: left-eye image
+    velocity of the track (px/s); stereo_gap: distance between the two viewing rays that
+    gave p_W (m).
     """
 
     track_id: int
@@ -55,17 +59,20 @@ class PerceivedObject:
 
 def perceive_stereo(left_image, right_image, cam_left: PinholeCamera,
                     cam_right: PinholeCamera, tracker: TrackerState, dt: float,
-                    params: PerceptionParams = PerceptionParams()
+                    params: PerceptionParams = PerceptionParams(),
+                    table_z: float | None = None
                     ) -> tuple[tuple[PerceivedObject, ...], TrackerState]:
-    """Objects of a stereo frame and the tracker state after it (`tracker` is unchanged)."""
+    """Objects of a stereo frame and the tracker state after it (`tracker` is unchanged);
+    `table_z`: the world height of the level table the objects stand on, None if unknown."""
     left = segment(left_image, params.segmentation, params.coarse)
     right = segment(right_image, params.segmentation, params.coarse)
-    return objects_from_blobs(left, right, cam_left, cam_right, tracker, dt, params)
+    return objects_from_blobs(left, right, cam_left, cam_right, tracker, dt, params, table_z)
 
 
 def objects_from_blobs(left: list[Blob], right: list[Blob], cam_left: PinholeCamera,
                        cam_right: PinholeCamera, tracker: TrackerState, dt: float,
-                       params: PerceptionParams = PerceptionParams()
+                       params: PerceptionParams = PerceptionParams(),
+                       table_z: float | None = None
                        ) -> tuple[tuple[PerceivedObject, ...], TrackerState]:
     uv_l = np.array([b.centroid for b in left]).reshape(-1, 2)
     uv_r = np.array([b.centroid for b in right]).reshape(-1, 2)
@@ -77,7 +84,9 @@ def objects_from_blobs(left: list[Blob], right: list[Blob], cam_left: PinholeCam
     for i, blob in enumerate(left):
         if i in pairs:
             j = pairs[i]
-            p_W, gap = triangulate_midpoint(cam_left, uv_l[i], cam_right, uv_r[j])
+            resting = None if table_z is None else resting_centre(
+                cam_left, blob, cam_right, right[j], table_z, params.stereo)
+            p_W, gap = resting or triangulate_midpoint(cam_left, uv_l[i], cam_right, uv_r[j])
             uv_right = uv_r[j].copy()
         else:
             p_W, gap, uv_right = np.full(3, np.nan), float("nan"), np.full(2, np.nan)

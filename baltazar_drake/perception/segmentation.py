@@ -67,7 +67,8 @@ class Blob:
     (end-exclusive), so `full_mask(shape)[row0:row1, col0:col1] == mask`. `area` is its pixel
     count (after hole filling), `centroid` = (u, v) = (column, row) mean of its pixel centres,
     `hue_hist` the normalised 16-bin hue histogram and `mean_hue` the circular mean hue in
-    degrees.
+    degrees. `value` is the image's brightness max(R, G, B) over the bounding box (uint8,
+    the shape of `mask`): the shading that tells a box's faces apart.
     """
 
     mask: np.ndarray
@@ -77,6 +78,7 @@ class Blob:
     hue_hist: np.ndarray
     mean_hue: float
     image_shape: tuple[int, int]
+    value: np.ndarray
 
     def full_mask(self, shape: tuple[int, int] | None = None) -> np.ndarray:
         shape = tuple(shape or self.image_shape)
@@ -224,14 +226,15 @@ def _fill_holes(mask: np.ndarray) -> np.ndarray:
     return (bg_labels != bg_labels[0, 0])[1:-1, 1:-1]
 
 
-def _make_blob(region: np.ndarray, hues: np.ndarray, r0: int, c0: int, image_shape,
-               params: SegmentationParams) -> Blob | None:
-    """A Blob from a crop `region` (bool) at offset (r0, c0) and the hues (degrees) of its
-    chromatic pixels (before hole filling)."""
+def _make_blob(region: np.ndarray, hues: np.ndarray, value: np.ndarray, r0: int, c0: int,
+               image_shape, params: SegmentationParams) -> Blob | None:
+    """A Blob from a crop `region` (bool) at offset (r0, c0), the hues (degrees) of its
+    chromatic pixels (before hole filling) and the brightness crop `value` (region's shape)."""
     rows = np.flatnonzero(region.any(axis=1))
     cols = np.flatnonzero(region.any(axis=0))
     ra, rb, ca, cb = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
     region = region[ra:rb, ca:cb]
+    value = value[ra:rb, ca:cb]
     if params.fill_holes:
         region = _fill_holes(region)
     ys, xs = np.nonzero(region)
@@ -249,7 +252,7 @@ def _make_blob(region: np.ndarray, hues: np.ndarray, r0: int, c0: int, image_sha
     mean_hue = _circular_mean_deg(fine, _FINE_CENTRES)
     return Blob(mask=region, bbox=(r0, c0, r0 + region.shape[0], c0 + region.shape[1]),
                 area=int(area), centroid=np.array([xs.mean() + c0, ys.mean() + r0]),
-                hue_hist=hist, mean_hue=mean_hue, image_shape=image_shape)
+                hue_hist=hist, mean_hue=mean_hue, image_shape=image_shape, value=value)
 
 
 def _blobs_of_region(region: np.ndarray, crop: np.ndarray, r0: int, c0: int, image_shape,
@@ -258,13 +261,14 @@ def _blobs_of_region(region: np.ndarray, crop: np.ndarray, r0: int, c0: int, ima
     several well separated hue modes."""
     rr, cc = np.nonzero(region)
     hues = hue_degrees(crop[rr, cc])
+    value = crop[:, :, :3].max(axis=2)
     modes = [0.0]
     if params.split_by_hue:
         fine = np.bincount(np.minimum((hues * (1.0 / _FINE_BIN_DEG)).astype(np.int64),
                                       _FINE_BINS - 1), minlength=_FINE_BINS)
         modes = _hue_modes(fine, len(hues), params)
     if len(modes) == 1:
-        blob = _make_blob(region, hues, r0, c0, image_shape, params)
+        blob = _make_blob(region, hues, value, r0, c0, image_shape, params)
         return [] if blob is None else [blob]
     nearest = np.argmin(_angular_distance(hues[:, None], np.asarray(modes)[None, :]), axis=1)
     assign = np.full(region.shape, -1, dtype=np.int64)
@@ -278,8 +282,8 @@ def _blobs_of_region(region: np.ndarray, crop: np.ndarray, r0: int, c0: int, ima
             sub = part_labels[psl] == j
             if np.count_nonzero(sub) < params.min_area:
                 continue
-            blob = _make_blob(sub, hue_img[psl][sub], r0 + psl[0].start, c0 + psl[1].start,
-                              image_shape, params)
+            blob = _make_blob(sub, hue_img[psl][sub], value[psl], r0 + psl[0].start,
+                              c0 + psl[1].start, image_shape, params)
             if blob is not None:
                 blobs.append(blob)
     return blobs

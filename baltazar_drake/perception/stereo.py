@@ -15,6 +15,21 @@ Correspondence: a left blob i and a right blob j may match when
 Among the admissible pairs the assignment minimising
 hue_distance / max_hue_distance + epipolar_distance / max_epipolar_px is chosen
 (Hungarian algorithm), each blob matched at most once.
+
+Boxes standing on the table (`resting_centre`). The two silhouette centroids of a box are
+not images of one point: perspective enlarges the faces nearer each eye, and each eye sees
+a different sliver of the side faces, so their disparity is off by 1-2 px when the box is
+turned a little from facing the eyes (1.7 cm of depth per pixel at the table's distance:
+up to 3.5 cm off on the station). The box's top face, lit from above, is a region of
+uniform brightness seen whole by both eyes, so the centroids of the two lit faces are
+images of the same point, the face's centre; the box's centre lies below it, half-way down
+to the table (world z up, the table level at height `table_z`). The rule applies when both
+eyes see such a face and the object stands on the table: the lowest pixel of the blob is
+where the face's nearest point, moved down to the table, falls (within `max_rest_px`), so
+a lifted box or the demonstrator's glove keeps the centroids' point. Measured on the
+station's renders (`benchmarks/bench_perception.py --station`, 40 poses of boxes): boxes
+median 2.3 mm, at most 5.2 mm off, where their centroids are up to 3.5 cm off; balls (no
+such face: their brightest pixels are a small cap) keep the centroids' point, within 4 mm.
 """
 
 from __future__ import annotations
@@ -22,15 +37,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 from scipy.optimize import linear_sum_assignment
 
 from baltazar_drake.perception.camera import PinholeCamera
+from baltazar_drake.perception.segmentation import Blob
 
 
 @dataclass(frozen=True)
 class StereoParams:
     max_hue_distance: float = 0.5
     max_epipolar_px: float = 8.0
+    face_tolerance: int = 8         # brightness levels (of 255) across a lit face
+    min_face_share: float = 0.25    # least share of a blob's interior a lit face covers
+    max_rest_px: float = 2.0        # how far above the table's line a resting blob may end
 
 
 def triangulate_midpoint(cam_a: PinholeCamera, uv_a, cam_b: PinholeCamera, uv_b
@@ -54,6 +74,71 @@ def triangulate_midpoint(cam_a: PinholeCamera, uv_a, cam_b: PinholeCamera, uv_b
     p1 = o1 + s * d1
     p2 = o2 + t * d2
     return 0.5 * (p1 + p2), float(np.linalg.norm(p1 - p2))
+
+
+def lit_face(blob: Blob, params: StereoParams = StereoParams()) -> np.ndarray | None:
+    """Mask (the blob's crop) of its uniformly lit face, or None when it has none.
+
+    The face is the blob's interior (eroded by one pixel: the border mixes with the table)
+    within `face_tolerance` of its brightest pixel. A flat face under the scene's lights is
+    uniformly bright and a curved surface is not: on the station's renders a box's top face
+    is 51-67% of the interior, a ball's brightest pixels at most 11% (`min_face_share`
+    lies between)."""
+    interior = ndimage.binary_erosion(blob.mask)
+    if not interior.any():
+        return None
+    brightest = int(blob.value[interior].max())
+    face = interior & (blob.value >= brightest - params.face_tolerance)
+    if np.count_nonzero(face) < params.min_face_share * np.count_nonzero(interior):
+        return None
+    return face
+
+
+def _centroid(mask: np.ndarray, bbox) -> np.ndarray:
+    rows, cols = np.nonzero(mask)
+    return np.array([cols.mean() + bbox[1], rows.mean() + bbox[0]])
+
+
+def _lowest_point(mask: np.ndarray, bbox) -> np.ndarray:
+    """(u, v) of the middle of the mask's lowest row."""
+    row = np.flatnonzero(mask.any(axis=1))[-1]
+    cols = np.flatnonzero(mask[row])
+    return np.array([cols.mean() + bbox[1], row + bbox[0]])
+
+
+def _on_level_plane(cam: PinholeCamera, uv, z: float) -> np.ndarray | None:
+    """Where the ray through pixel uv meets the plane at height z, None if it does not."""
+    o, d = cam.rays(uv)
+    d = d[0]
+    if abs(d[2]) < 1e-9 or (z - o[2]) / d[2] <= 0:
+        return None
+    return o + (z - o[2]) / d[2] * d
+
+
+def resting_centre(cam_a: PinholeCamera, blob_a: Blob, cam_b: PinholeCamera, blob_b: Blob,
+                   table_z: float, params: StereoParams = StereoParams()
+                   ) -> tuple[np.ndarray, float] | None:
+    """Centre (3,) of a box standing on the table from its lit top face seen by both eyes,
+    and the gap between the faces' rays (m); None when the rule does not apply (see the
+    module docstring)."""
+    faces = (lit_face(blob_a, params), lit_face(blob_b, params))
+    if faces[0] is None or faces[1] is None:
+        return None
+    top, gap = triangulate_midpoint(cam_a, _centroid(faces[0], blob_a.bbox),
+                                    cam_b, _centroid(faces[1], blob_b.bbox))
+    height = top[2] - table_z
+    if not height > 0:
+        return None
+    lift_px = []
+    for cam, face, blob in ((cam_a, faces[0], blob_a), (cam_b, faces[1], blob_b)):
+        nearest = _on_level_plane(cam, _lowest_point(face, blob.bbox), top[2])
+        if nearest is None:
+            return None
+        foot_uv, _ = cam.project(nearest - [0.0, 0.0, height])
+        lift_px.append(foot_uv[0, 1] - _lowest_point(blob.mask, blob.bbox)[1])
+    if not np.mean(lift_px) <= params.max_rest_px:
+        return None
+    return np.array([top[0], top[1], table_z + 0.5 * height]), gap
 
 
 def fundamental_matrix(cam_a: PinholeCamera, cam_b: PinholeCamera) -> np.ndarray:
