@@ -667,8 +667,11 @@ class DemonstrationParams:
 
     playground: typing.Any = None        # systems.playground.PlaygroundParams
     demonstrator: DemonstratorParams = dataclasses.field(default_factory=DemonstratorParams)
-    # Effect variables Baltazar can see when someone else acts (contact is felt only).
-    observed_effects: tuple = ("ObjVel", "HandVel", "ObjHandVel")
+    # Effect variables Baltazar measures the same way whoever acts: not Contact (felt only)
+    # and not ObjHandVel, which it takes at its own hand's grip point but at the centroid of
+    # the demonstrator's glove, ~10 cm away (a held grasp reads 1-3 px/s as its own, ~10
+    # px/s watched), as for the games' goal (experiments.demonstration.GOAL_EFFECTS).
+    observed_effects: tuple = ("ObjVel", "HandVel")
 
 
 def MakeDemonstrationDiagram(scenario, model, discretizer=None, meshcat=None,

@@ -7,7 +7,9 @@ table while Baltazar watches through its own eyes, head on the object, arm at ho
 demonstrator's hand is found in the images by its glove's hue, the object by the
 perception Baltazar explores with; the effects are measured over the demonstrator's
 window with contact unobserved (Baltazar cannot feel someone else's touch), and the
-AffordanceNetwork block recognises the action from them and the object's features.
+AffordanceNetwork block recognises the action from the object and hand velocities and the
+object's features (`DemonstrationParams.observed_effects`: not the object-hand velocity,
+for the reason the games' goal leaves it out, below).
 
 `demonstrator_recognition(model, discretizer, n_per_action, seed, workers)`
     `n_per_action` demonstrations of each action, each on a random object of the pool at
@@ -34,8 +36,9 @@ Decisions the chapter leaves open, taken here:
   that effect the same way in others' actions and its own: its own hand is its grip point
   (proprioception), the demonstrator's is its glove's centroid, ~10 cm higher and nearer
   the eyes, so a demonstrated grasp reads `medium` where its own held grasps read `slow`,
-  and a goal in those terms asks for effects its own actions do not give. The object's
-  velocity is measured by one tracker whoever acts.
+  and a goal in those terms asks for effects its own actions do not give (and, as
+  evidence, made demonstrated grasps look like taps once the object-hand velocity had
+  two classes). The object's velocity is measured by one tracker whoever acts.
 - The demonstrations stand in `DEMO_REGION`, the left part of the exploration region
   (its centre 6 cm to the robot's left): the demonstrator's hand then never meets
   Baltazar's resting hand (on the table's right), and its tap swipes towards +y, away
