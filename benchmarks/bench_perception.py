@@ -206,6 +206,8 @@ def main(argv=None):
     ap.add_argument("--poses", type=int, default=2,
                     help="random placements of each station object (with --station)")
     args = ap.parse_args(argv)
+    if args.poses < 1:
+        ap.error(f"--poses must be at least 1, got {args.poses}")
     results = {}
     for name, objs in SCENES.items():
         rgba, _ = render(Scene(objects=objs), rng=0)
