@@ -16,7 +16,8 @@ of the station's 40 objects alone at `--poses` random places and yaws of the tab
 (systems/station.py, VTK) and reports the segmentation IoU against the label image, the
 ball/box descriptor ranges, the stereo position error (median, max, poses over 1 cm) of
 the perception as the playground runs it (boxes standing on the table placed by their top
-face) and, as the peer, of the two silhouette centroids alone, and the time per real frame.
+face) and, as the peer, of the two silhouette centroids alone, the time per real frame, and
+the time of a whole stereo frame of a ball or a box with and without the top-face rule.
 """
 
 from __future__ import annotations
@@ -145,7 +146,7 @@ def station_check(repeats: int, poses: int) -> dict:
     station = MakeBaltazarStation(load_scenario(DEFAULT_SCENARIO))
     table_z = station.X_WT().translation()[2]
     rng = np.random.default_rng(1)
-    rows, frames = [], []
+    rows, frames, stereo = [], [], {"ball": [], "box": []}
     for name in [n for _ in range(poses) for n in station.object_names()]:
         obj = station.objects[name]
         ctx = station.CreateDefaultContext()
@@ -179,6 +180,7 @@ def station_check(repeats: int, poses: int) -> dict:
                         ("convexity", "eccentricity", "compactness", "roundness",
                          "squareness", "size")}})
         frames.append(imgs[0])
+        stereo[obj.shape].append((imgs, cams))
     out = {"objects": len(rows), "all_found": all(r["found"] == 1 for r in rows)}
     for shape in ("ball", "box"):
         sel = [r for r in rows if r["shape"] == shape and r["found"] == 1]
@@ -194,6 +196,14 @@ def station_check(repeats: int, poses: int) -> dict:
     peer = [_time(peer_perceive, f, 5)[0] for f in frames[:8]]
     out["real_frame_ours_ms"] = statistics.median(ours)
     out["real_frame_peer_ms"] = statistics.median(peer)
+    # What placing boxes by their top face costs: a whole stereo frame with the rule and,
+    # its peer, by centroids only, on the same frames.
+    for shape, pairs in stereo.items():
+        for rule, z in (("resting_rule", table_z), ("centroids", None)):
+            out[f"stereo_frame_{shape}_{rule}_ms"] = statistics.median(
+                _time(lambda f: perceive_stereo(*f[0], *f[1], TrackerState(), 1 / 15,
+                                                table_z=z), f, max(10, repeats // 10))[0]
+                for f in pairs[:8])
     return out
 
 

@@ -82,6 +82,8 @@ class ObjectPerception(LeafSystem):
         self._intrinsics_right = right_intrinsics or self._intrinsics_left
         self._period = float(period_sec)
         self._params = params or PerceptionParams()
+        if table_z is not None and not np.isfinite(table_z):
+            raise BaltazarError(f"table_z must be a finite height (m) or None, got {table_z}")
         self._table_z = None if table_z is None else float(table_z)
 
         self._rgb = {}

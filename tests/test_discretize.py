@@ -104,7 +104,8 @@ def test_xmeans_finds_three_clusters_in_1d(covariance):
 def test_xmeans_finds_a_sparse_cluster_between_two_modes(seed):
     """Two wide modes and a few values between them: at k = 2 the boundary cuts the middle
     group in half and neither region's local 2-split improves its BIC (for these seeds), so
-    only the globally refined split finds the third cluster (ObjHandVel's medium class)."""
+    only the globally refined split finds the third cluster (as a medium object-hand
+    velocity would lie between the held and the tapped objects)."""
     rng = np.random.default_rng(seed)
     truth = np.repeat([0, 1, 2], [120, 20, 120])
     points = np.concatenate([rng.normal(-3, 0.8, 120), rng.normal(0, 0.5, 20),

@@ -197,6 +197,8 @@ def test_object_perception_input_errors_and_camera_info():
     _fix_inputs(s2, ctx2)
     s2.ExecuteForcedEvents(ctx2)
     assert len(s2.GetOutputPort("objects").Eval(ctx2)) == 2
+    with pytest.raises(BaltazarError, match="table_z must be a finite height"):
+        ObjectPerception.FromCameraInfo(info, table_z=float("nan"))
 
 
 # --------------------------------------------------------------------------- EffectMonitor

@@ -31,12 +31,13 @@ Decisions the chapter leaves open:
   clusters, where the full covariance gives 2 and 4. For 1-D groups the two coincide.
 - Search. X-means' local test sees one region at a time and misses a cluster lying across
   the boundary of two regions: the simulated object-hand velocity has a sparse middle
-  (the hand lifting off an object it failed to hold, or pushing a box along) between the
-  slow mode (held and touched objects) and the fast one (tapped balls), and the local test
-  stopped it at two clusters where the global BIC prefers three (as does a Gaussian mixture
-  with per-cluster variances). When every local split is refused, `xmeans` still tries each
-  split refined globally and keeps one that raises the global BIC and leaves no two
-  clusters that the split test would merge (see `xmeans`).
+  (the hand lifting off an object it failed to hold) between the slow mode (held and
+  touched objects) and the fast one (tapped ones); on one exploration table the local test
+  stopped it at two clusters where the global BIC preferred three (as did a Gaussian
+  mixture with per-cluster variances). When every local split is refused, `xmeans` still
+  tries each split refined globally and keeps one that raises the global BIC and leaves no
+  two clusters that the split test would merge (see `xmeans`). On the default run's table
+  the middle is too sparse for that (global BIC -326 at two, -343 at three): two classes.
 - Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
   to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
   clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°

@@ -35,7 +35,7 @@ Decisions the chapter leaves open, taken here:
   velocity ("high velocity and medium hand-object distance"), but Baltazar does not see
   that effect the same way in others' actions and its own: its own hand is its grip point
   (proprioception), the demonstrator's is its glove's centroid, ~10 cm higher and nearer
-  the eyes, so a demonstrated grasp reads `medium` where its own held grasps read `slow`,
+  the eyes, so a demonstrated grasp reads ~10 px/s where its own held grasps read 1-3 px/s,
   and a goal in those terms asks for effects its own actions do not give (and, as
   evidence, made demonstrated grasps look like taps once the object-hand velocity had
   two classes). The object's velocity is measured by one tracker whoever acts.

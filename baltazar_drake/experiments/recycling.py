@@ -355,11 +355,12 @@ def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers:
                    progress: bool = True, config: RecyclingConfig = None,
                    heights=None) -> dict:
     """`baltazar play`: the game from every start state (default: the 15 with an object),
-    the game from the k-th of `start_states` with seed `trial_seed(seed, k)`. `model` (an AffordanceModel) gives the λ per
-    action and kind and, unless `mdp` is given, the task MDP the departures are measured
-    against (its actions at the game's λ, `height_parameters`); `heights` ((action, kind) -> λ) overrides the model's λ. `meshcat`: a
-    pydrake Meshcat (or True: a new one) to watch live, the games
-    then run in this process; `record_html`: also replay RECORDED_STARTS into a Meshcat
+    the game from the k-th of `start_states` with seed `trial_seed(seed, k)`. `model` (an
+    AffordanceModel) gives the λ per action and kind and, unless `mdp` is given, the task
+    MDP the departures are measured against (its actions at the game's λ,
+    `height_parameters`); `heights` ((action, kind) -> λ) overrides the model's λ.
+    `meshcat`: a pydrake Meshcat (or True: a new one) to watch live, the games then run in
+    this process; `record_html`: also replay RECORDED_STARTS into a Meshcat
     StaticHtml page. Returns the per-game results and `recycling_cleared` (how many
     were cleared)."""
     config = config or make_config(policy, discretizer, model, heights=heights)
