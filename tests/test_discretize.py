@@ -100,6 +100,16 @@ def test_xmeans_finds_three_clusters_in_1d(covariance):
     assert set(result.bic) >= {2, 3} and max(result.bic, key=result.bic.get) == 3
 
 
+def test_xmeans_reports_the_model_it_refused_below_k_max():
+    """Stopping below k_max, X-means says how much worse the best model with one cluster more
+    was; stopping at k_max, there is nothing refused to report."""
+    points, _ = gaussian_blobs([[0.0], [8.0]], 80, 1.0)
+    below = xmeans(points, k_min=2, k_max=5, seed=0)
+    assert below.k == 2 and list(below.refused) == [3]
+    assert below.refused[3] < below.bic[2]
+    assert xmeans(points, k_min=2, k_max=2, seed=0).refused == {}
+
+
 @pytest.mark.parametrize("seed", [0, 2, 3, 5])
 def test_xmeans_finds_a_sparse_cluster_between_two_modes(seed):
     """Two wide modes and a few values between them: at k = 2 the boundary cuts the middle
@@ -220,9 +230,13 @@ def test_baltazars_own_exploration_gives_the_classes_of_table_5_2():
     into three classes, each action falling where §5.4.4 and Table 5.2 put it. ObjHandVel
     gives two here: the chapter's medium class would be the sparse group between a held or
     touched object (slow) and a tapped one (fast), and on this table the global BIC
-    prefers two (-326 against -343 for the best three; README, "The simulated playground")."""
+    prefers two (-326 against -346 for the best three X-means tried; README, "The simulated
+    playground")."""
     trials = pd.read_csv(SIMULATED_TRIALS)
-    data = Discretizer.fit(trials, seed=0).transform(trials)
+    discretizer = Discretizer.fit(trials, seed=0)
+    data = discretizer.transform(trials)
+    object_hand = discretizer.group("ObjHandVel").describe()
+    assert object_hand["bic_refused"][3] < object_hand["bic"][2] - 10
     frame = data.to_frame()
     assert {v.name: len(v.states) for v in data.variables} == {
         "Action": 3, "Height": 10, "Color": 4, "Shape": 2, "Size": 3, "ObjVel": 3,

@@ -129,3 +129,5 @@ def test_report_page_shows_every_experiment(stored, tmp_path):
     loo = 100 * result["loo_accuracy_with_contact"]
     assert f"{loo:.1f}%" in page
     assert f"{result['recycling_cleared']} of 15" in page
+    refused = stored["results"]["discretize"]["bic"]["ObjHandVel"]["refused"]["3"]
+    assert f"3: {refused:.1f} (refused)" in page      # why ObjHandVel has two classes

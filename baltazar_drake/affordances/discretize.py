@@ -46,7 +46,7 @@ Decisions the chapter leaves open:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -112,6 +112,10 @@ class XMeansResult:
     centres: np.ndarray          # (k, M)
     labels: np.ndarray           # (N,) index of each point's centre
     bic: dict[int, float]        # global BIC of every k visited
+    # Global BIC of the best model with one cluster more that X-means tried and refused when
+    # it stopped below k_max ({k + 1: BIC}, empty when it stopped at k_max): how decisively
+    # the data turned the next category down.
+    refused: dict[int, float] = field(default_factory=dict)
 
     @property
     def k(self) -> int:
@@ -171,23 +175,29 @@ def _pairs_stay_apart(points, labels, k: int, seed: int, n_init: int, covariance
 
 def _straddling_split(points, model, current_bic: float, splits, seed: int, n_init: int,
                       covariance: str):
-    """A model with one cluster more when the local tests refused every split: each refused
-    split in turn, refined globally, is kept if it raises the global BIC above the model's
-    `current_bic` and all its pairs of clusters stay apart. None if no split qualifies."""
+    """(model, best BIC tried): a model with one cluster more when the local tests refused
+    every split: each refused split in turn, refined globally, is kept if it raises the
+    global BIC above the model's `current_bic` and all its pairs of clusters stay apart.
+    The model is None if no split qualifies; the BIC is the best of the grown models tried
+    (None when there was none to try)."""
+    best_tried = None
     for split in splits:
         grown = _refined(points, model.cluster_centers_, [split], seed, n_init)
         k = len(grown.cluster_centers_)
-        if (bic_score(points, grown.labels_, grown.cluster_centers_, covariance) > current_bic
+        grown_bic = bic_score(points, grown.labels_, grown.cluster_centers_, covariance)
+        best_tried = grown_bic if best_tried is None else max(best_tried, grown_bic)
+        if (grown_bic > current_bic
                 and _pairs_stay_apart(points, grown.labels_, k, seed, n_init, covariance)):
-            return grown
-    return None
+            return grown, best_tried
+    return None, best_tried
 
 
 def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
            n_init: int = 4, covariance: str = "spherical") -> XMeansResult:
     """k-means with k chosen by BIC in [k_min, k_max] (Pelleg & Moore 2000): split every cluster
     whose local 2-split improves its BIC, refine globally, repeat until no split helps or k_max
-    is reached, and keep the k with the best global BIC among those visited.
+    is reached, and keep the k with the best global BIC among those visited. When it stops
+    below k_max, the best global BIC it tried with one cluster more is kept as `refused`.
 
     The local test sees one region at a time, so it misses a cluster that straddles the
     boundary between two regions (a sparse group of medium values between a slow and a fast
@@ -214,7 +224,7 @@ def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
     # One thread: for hundreds of points OpenMP threads cost more than they save, several
     # times more when other processes (the parallel executor's workers) share the cores.
     from threadpoolctl import threadpool_limits
-    visited = {}
+    visited, refused = {}, {}
     with threadpool_limits(1):
         model = _kmeans(points, k_min, seed, n_init)
         while True:
@@ -228,13 +238,15 @@ def xmeans(points, k_min: int = 2, k_max: int = DEFAULT_K_MAX, seed: int = 0,
             if improving:
                 model = _refined(points, centres, improving, seed, n_init)
                 continue
-            model = _straddling_split(points, model, visited[k][0], splits, seed, n_init,
-                                      covariance)
+            model, tried_bic = _straddling_split(points, model, visited[k][0], splits, seed,
+                                                 n_init, covariance)
             if model is None:
+                if tried_bic is not None:
+                    refused[k + 1] = float(tried_bic)
                 break
     best = max(visited, key=lambda kk: visited[kk][0])
     return XMeansResult(visited[best][1], visited[best][2],
-                        {kk: float(v[0]) for kk, v in sorted(visited.items())})
+                        {kk: float(v[0]) for kk, v in sorted(visited.items())}, refused)
 
 
 # --------------------------------------------------------------------------- state names
@@ -477,6 +489,7 @@ class _Clusters(_Group):
     cluster_codes: np.ndarray    # (k,) state index of each cluster
     covariance: str              # the BIC's model, for the record
     bic: dict[int, float]
+    bic_refused: dict[int, float]  # XMeansResult.refused
 
     @staticmethod
     def fit(entry: CatalogueEntry, frame, positions, source: str, seed: int, k_min: int,
@@ -507,7 +520,7 @@ class _Clusters(_Group):
         states = order_states(names)
         return _Clusters(Variable(entry.name, states, entry.role), columns, histogram, offset,
                          scale, log_unit, result.centres, np.array([states.index(s) for s in names]),
-                         covariance, result.bic)
+                         covariance, result.bic, result.refused)
 
     def encode(self, frame, positions, source: str) -> np.ndarray:
         values = _numeric(frame, self.columns, positions, source)
@@ -532,7 +545,8 @@ class _Clusters(_Group):
                 "offset": self.offset.tolist(), "scale": self.scale.tolist(),
                 "log_unit": None if self.log_unit is None else self.log_unit.tolist(),
                 "centres": self.centres.tolist(), "cluster_codes": self.cluster_codes.tolist(),
-                "covariance": self.covariance, "bic": [[k, v] for k, v in self.bic.items()]}
+                "covariance": self.covariance, "bic": [[k, v] for k, v in self.bic.items()],
+                "bic_refused": [[k, v] for k, v in self.bic_refused.items()]}
 
     @staticmethod
     def from_json(d) -> "_Clusters":
@@ -543,11 +557,13 @@ class _Clusters(_Group):
                          else np.array(d["log_unit"], dtype=float),
                          np.array(d["centres"], dtype=float).reshape(-1, len(d["offset"])),
                          np.array(d["cluster_codes"], dtype=np.int64), str(d["covariance"]),
-                         {int(k): float(v) for k, v in d["bic"]})
+                         {int(k): float(v) for k, v in d["bic"]},
+                         {int(k): float(v) for k, v in d.get("bic_refused", [])})
 
     def describe(self) -> dict:
         return {**super().describe(), "method": "xmeans", "covariance": self.covariance,
-                "k": len(self.centres), "bic": dict(self.bic)}
+                "k": len(self.centres), "bic": dict(self.bic),
+                "bic_refused": dict(self.bic_refused)}
 
 
 def _log_magnitude(values: np.ndarray, unit: np.ndarray) -> np.ndarray:

@@ -134,9 +134,19 @@ def _walk(value):
         yield value
 
 
+def _bic_by_k(bic) -> str:
+    """"k: BIC" of the models X-means visited, then the one-more-cluster model it refused."""
+    if not bic:
+        return ""
+    visited = [f"{k}: {float(v):.1f}" for k, v in bic["visited"].items()]
+    refused = [f"{k}: {float(v):.1f} (refused)" for k, v in bic["refused"].items()]
+    return " · ".join(visited + refused)
+
+
 def _discretization(out, r) -> str:
     d = r["discretize"]
-    rows = [[_e(name), _e(", ".join(states)), _e(CHAPTER["table_5_2"].get(name, ""))]
+    rows = [[_e(name), _e(", ".join(states)), _e(_bic_by_k(d.get("bic", {}).get(name))),
+             _e(CHAPTER["table_5_2"].get(name, ""))]
             for name, states in d["states"].items()]
     truth = "".join(f"<h4>{_e(v)} against the truth</h4>" + _nested_table(t, v)
                     for v, t in d["truth"].items())
@@ -144,7 +154,7 @@ def _discretization(out, r) -> str:
                       for v, t in d["by_action"].items())
     return _section(
         "Categories by X-means (§5.4.4, Fig. 5.7, Table 5.2)",
-        _table(["variable", "our states", "Table 5.2"], rows),
+        _table(["variable", "our states", "BIC by k (X-means)", "Table 5.2"], rows),
         _figure(out, "fig-5-7.png", "Fig. 5.7: shape, colour, object velocity and contact, "
                                     "size, and (e) hand and object-hand velocity, with the "
                                     "cluster boundaries"),
