@@ -262,6 +262,48 @@ def test_baltazars_own_exploration_gives_the_classes_of_table_5_2():
     assert share("Contact", "tap", "none") > 0.95 and share("Contact", "touch", "none") < 0.3
 
 
+def test_a_box_seen_face_on_is_still_a_box():
+    """The box in the right slot of the recycling game, turned 3.8 degrees: its outline is
+    squarer (eccentricity 0.33, roundness 0.75) than any box of the exploration (0.48-0.67,
+    0.64-0.72), and the Euclidean distance in standardised units puts it nearer the balls'
+    centre. Weighed by how the shape descriptors vary together within a cluster (the pooled
+    covariance the BIC fitted), it is far nearer the boxes."""
+    trials = pd.read_csv(SIMULATED_TRIALS)
+    shape = Discretizer.fit(trials, seed=0).group("Shape")
+    view = pd.DataFrame([{"status": "ok", "convexity": 0.946, "eccentricity": 0.334,
+                          "compactness": 0.914, "roundness": 0.753, "squareness": 0.856}])
+    assert shape.variable.states[shape.encode(view, np.array([0]), "view")[0]] == "box"
+    z = (view[list(shape.columns)].to_numpy(float)[0] - shape.offset) / shape.scale
+    euclidean = ((shape.centres - z) ** 2).sum(1)
+    assert shape.variable.states[shape.cluster_codes[euclidean.argmin()]] == "ball"
+
+
+def test_rows_go_to_the_nearest_centre_under_the_pooled_covariance():
+    """Two clusters (told apart by roundness) 2 apart along convexity, each long along the
+    convexity-eccentricity diagonal: a point 2 out along the first cluster's long axis, its
+    roundness half-way, is nearer the second centre in standardised Euclidean terms but lies
+    within the spread of the first only."""
+    rng = np.random.default_rng(0)
+    along, across = rng.normal(0, 1.0, 400), rng.normal(0, 0.1, 400)
+    diagonal = np.column_stack([along - across, along + across]) / np.sqrt(2)
+    diagonal[200:, 0] += 2.0
+    frame = pd.DataFrame({"status": "ok", "convexity": diagonal[:, 0],
+                          "eccentricity": diagonal[:, 1],
+                          "compactness": rng.normal(0.9, 0.01, 400),
+                          "roundness": np.repeat([0.95, 0.7], 200) + rng.normal(0, 0.01, 400),
+                          "squareness": rng.normal(0.9, 0.01, 400)})
+    discretizer = Discretizer.fit(frame, seed=0)
+    data = discretizer.transform(frame)
+    assert (data.to_frame()["Shape"] == np.repeat(["ball", "box"], 200)).all()
+    shape = discretizer.group("Shape")
+    point = pd.DataFrame([{"status": "ok", "convexity": np.sqrt(2), "eccentricity": np.sqrt(2),
+                           "compactness": 0.9, "roundness": 0.825, "squareness": 0.9}])
+    assert shape.variable.states[shape.encode(point, np.array([0]), "p")[0]] == "ball"
+    z = (point[list(shape.columns)].to_numpy(float)[0] - shape.offset) / shape.scale
+    euclidean = ((shape.centres - z) ** 2).sum(1)
+    assert shape.variable.states[shape.cluster_codes[euclidean.argmin()]] == "box"
+
+
 def test_effects_are_named_by_magnitude(trials, fitted):
     frame = fitted.transform(trials).to_frame()
     by_action = pd.crosstab(frame["ObjVel"], frame["Action"]).idxmax()

@@ -37,7 +37,8 @@ Decisions the chapter leaves open:
   mixture with per-cluster variances). When every local split is refused, `xmeans` still
   tries each split refined globally and keeps one that raises the global BIC and leaves no
   two clusters that the split test would merge (see `xmeans`). On the default run's table
-  the middle is too sparse for that (global BIC -326 at two, -343 at three): two classes.
+  the middle is too sparse for that (global BIC -326 at two, -346 for the best three it
+  tried, which the fitted group keeps as `bic_refused`): two classes.
 - Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
   to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
   clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°
@@ -77,28 +78,35 @@ def _covariance_dof(covariance: str, m: int) -> int:
     return m if covariance == "full" else 0
 
 
+def pooled_covariance(points: np.ndarray, labels: np.ndarray, centres: np.ndarray,
+                      covariance: str = "spherical") -> np.ndarray:
+    """The (M, M) covariance a hard clustering pools over its clusters (Pelleg & Moore 2000):
+    "spherical" is their sigma^2 I with sigma^2 = RSS / (M (R - K)); "full" pools the M x M
+    within-cluster scatter / (R - K), which makes the model invariant to scaling and
+    correlation of the features. A small ridge keeps it invertible."""
+    n, m = points.shape
+    residuals = points - centres[labels]
+    if covariance == "full":
+        scatter = residuals.T @ residuals / (n - len(centres))
+    else:
+        scatter = np.eye(m) * float((residuals ** 2).sum()) / (m * (n - len(centres)))
+    return scatter + _RIDGE * np.eye(m)
+
+
 def bic_score(points: np.ndarray, labels: np.ndarray, centres: np.ndarray,
               covariance: str = "spherical") -> float:
-    """BIC of a hard clustering as a Gaussian mixture with one pooled covariance (Pelleg & Moore
-    2000): "spherical" is their model, sigma^2 I with sigma^2 = RSS / (M (R - K)); "full" pools
-    an M x M covariance, which makes the score invariant to scaling and correlation of the
-    features. Free parameters: K-1 weights, K*M means and the covariance."""
+    """BIC of a hard clustering as a Gaussian mixture with one `pooled_covariance`. Free
+    parameters: K-1 weights, K*M means and the covariance (1 value, or M (M+1) / 2)."""
     n, m = points.shape
     k = len(centres)
     dof = _covariance_dof(covariance, m)
     if n - k <= dof:
         return -np.inf
+    cov = pooled_covariance(points, labels, centres, covariance)
     residuals = points - centres[labels]
-    if covariance == "full":
-        scatter = residuals.T @ residuals
-        cov = scatter / (n - k) + _RIDGE * np.eye(m)
-        log_det = np.linalg.slogdet(cov)[1]
-        quadratic = float(np.trace(np.linalg.solve(cov, scatter)))
-        n_cov = m * (m + 1) // 2
-    else:
-        rss = float((residuals ** 2).sum())
-        variance = rss / (m * (n - k)) + _RIDGE
-        log_det, quadratic, n_cov = m * np.log(variance), rss / variance, 1
+    log_det = np.linalg.slogdet(cov)[1]
+    quadratic = float(np.trace(np.linalg.solve(cov, residuals.T @ residuals)))
+    n_cov = m * (m + 1) // 2 if covariance == "full" else 1
     counts = np.bincount(labels, minlength=k)
     used = counts[counts > 0]
     log_likelihood = (float((used * np.log(used / n)).sum())
@@ -479,13 +487,19 @@ class _Grid(_Group):
 
 @dataclass(frozen=True, eq=False)
 class _Clusters(_Group):
-    """X-means clusters in a standardised space; a row's state is its nearest centre's."""
+    """X-means clusters in a standardised space. A row's state is its nearest centre's in the
+    metric of the pooled covariance the BIC scored the clusters with (the Mahalanobis distance,
+    equal priors): with the default full covariance, a view unlike the training rows (a box
+    seen face-on, its outline squarer than any explored one) is weighed by how the descriptors
+    vary together within a cluster, not by how far apart the clusters are. For 1-D groups it
+    is the nearest centre (cuts half-way between centres)."""
 
     normalize_rows: bool
     offset: np.ndarray           # (M,) subtracted, then divided by scale
     scale: np.ndarray            # (M,)
     log_unit: np.ndarray | None  # (M,) u of the log-magnitude scale, None for a linear one
     centres: np.ndarray          # (k, M) in the standardised space
+    precision: np.ndarray        # (M, M) inverse of the pooled covariance, standardised space
     cluster_codes: np.ndarray    # (k,) state index of each cluster
     covariance: str              # the BIC's model, for the record
     bic: dict[int, float]
@@ -518,9 +532,12 @@ class _Clusters(_Group):
                                 "k_min >= 2 or drop its columns)")
         names = _cluster_names(result.centres * scale + offset, entry)
         states = order_states(names)
+        precision = np.linalg.inv(pooled_covariance((values - offset) / scale, result.labels,
+                                                    result.centres, covariance))
         return _Clusters(Variable(entry.name, states, entry.role), columns, histogram, offset,
-                         scale, log_unit, result.centres, np.array([states.index(s) for s in names]),
-                         covariance, result.bic, result.refused)
+                         scale, log_unit, result.centres, (precision + precision.T) / 2,
+                         np.array([states.index(s) for s in names]), covariance, result.bic,
+                         result.refused)
 
     def encode(self, frame, positions, source: str) -> np.ndarray:
         values = _numeric(frame, self.columns, positions, source)
@@ -529,7 +546,8 @@ class _Clusters(_Group):
         if self.log_unit is not None:
             values = _log_magnitude(values, self.log_unit)
         z = (values - self.offset) / self.scale
-        distances = (self.centres ** 2).sum(1) - 2 * z @ self.centres.T
+        weighted = self.centres @ self.precision                 # (k, M)
+        distances = (weighted * self.centres).sum(1) - 2 * z @ weighted.T
         return self.cluster_codes[distances.argmin(1)]
 
     def boundaries(self) -> np.ndarray:
@@ -544,18 +562,23 @@ class _Clusters(_Group):
         return {**self._base_json("clusters"), "normalize_rows": self.normalize_rows,
                 "offset": self.offset.tolist(), "scale": self.scale.tolist(),
                 "log_unit": None if self.log_unit is None else self.log_unit.tolist(),
-                "centres": self.centres.tolist(), "cluster_codes": self.cluster_codes.tolist(),
+                "centres": self.centres.tolist(), "precision": self.precision.tolist(),
+                "cluster_codes": self.cluster_codes.tolist(),
                 "covariance": self.covariance, "bic": [[k, v] for k, v in self.bic.items()],
                 "bic_refused": [[k, v] for k, v in self.bic_refused.items()]}
 
     @staticmethod
     def from_json(d) -> "_Clusters":
+        m = len(d["offset"])
+        # A file written before the precision was stored encodes as it did then (Euclidean).
+        precision = (np.array(d["precision"], dtype=float).reshape(m, m) if "precision" in d
+                     else np.eye(m))
         return _Clusters(Variable.from_json(d["variable"]), tuple(d["columns"]),
                          bool(d["normalize_rows"]), np.array(d["offset"], dtype=float),
                          np.array(d["scale"], dtype=float),
                          None if d.get("log_unit") is None
                          else np.array(d["log_unit"], dtype=float),
-                         np.array(d["centres"], dtype=float).reshape(-1, len(d["offset"])),
+                         np.array(d["centres"], dtype=float).reshape(-1, m), precision,
                          np.array(d["cluster_codes"], dtype=np.int64), str(d["covariance"]),
                          {int(k): float(v) for k, v in d["bic"]},
                          {int(k): float(v) for k, v in d.get("bic_refused", [])})
@@ -632,7 +655,8 @@ class Discretizer:
         return cls(tuple(groups), seed)
 
     def transform(self, frame, source: str = "<frame>") -> Dataset:
-        """The ok rows of a raw table as states, each row by its nearest fitted centre."""
+        """The ok rows of a raw table as states, each row by its nearest fitted centre
+        (in the metric of the group's pooled covariance: `_Clusters`)."""
         if not self.groups:
             raise BaltazarError("the discretizer is not fitted")
         for g in self.groups:
