@@ -490,9 +490,9 @@ class _Clusters(_Group):
     """X-means clusters in a standardised space. A row's state is its nearest centre's in the
     metric of the pooled covariance the BIC scored the clusters with (the Mahalanobis distance,
     equal priors): with the default full covariance, a view unlike the training rows (a box
-    seen face-on, its outline squarer than any explored one) is weighed by how the descriptors
-    vary together within a cluster, not by how far apart the clusters are. For 1-D groups it
-    is the nearest centre (cuts half-way between centres)."""
+    seen face-on, its outline squarer than any explored one) is measured against how the
+    descriptors vary together within a category, not in plain standardised units. For 1-D
+    groups it is the plain nearest centre (cuts half-way between centres)."""
 
     normalize_rows: bool
     offset: np.ndarray           # (M,) subtracted, then divided by scale
