@@ -139,12 +139,14 @@ def _agree(a, b):
 def station_check(repeats: int, poses: int) -> dict:
     """Segmentation, descriptors and stereo positions on the Drake station's own renders
     (one object each, `poses` random placements of each)."""
+    from systems.playground import baltazar_perception_params
     from systems.scenario import DEFAULT_SCENARIO, load_scenario
     from systems.station import MakeBaltazarStation
     from baltazar_drake.perception.synthetic import iou
 
     station = MakeBaltazarStation(load_scenario(DEFAULT_SCENARIO))
     table_z = station.X_WT().translation()[2]
+    hand = baltazar_perception_params().hand
     rng = np.random.default_rng(1)
     rows, frames, stereo = [], [], {"ball": [], "box": []}
     for name in [n for _ in range(poses) for n in station.object_names()]:
@@ -161,11 +163,12 @@ def station_check(repeats: int, poses: int) -> dict:
             cams.append(PinholeCamera(intr, station.camera_pose(ctx, eye).GetAsMatrix4()))
             imgs.append(station.GetOutputPort(f"{eye}.rgb").Eval(ctx).data.copy())
         label = station.GetOutputPort("left_eye.label").Eval(ctx).data[..., 0]
-        blobs = segment(imgs[0])
-        objs, _ = perceive_stereo(imgs[0], imgs[1], cams[0], cams[1], TrackerState(), 1 / 15,
-                                  table_z=table_z)
-        centroids, _ = perceive_stereo(imgs[0], imgs[1], cams[0], cams[1], TrackerState(),
-                                       1 / 15)
+        # Baltazar's palm is in view at home: its blob is the hand, not an object.
+        blobs = hand.split(segment(imgs[0]))[0]
+        objs = hand.split(perceive_stereo(imgs[0], imgs[1], cams[0], cams[1], TrackerState(),
+                                          1 / 15, table_z=table_z)[0])[0]
+        centroids = hand.split(perceive_stereo(imgs[0], imgs[1], cams[0], cams[1],
+                                               TrackerState(), 1 / 15)[0])[0]
         if len(blobs) != 1 or len(objs) != 1:
             rows.append({"name": name, "shape": obj.shape, "found": len(blobs)})
             continue

@@ -72,8 +72,8 @@ forces are explicit in the plant's step (an input, not part of the contact solve
 the gains are chosen well inside the explicit stability limits at the 2 ms step
 (Kp dt²/M ≈ 0.006, Kd dt/M ≈ 0.16).
 
-The glove's hue is GLOVE_HUE_DEG; a blob is the glove when at least
-`GLOVE_MIN_FRACTION` of its hue histogram lies within `GLOVE_HUE_TOLERANCE_DEG` of it.
+The glove's hue is GLOVE_HUE_DEG; a blob is the glove when `GLOVE` (a HandMarker: half
+its hue histogram within 25 degrees of that hue) marks it.
 """
 
 from __future__ import annotations
@@ -93,7 +93,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.perception.segmentation import HUE_BINS
+from baltazar_drake.perception.pipeline import HandMarker
 from systems.primitives import (ACT, ACTIONS, APPROACH, APPROACH_PRE, APPROACH_VIA, DONE,
                                 GRASP, GRASP_CLOSE, GRASP_HOLD, GRASP_LIFT, IDLE, INIT,
                                 INIT_MOVE, INIT_SETTLE, OBSERVE, RETURN, RETURN_HOME,
@@ -113,8 +113,7 @@ FINGER_HALF_THICKNESS = 0.007
 FINGER_OFFSET_RANGE = (0.008, 0.058)         # finger centre line off the mid-plane
 
 GLOVE_HUE_DEG = 340.0
-GLOVE_HUE_TOLERANCE_DEG = 25.0
-GLOVE_MIN_FRACTION = 0.5
+GLOVE = HandMarker(GLOVE_HUE_DEG)
 
 # Stages ("stage" output): the robot's codes, and one of the demonstrator's own: the open
 # hand going down around the object before a grasp's Act.
@@ -518,28 +517,6 @@ def _force(body_index: int, p_BoBq_B, tau_W, f_W) -> ExternallyAppliedSpatialFor
 
 
 # ------------------------------------------------------------------------- watching
-_HUE_COLUMNS = tuple(f"hue_{i}" for i in range(HUE_BINS))
-
-
-def glove_fraction(hue_hist) -> float:
-    """Share of a hue histogram (16 bins, any scale) within the glove's hue range."""
-    h = np.asarray(hue_hist, float).reshape(HUE_BINS)
-    total = float(h.sum())
-    if not total > 0:
-        return 0.0
-    width = 360.0 / HUE_BINS
-    centres = (np.arange(HUE_BINS) + 0.5) * width
-    d = np.abs((centres - GLOVE_HUE_DEG + 180.0) % 360.0 - 180.0)
-    near = d <= GLOVE_HUE_TOLERANCE_DEG + width / 2
-    return float(h[near].sum() / total)
-
-
-def is_glove(obj) -> bool:
-    """Whether a PerceivedObject (or a descriptor mapping) is the demonstrator's glove."""
-    descriptors = getattr(obj, "descriptors", obj)
-    return glove_fraction([descriptors[c] for c in _HUE_COLUMNS]) >= GLOVE_MIN_FRACTION
-
-
 class GloveTracker(LeafSystem):
     """Baltazar's vision of the demonstrator's hand, from its own perception.
 
@@ -563,8 +540,7 @@ class GloveTracker(LeafSystem):
 
     def glove(self, context):
         """The glove's PerceivedObject in the last frame, or None."""
-        gloves = [o for o in self._objects.Eval(context) if is_glove(o)]
-        return max(gloves, key=lambda o: o.area) if gloves else None
+        return GLOVE.split(self._objects.Eval(context))[1]
 
     def _calc_uv(self, context, output):
         glove = self.glove(context)
@@ -575,7 +551,7 @@ class GloveTracker(LeafSystem):
         output.SetFromVector(glove.p_W if glove is not None else np.full(3, np.nan))
 
     def _calc_scene(self, context, output):
-        output.set_value(tuple(o for o in self._objects.Eval(context) if not is_glove(o)))
+        output.set_value(GLOVE.split(self._objects.Eval(context))[0])
 
 
 class WatchTarget(LeafSystem):
@@ -667,11 +643,10 @@ class DemonstrationParams:
 
     playground: typing.Any = None        # systems.playground.PlaygroundParams
     demonstrator: DemonstratorParams = dataclasses.field(default_factory=DemonstratorParams)
-    # Effect variables Baltazar measures the same way whoever acts: not Contact (felt only)
-    # and not ObjHandVel, which it takes at its own hand's grip point but at the centroid of
-    # the demonstrator's glove, ~10 cm away (a held grasp reads 1-3 px/s as its own, ~10
-    # px/s watched), as for the games' goal (experiments.demonstration.GOAL_EFFECTS).
-    observed_effects: tuple = ("ObjVel", "HandVel")
+    # Effect variables Baltazar can see in someone else's action: all but Contact (felt
+    # only). Its eyes follow its own hand by the palm's colour as they follow the
+    # demonstrator's by the glove's, so the object-hand velocity means the same for both.
+    observed_effects: tuple = ("ObjVel", "HandVel", "ObjHandVel")
 
 
 def MakeDemonstrationDiagram(scenario, model, discretizer=None, meshcat=None,

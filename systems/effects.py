@@ -3,8 +3,9 @@
 Input ports (all vectors)
 - "object_image_position" (2): the target object's image position (px), NaN when not
   seen; e.g. ObjectPerception's "target_image_position".
-- "hand_image_position" (2): the hand's image position (px), e.g. ObjectPerception's
-  "hand_image_position" (the forward-kinematics hand position projected into the eye).
+- "hand_image_position" (2): the hand's image position (px), NaN when not seen; e.g.
+  ObjectPerception's "hand_image_position" (the robot's hand as its eyes see it) or a
+  GloveTracker's (a demonstrator's).
 - "contact" (1): the tactile signal, 1 when a hand contact pad touches the object, 0
   otherwise (values in between are used as they are; see `contact_threshold`).
 - "window" (1): > 0.5 while the action window is open.

@@ -7,8 +7,6 @@ Input ports
   colour camera (Drake camera frame: +z forward, +x right, +y down). An RgbdSensor's
   "body_pose_in_world" output is X_WB; it is X_WC when the render camera's X_BC is the
   identity (the default), otherwise compose X_WB * X_BC before connecting.
-- "hand_position" (optional, 3-vector): the hand's world position from forward kinematics;
-  when connected it is projected into the left eye ("hand_image_position").
 - "looking" (optional, 1-vector): while connected and <= 0.5 the camera frames are
   skipped (no render, the state kept), e.g. the ActionPrimitives' "looking".
 - "target_id" (optional, 1-vector): the track id of the object to servo to; unconnected or
@@ -18,14 +16,16 @@ Output ports (all computed from the state, so none is direct-feedthrough: they d
 last processed frame, one camera period old at most, like a real camera pipeline)
 - "objects": abstract Python tuple of `perception.pipeline.PerceivedObject` (track id,
   descriptors dict keyed by hue_0..hue_15, convexity, eccentricity, compactness, roundness,
-  squareness, size; p_W; left/right centroids; image velocity; ...).
+  squareness, size; p_W; left/right centroids; image velocity; ...); not the robot's own
+  hand (`PerceptionParams.hand`).
 - "target_position": 3-vector, the target's triangulated world position (m). NaN until the
   target has been triangulated once; the last estimate is held while the target is briefly
   out of view (e.g. occluded by the hand).
 - "target_image_position": 2-vector, the target's left-eye centroid (px); NaN when it is
   not in view in the last frame.
-- "hand_image_position": 2-vector, the projection of "hand_position" into the left eye (px);
-  NaN when the port is not connected or the hand is behind the camera.
+- "hand_image_position": 2-vector, the left-eye centroid of the robot's own hand as the
+  eyes see it (the largest blob `PerceptionParams.hand` marks, px), the same measurement
+  as of a demonstrator's gloved hand; NaN when it is not in view or no marker is set.
 
 Constructor: `table_z`, the world height of the level table the objects stand on (the
 station's table top; `AddPerception` passes it): a box standing on it is then placed by
@@ -94,7 +94,6 @@ class ObjectPerception(LeafSystem):
                 f"{eye}.rgb", AbstractValue.Make(ImageRgba8U(intr.width, intr.height)))
             self._pose[eye] = self.DeclareAbstractInputPort(
                 f"{eye}.X_WC", AbstractValue.Make(RigidTransform()))
-        self._hand_port = self.DeclareVectorInputPort("hand_position", 3)
         self._target_port = self.DeclareVectorInputPort("target_id", 1)
         self._looking_port = self.DeclareVectorInputPort("looking", 1)
 
@@ -165,6 +164,11 @@ class ObjectPerception(LeafSystem):
                                            self._image("right_eye", context),
                                            cam_l, cam_r, prev.tracker, dt, self._params,
                                            self._table_z)
+        hand_uv = np.full(2, np.nan)
+        if self._params.hand is not None:
+            objects, hand = self._params.hand.split(objects)
+            if hand is not None:
+                hand_uv = hand.uv_left.copy()
         requested = -1
         if self._target_port.HasValue(context):
             value = float(self._target_port.Eval(context)[0])
@@ -180,10 +184,6 @@ class ObjectPerception(LeafSystem):
                 target_p_W = target.p_W.copy()
         if target_id != prev.target_id and (target is None or not target.has_position):
             target_p_W = np.full(3, np.nan)     # never report another object's position
-        hand_uv = np.full(2, np.nan)
-        if self._hand_port.HasValue(context):
-            uv, _ = cam_l.project(self._hand_port.Eval(context))
-            hand_uv = uv[0]
         new = PerceptionState(tracker=tracker, objects=objects, target_id=target_id,
                               target_p_W=target_p_W, target_uv=target_uv, hand_uv=hand_uv,
                               frames=prev.frames + 1, last_time=t)

@@ -11,15 +11,17 @@ one Diagram that runs a whole Fig. 5.6 trial from a command.
 Systems (named, so `playground.GetSubsystemByName(...)` finds them):
   "station"      BaltazarStation (systems/station.py)
   "perception"   ObjectPerception on both eyes' colour images and poses, at
-                 `params.perception_hz`; its "hand_position" input is the HandTracker's
+                 `params.perception_hz`; it tells Baltazar's hand by the palm's violet
+                 (`baltazar_perception_params`): not an object, its "hand_image_position"
   "hand_tracker", "tactile", "servo", "primitives"   the action loop of
                  `primitives.AddActionSystems`; the servo's "target_position" is
                  PERCEPTION's "target_position" (the stereo estimate, never ground
                  truth)
   "effects"      EffectMonitor at the perception rate: object = perception's
                  "target_image_position", hand = perception's "hand_image_position"
-                 (the same frame, so the object-hand velocity has no lag between
-                 them), contact = the TactileSensor, window = the primitives'
+                 (the hand as seen, as a demonstrator's glove is; the same frame, so
+                 the object-hand velocity has no lag between them), contact = the
+                 TactileSensor, window = the primitives'
   "features"     FeatureRecorder: the mean of the target's descriptors over the
                  primitives' "record_features" window (Fig. 5.6: the Init ->
                  Approach transition, hand away from the object)
@@ -66,11 +68,11 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
-from baltazar_drake.perception.pipeline import PerceptionParams
+from baltazar_drake.perception.pipeline import HandMarker, PerceptionParams
 from systems.effects import EffectMonitor
 from systems.perception import ObjectPerception
 from systems.primitives import ActionSystems, AddActionSystems, PrimitiveParams
-from systems.scenario import EYES, Scenario
+from systems.scenario import EYES, HAND_HUE_DEG, Scenario
 from systems.servo import ServoParams
 from systems.station import BaltazarStation, MakeBaltazarStation
 
@@ -104,6 +106,13 @@ def exploration_servo_params() -> ServoParams:
     return dataclasses.replace(ServoParams(), gain=8.0)
 
 
+def baltazar_perception_params() -> PerceptionParams:
+    """PerceptionParams' defaults, told the colour of Baltazar's palm: its hand is not an
+    object, and its effects follow the hand as the eyes see it, as they follow a
+    demonstrator's glove (the same measurement of the same effects, whoever acts)."""
+    return PerceptionParams(hand=HandMarker(HAND_HUE_DEG))
+
+
 @dataclasses.dataclass
 class PlaygroundParams:
     """What the closed loop is tuned with (plain values, so it pickles to workers)."""
@@ -113,7 +122,7 @@ class PlaygroundParams:
     servo: ServoParams = dataclasses.field(default_factory=exploration_servo_params)
     primitives: PrimitiveParams = dataclasses.field(
         default_factory=exploration_primitive_params)
-    perception: PerceptionParams = dataclasses.field(default_factory=PerceptionParams)
+    perception: PerceptionParams = dataclasses.field(default_factory=baltazar_perception_params)
 
     def __post_init__(self):
         if not self.perception_hz > 0:
@@ -221,8 +230,6 @@ def AddPerception(builder, station, actions, period_sec: float, perception_param
         for what in ("rgb", "X_WC"):
             builder.Connect(station.GetOutputPort(f"{eye}.{what}"),
                             perception.GetInputPort(f"{eye}.{what}"))
-    builder.Connect(actions.hand.GetOutputPort("hand_position"),
-                    perception.GetInputPort("hand_position"))
     builder.Connect(actions.primitives.GetOutputPort("looking"),
                     perception.GetInputPort("looking"))
     builder.Connect(perception.GetOutputPort("target_position"),

@@ -13,14 +13,14 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.math import SpatialVelocity
 
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.perception.pipeline import PerceivedObject
-from systems.demonstrator import (GLOVE_HUE_DEG, GRIP_POINT_H, TIP_BELOW_GRIP,
+from baltazar_drake.perception.pipeline import HandMarker, PerceivedObject
+from systems.demonstrator import (GLOVE, GLOVE_HUE_DEG, GRIP_POINT_H, TIP_BELOW_GRIP,
                                   DemonstratorParams, Demonstrator, GazeHold, GloveTracker,
-                                  WatchTarget, glove_fraction, hand_yaw_for, is_glove)
+                                  WatchTarget, hand_yaw_for)
 from systems.objects import COLOR_HUES_DEG, object_extent
 from systems.primitives import (ACT, APPROACH, DONE, GRASP, IDLE, INIT, OBSERVE, RETURN,
                                 STOP, TAP, TOUCH)
-from systems.scenario import MODELS_DIR, SCENARIOS_DIR, load_scenario
+from systems.scenario import HAND_HUE_DEG, MODELS_DIR, SCENARIOS_DIR, load_scenario
 from systems.station import MakeBaltazarStation
 
 OBJECT = "box_blue_small"
@@ -281,13 +281,28 @@ def perceived(track_id, hue_deg, uv, area=100, p_W=(0.4, 0.0, 0.73)):
                            (0, 0, 10, 10), 0.0, False)
 
 
-def test_glove_fraction_and_is_glove():
-    assert glove_fraction(_hist(338)) == 1.0 and glove_fraction(_hist(330)) == 1.0
-    assert glove_fraction(_hist(5)) == 1.0            # red wraps around
-    for hue in COLOR_HUES_DEG.values():
-        assert glove_fraction(_hist(hue)) == 0.0
-    assert glove_fraction(np.zeros(16)) == 0.0
-    assert is_glove(perceived(0, 340, (1, 1))) and not is_glove(perceived(0, 55, (1, 1)))
+def test_the_glove_marker():
+    assert GLOVE.share(_hist(338)) == 1.0 and GLOVE.share(_hist(330)) == 1.0
+    assert GLOVE.share(_hist(5)) == 1.0            # red wraps around
+    for hue in (*COLOR_HUES_DEG.values(), HAND_HUE_DEG):   # objects, Baltazar's palm
+        assert GLOVE.share(_hist(hue)) == 0.0
+    assert GLOVE.share(np.zeros(16)) == 0.0
+    assert GLOVE.marks(perceived(0, 340, (1, 1))) and not GLOVE.marks(perceived(0, 55, (1, 1)))
+    assert HandMarker(HAND_HUE_DEG).share(_hist(GLOVE_HUE_DEG)) == 0.0
+
+
+def test_baltazars_palm_has_the_hand_hue():
+    """The palm's violet (the one chromatic part of the robot) is HAND_HUE_DEG, far from
+    every object colour and from the glove."""
+    urdf = (MODELS_DIR / "baltazar" / "baltazar.urdf").read_text()
+    colours = {tuple(float(v) for v in c.split()[:3])
+               for c in re.findall(r'<color rgba="([^"]+)"', urdf)}
+    chromatic = [c for c in colours if (max(c) - min(c)) * 255 >= 12]
+    assert len(chromatic) == 1
+    h, s, _ = colorsys.rgb_to_hsv(*chromatic[0])
+    assert h * 360 == pytest.approx(HAND_HUE_DEG, abs=1.0) and s > 0.5
+    for hue in (*COLOR_HUES_DEG.values(), GLOVE_HUE_DEG):
+        assert min(abs(hue - HAND_HUE_DEG), 360 - abs(hue - HAND_HUE_DEG)) > 50
 
 
 def test_glove_tracker():

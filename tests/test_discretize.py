@@ -228,10 +228,10 @@ def test_baltazars_own_exploration_gives_the_classes_of_table_5_2():
     """The 300-trial table of a default `baltazar reproduce` run (seed 0): Shape splits into
     ball and box, Color into the four colours, Size into three; ObjVel, HandVel and Contact
     into three classes, each action falling where §5.4.4 and Table 5.2 put it. ObjHandVel
-    gives two here: the chapter's medium class would be the sparse group between a held or
-    touched object (slow) and a tapped one (fast), and on this table the global BIC
-    prefers two (-326 against -346 for the best three X-means tried; README, "The simulated
-    playground")."""
+    gives two here: held and touched objects (slow) against tapped ones and hands lifting
+    off without the object (fast), with no third group between them; the global BIC
+    prefers two (-358 against -383 for the best three X-means tried; README, "The
+    simulated playground")."""
     trials = pd.read_csv(SIMULATED_TRIALS)
     discretizer = Discretizer.fit(trials, seed=0)
     data = discretizer.transform(trials)

@@ -12,11 +12,25 @@ from baltazar_drake.perception.segmentation import segment
 from baltazar_drake.perception.stereo import lit_face, resting_centre, triangulate_midpoint
 from baltazar_drake.perception.tracking import TrackerState
 from systems import objects as catalogue
+from systems.playground import baltazar_perception_params
 from systems.scenario import DEFAULT_SCENARIO, EYES, load_scenario
 from systems.station import MakeBaltazarStation
 
 COLOURS = ("yellow", "green1", "green2", "blue")
 RANDOM_POSES = 2          # per object kind, besides the fixed pose
+HAND = baltazar_perception_params().hand     # Baltazar's violet palm, in view at home
+
+
+def object_blobs(image):
+    """The blobs of an image that are not Baltazar's hand."""
+    return HAND.split(segment(image))[0]
+
+
+def perceived_objects(images, cams, station):
+    """The objects of a stereo frame, Baltazar's hand left out (as ObjectPerception does)."""
+    objects, _ = perceive_stereo(images[EYES[0]], images[EYES[1]], *cams, TrackerState(),
+                                 1 / 30, table_z=table_z(station))
+    return HAND.split(objects)[0]
 
 
 @pytest.fixture(scope="module")
@@ -63,10 +77,9 @@ def scored(station):
             for eye in EYES:
                 label = station.GetOutputPort(f"{eye}.label").Eval(context).data[:, :, 0]
                 truth = label == body
-                mask = max(segment(images[eye]), key=lambda b: b.area).full_mask(truth.shape)
+                mask = max(object_blobs(images[eye]), key=lambda b: b.area).full_mask(truth.shape)
                 ious.append(np.count_nonzero(mask & truth) / np.count_nonzero(mask | truth))
-            objects, _ = perceive_stereo(images[EYES[0]], images[EYES[1]], *cams,
-                                         TrackerState(), 1 / 30, table_z=table_z(station))
+            objects = perceived_objects(images, cams, station)
             p_true = station.object_pose(context, name).translation()
             error = float(np.linalg.norm(objects[0].p_W - p_true))
             rows.append((shape, size, min(ious), error))
@@ -87,7 +100,7 @@ def test_triangulated_position_error(scored):
 
 
 def blobs_of(images):
-    return [max(segment(images[eye]), key=lambda b: b.area) for eye in EYES]
+    return [max(object_blobs(images[eye]), key=lambda b: b.area) for eye in EYES]
 
 
 def test_only_a_box_shows_a_lit_face(station):
@@ -120,8 +133,7 @@ def test_a_lifted_box_is_placed_by_its_centroids(station):
     left, right = blobs_of(images)
     assert lit_face(left) is not None and lit_face(right) is not None
     assert resting_centre(cams[0], left, cams[1], right, table_z(station)) is None
-    objects, _ = perceive_stereo(images[EYES[0]], images[EYES[1]], *cams, TrackerState(),
-                                 1 / 30, table_z=table_z(station))
+    objects = perceived_objects(images, cams, station)
     centroids, _ = triangulate_midpoint(cams[0], left.centroid, cams[1], right.centroid)
     np.testing.assert_allclose(objects[0].p_W, centroids)
     assert np.linalg.norm(objects[0].p_W - station.object_pose(context, name).translation()) < 0.02

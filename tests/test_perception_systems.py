@@ -1,6 +1,8 @@
 """ObjectPerception and EffectMonitor LeafSystems, each alone (FixValue, forced and periodic
 updates) and wired together."""
 
+import colorsys
+
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
@@ -15,9 +17,11 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.camera import CameraIntrinsics, PinholeCamera, look_at
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES, effect_descriptors
+from baltazar_drake.perception.pipeline import HandMarker, PerceptionParams
 from baltazar_drake.perception.synthetic import Scene, project_ball, render
 from systems.effects import EffectMonitor
 from systems.perception import ObjectPerception
+from systems.scenario import HAND_HUE_DEG
 
 W, H = 320, 240
 INTR = CameraIntrinsics.from_fov_y(W, H, np.deg2rad(45))
@@ -36,8 +40,15 @@ def _image(balls, X_WC, seed=0):
     return img
 
 
-def _perception(period=0.1):
-    return ObjectPerception(INTR.fx, INTR.fy, INTR.cx, INTR.cy, W, H, period_sec=period)
+# Baltazar's hand as the eyes see it: a violet blob, the colour of its palm.
+VIOLET = tuple(int(255 * c) for c in colorsys.hsv_to_rgb(HAND_HUE_DEG / 360, 0.85, 0.9))
+HAND = (VIOLET, np.array([0.36, 0.0, 0.10]), 0.025)
+MARKER = HandMarker(HAND_HUE_DEG)
+
+
+def _perception(period=0.1, hand_marker=None):
+    return ObjectPerception(INTR.fx, INTR.fy, INTR.cx, INTR.cy, W, H, period_sec=period,
+                            params=PerceptionParams(hand=hand_marker))
 
 
 def _fix_inputs(system, context, balls=BALLS, seed=0):
@@ -57,10 +68,8 @@ def test_object_perception_ports():
                      "left_eye.X_WC": PortDataType.kAbstractValued,
                      "right_eye.rgb": PortDataType.kAbstractValued,
                      "right_eye.X_WC": PortDataType.kAbstractValued,
-                     "hand_position": PortDataType.kVectorValued,
                      "target_id": PortDataType.kVectorValued,
                      "looking": PortDataType.kVectorValued}
-    assert s.GetInputPort("hand_position").size() == 3
     outs = {s.get_output_port(i).get_name(): s.get_output_port(i)
             for i in range(s.num_output_ports())}
     assert set(outs) == {"objects", "target_position", "target_image_position",
@@ -93,15 +102,35 @@ def test_object_perception_forced_update_perceives_and_triangulates():
     assert s.perception_state(ctx).frames == 1
 
 
-def test_object_perception_hand_projection_and_target_request():
+def _forced(system, balls):
+    """A context of `system` after one frame of `balls`."""
+    ctx = system.CreateDefaultContext()
+    _fix_inputs(system, ctx, balls)
+    system.ExecuteForcedEvents(ctx)
+    return ctx
+
+
+def test_object_perception_sees_the_hand_by_its_colour_and_not_as_an_object():
+    """A violet blob (the colour of Baltazar's palm) among two balls: with the hand's marker
+    it is the hand, reported at its centroid, and not an object; without, an object."""
+    marked = _perception(hand_marker=MARKER)
+    ctx = _forced(marked, BALLS + [HAND])
+    objects = marked.GetOutputPort("objects").Eval(ctx)
+    assert len(objects) == 2 and not any(MARKER.marks(o) for o in objects)
+    uv, _ = PinholeCamera(INTR, X_WL).project(HAND[1])
+    np.testing.assert_allclose(marked.GetOutputPort("hand_image_position").Eval(ctx), uv[0],
+                               atol=1.0)
+    unmarked = _perception()
+    ctx = _forced(unmarked, BALLS + [HAND])
+    assert len(unmarked.GetOutputPort("objects").Eval(ctx)) == 3
+    assert np.all(np.isnan(unmarked.GetOutputPort("hand_image_position").Eval(ctx)))
+
+
+def test_object_perception_target_request():
     s = _perception()
     ctx = s.CreateDefaultContext()
     _fix_inputs(s, ctx)
-    p_hand = np.array([0.35, 0.02, 0.12])
-    s.GetInputPort("hand_position").FixValue(ctx, p_hand)
     s.ExecuteForcedEvents(ctx)
-    uv, _ = PinholeCamera(INTR, X_WL).project(p_hand)
-    np.testing.assert_allclose(s.GetOutputPort("hand_image_position").Eval(ctx), uv[0])
     objects = s.GetOutputPort("objects").Eval(ctx)
     small = min(objects, key=lambda o: o.area)
     s.GetInputPort("target_id").FixValue(ctx, [small.track_id])
@@ -289,13 +318,11 @@ def test_effect_monitor_periodic_update_in_a_diagram():
 
 def test_perception_feeds_the_effect_monitor():
     builder = DiagramBuilder()
-    p = builder.AddSystem(_perception(period=0.1))
+    p = builder.AddSystem(_perception(period=0.1, hand_marker=MARKER))
     m = builder.AddSystem(EffectMonitor(period_sec=0.1))
     builder.Connect(p.GetOutputPort("target_image_position"),
                     m.GetInputPort("object_image_position"))
     builder.Connect(p.GetOutputPort("hand_image_position"), m.GetInputPort("hand_image_position"))
-    hand = builder.AddSystem(ConstantVectorSource([0.35, 0.0, 0.1]))
-    builder.Connect(hand.get_output_port(), p.GetInputPort("hand_position"))
     for name in ("contact", "window"):
         builder.ExportInput(m.GetInputPort(name), name)
     for name in ("left_eye.rgb", "right_eye.rgb", "left_eye.X_WC", "right_eye.X_WC"):
@@ -304,8 +331,8 @@ def test_perception_feeds_the_effect_monitor():
     diagram = builder.Build()
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
-    diagram.GetInputPort("left_eye.rgb").FixValue(ctx, _image(BALLS, X_WL))
-    diagram.GetInputPort("right_eye.rgb").FixValue(ctx, _image(BALLS, X_WR, 1))
+    diagram.GetInputPort("left_eye.rgb").FixValue(ctx, _image(BALLS + [HAND], X_WL))
+    diagram.GetInputPort("right_eye.rgb").FixValue(ctx, _image(BALLS + [HAND], X_WR, 1))
     diagram.GetInputPort("left_eye.X_WC").FixValue(ctx, AbstractValue.Make(RigidTransform(X_WL)))
     diagram.GetInputPort("right_eye.X_WC").FixValue(ctx, RigidTransform(X_WR))
     diagram.GetInputPort("contact").FixValue(ctx, [0.0])
@@ -316,4 +343,5 @@ def test_perception_feeds_the_effect_monitor():
     np.testing.assert_allclose(eff, [0.0, 0.0, 0.0, 0.0], atol=1e-9)
     rec = m.record(m.GetMyContextFromRoot(ctx))
     assert len(rec) == 6 and np.all(np.isfinite(rec.obj_uv[1:]))
+    assert np.all(np.isfinite(rec.hand_uv[1:]))   # the hand seen in every frame
     assert np.all(np.isnan(rec.obj_uv[0]))        # the first frame is not perceived yet

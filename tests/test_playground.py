@@ -12,10 +12,10 @@ from pydrake.systems.framework import PortDataType
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
-from baltazar_drake.perception.pipeline import PerceivedObject
+from baltazar_drake.perception.pipeline import HandMarker, PerceivedObject
 from systems.playground import (FeatureRecorder, MakePlaygroundDiagram, PlaygroundParams,
                                 target_object)
-from systems.scenario import DEFAULT_SCENARIO, load_scenario
+from systems.scenario import DEFAULT_SCENARIO, HAND_HUE_DEG, load_scenario
 
 OUTPUTS = {"objects": None, "target_position": 3, "effects": 4,
            "features": len(DESCRIPTOR_NAMES), "feature_frames": 1, "phase": 1, "done": 1,
@@ -62,7 +62,9 @@ def test_systems_and_the_loop(playground):
     for eye in ("left_eye", "right_eye"):
         for what in ("rgb", "X_WC"):
             assert wires[("perception", f"{eye}.{what}")] == ("station", f"{eye}.{what}")
-    assert wires[("perception", "hand_position")] == ("hand_tracker", "hand_position")
+    # The hand is the one the eyes see (the palm's colour), as a demonstrator's glove is.
+    assert wires[("effects", "hand_image_position")] == ("perception", "hand_image_position")
+    assert playground.params.perception.hand == HandMarker(HAND_HUE_DEG)
     assert playground.perception.period_sec == pytest.approx(
         1.0 / playground.params.perception_hz)
 

@@ -37,8 +37,8 @@ Decisions the chapter leaves open:
   mixture with per-cluster variances). When every local split is refused, `xmeans` still
   tries each split refined globally and keeps one that raises the global BIC and leaves no
   two clusters that the split test would merge (see `xmeans`). On the default run's table
-  the middle is too sparse for that (global BIC -326 at two, -346 for the best three it
-  tried, which the fitted group keeps as `bic_refused`): two classes.
+  there is no such middle (global BIC -358 at two, -383 for the best three it tried, which
+  the fitted group keeps as `bic_refused`): two classes.
 - Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
   to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
   clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°

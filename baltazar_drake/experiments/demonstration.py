@@ -7,9 +7,8 @@ table while Baltazar watches through its own eyes, head on the object, arm at ho
 demonstrator's hand is found in the images by its glove's hue, the object by the
 perception Baltazar explores with; the effects are measured over the demonstrator's
 window with contact unobserved (Baltazar cannot feel someone else's touch), and the
-AffordanceNetwork block recognises the action from the object and hand velocities and the
-object's features (`DemonstrationParams.observed_effects`: not the object-hand velocity,
-for the reason the games' goal leaves it out, below).
+AffordanceNetwork block recognises the action from the object, hand and object-hand
+velocities and the object's features (`DemonstrationParams.observed_effects`).
 
 `demonstrator_recognition(model, discretizer, n_per_action, seed, workers)`
     `n_per_action` demonstrations of each action, each on a random object of the pool at
@@ -23,22 +22,19 @@ for the reason the games' goal leaves it out, below).
 
 `interaction_games_in_simulation(model, discretizer, ...)` -- Fig. 5.12 (a)-(d): the
     demonstrator taps a small ball (a, b) or grasps a small box (c, d); Baltazar sees the
-    effects, takes the object velocity state it saw as the goal (`GOAL_EFFECTS`; in (d)
-    also the demonstrated object's Shape), looks at the objects on the table, chooses the
+    effects, takes the object and object-hand velocity states it saw as the goal
+    (`GOAL_EFFECTS`; in (d) also the demonstrated object's Shape), looks at the objects on the table, chooses the
     action and object with the block's "best_choice" (Table 5.3), the height λ that makes
     the goal most likely for them, and does it with its own primitives. Per game: the
     probability table, the choice, and whether its own action's effects fell in the goal's
     states.
 
 Decisions the chapter leaves open, taken here:
-- The goal is the object's velocity alone. The chapter's goal also names the object-hand
-  velocity ("high velocity and medium hand-object distance"), but Baltazar does not see
-  that effect the same way in others' actions and its own: its own hand is its grip point
-  (proprioception), the demonstrator's is its glove's centroid, ~10 cm higher and nearer
-  the eyes, so a demonstrated grasp reads ~10 px/s where its own held grasps read 1-3 px/s,
-  and a goal in those terms asks for effects its own actions do not give (and, as
-  evidence, made demonstrated grasps look like taps once the object-hand velocity had
-  two classes). The object's velocity is measured by one tracker whoever acts.
+- The goal is the object's and the object-hand velocity, the two effects the chapter
+  names for its demonstrations ("high velocity and medium hand-object distance"); not the
+  hand's own velocity (a goal about the object, not about moving like the demonstrator).
+  Baltazar sees both the same way in others' actions and its own: the hand by its colour
+  (the demonstrator's magenta glove, its own violet palm), the object by one tracker.
 - The demonstrations stand in `DEMO_REGION`, the left part of the exploration region
   (its centre 6 cm to the robot's left): the demonstrator's hand then never meets
   Baltazar's resting hand (on the table's right), and its tap swipes towards +y, away
@@ -75,7 +71,7 @@ ACTION_NAMES = ("grasp", "tap", "touch")
 DEFAULT_TIMEOUT = 20.0                 # s of simulated time per demonstration
 # Where demonstrations are placed (table-top frame): x, y centre, half extents, yaw.
 DEMO_REGION = {"center": (-0.13, -0.10), "half_extents": (0.05, 0.04), "yaw_deg": 45.0}
-GOAL_EFFECTS = ("ObjVel",)
+GOAL_EFFECTS = ("ObjVel", "ObjHandVel")
 DEFAULT_HEIGHTS = {"grasp": 0.03, "tap": 0.01, "touch": 0.04}   # when there is no Height
 GAME_SLOTS = {1: ("middle",), 2: ("right", "left"), 3: ("right", "middle", "left")}
 MIDDLE_SLOT = (-0.13, -0.155)

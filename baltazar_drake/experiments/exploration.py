@@ -609,7 +609,7 @@ class CameraGrabber:
 def save_camera_views(playground, frames: dict, spec: TrialSpec, path) -> Path:
     """A figure of the eyes' views with the segmentation of `perception.segmentation`
     (the perception's own parameters) overlaid: each blob's contour, centroid and
-    bounding box, and the target's shape descriptors and size."""
+    bounding box, and its shape descriptors and size (or that it is Baltazar's hand)."""
     import matplotlib
     matplotlib.use("Agg")
     from matplotlib.figure import Figure
@@ -634,10 +634,14 @@ def save_camera_views(playground, frames: dict, spec: TrialSpec, path) -> Path:
                     (c0 - 0.5, r0 - 0.5), c1 - c0, r1 - r0, fill=False, color="cyan",
                     linewidth=0.8))
                 ax.plot(*blob.centroid, "+", color="white", markersize=8)
-                d = blob_descriptors(blob)
-                ax.text(c0, max(r0 - 4, 8), f"round {d['roundness']:.2f} compact "
-                        f"{d['compactness']:.2f} size {d['size']:.0f}px", color="yellow",
-                        fontsize=6.5, backgroundcolor=(0, 0, 0, 0.4))
+                if params.hand is not None and params.hand.marks(blob):
+                    label, colour = "Baltazar's hand (its palm's colour)", "violet"
+                else:
+                    d = blob_descriptors(blob)
+                    label, colour = (f"round {d['roundness']:.2f} compact "
+                                     f"{d['compactness']:.2f} size {d['size']:.0f}px"), "yellow"
+                ax.text(c0, max(r0 - 4, 8), label, color=colour, fontsize=6.5,
+                        backgroundcolor=(0, 0, 0, 0.4))
             ax.set_title(f"{eye} at {name} (t = {frame['t']:.2f} s): {len(blobs)} blob(s)",
                          fontsize=8)
             ax.set_axis_off()

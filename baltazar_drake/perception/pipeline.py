@@ -14,11 +14,48 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from baltazar_drake.perception.camera import PinholeCamera
-from baltazar_drake.perception.descriptors import blob_descriptors
+from baltazar_drake.perception.descriptors import HUE_COLUMNS, blob_descriptors
 from baltazar_drake.perception.segmentation import HUE_BINS, Blob, SegmentationParams, segment
 from baltazar_drake.perception.stereo import (StereoParams, match_stereo, resting_centre,
                                               triangulate_midpoint)
 from baltazar_drake.perception.tracking import TrackerParams, TrackerState, update_tracks
+
+
+@dataclass(frozen=True)
+class HandMarker:
+    """A hand told from the objects by the colour it wears (a glove, a painted palm): a blob
+    is the hand when at least `min_share` of its hue histogram lies within `tolerance_deg`
+    (plus half a bin) of `hue_deg`."""
+
+    hue_deg: float
+    tolerance_deg: float = 25.0
+    min_share: float = 0.5
+
+    def share(self, hue_hist) -> float:
+        """Share of a hue histogram (HUE_BINS bins, any scale) near the marker's hue."""
+        h = np.asarray(hue_hist, float).reshape(HUE_BINS)
+        total = float(h.sum())
+        if not total > 0:
+            return 0.0
+        width = 360.0 / HUE_BINS
+        centres = (np.arange(HUE_BINS) + 0.5) * width
+        distance = np.abs((centres - self.hue_deg + 180.0) % 360.0 - 180.0)
+        return float(h[distance <= self.tolerance_deg + width / 2].sum() / total)
+
+    def marks(self, obj) -> bool:
+        """Whether a PerceivedObject, a segmentation Blob or a descriptor mapping is the
+        marked hand."""
+        if isinstance(obj, Blob):
+            return self.share(obj.hue_hist) >= self.min_share
+        descriptors = getattr(obj, "descriptors", obj)
+        return self.share([descriptors[c] for c in HUE_COLUMNS]) >= self.min_share
+
+    def split(self, objects) -> tuple[tuple, "PerceivedObject | Blob | None"]:
+        """(the objects (or blobs) that are not the hand, the largest that is, or None)."""
+        hands = [o for o in objects if self.marks(o)]
+        return (tuple(o for o in objects if not self.marks(o)),
+                max(hands, key=lambda o: o.area) if hands else None)
+
 
 
 @dataclass(frozen=True)
@@ -27,6 +64,9 @@ class PerceptionParams:
     stereo: StereoParams = field(default_factory=StereoParams)
     tracker: TrackerParams = field(default_factory=TrackerParams)
     coarse: int = 2          # subsampling of the detection pass (see segmentation.segment)
+    # The perceiving robot's own hand, by its colour: not an object, seen as the hand
+    # (ObjectPerception's "hand_image_position"). None: every blob is an object.
+    hand: HandMarker | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -253,7 +253,7 @@
     <visual>
       <origin xyz="0 0 -0.045" rpy="0 0 0"/>
       <geometry><box size="0.03 0.075 0.07"/></geometry>
-      <material><color rgba="0.18 0.18 0.19 1"/></material>
+      <material><color rgba="0.70875 0.135 0.9 1"/></material>
     </visual>
     <collision name="palm">
       <origin xyz="0 0 -0.045" rpy="0 0 0"/>

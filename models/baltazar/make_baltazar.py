@@ -30,6 +30,7 @@ the line of sight, +x right, +y down in the image), 1 mm in front of the eyeball
 
 from __future__ import annotations
 
+import colorsys
 import math
 from pathlib import Path
 
@@ -40,11 +41,15 @@ HAND_JOINTS = ("thumb_proximal", "thumb_distal", "fingers_proximal", "fingers_di
 TACTILE_PADS = ("palm_pad", "thumb_proximal_pad", "thumb_distal_pad",
                 "fingers_proximal_pad", "fingers_distal_pad")
 
-# Colours: greys and black only, so that nothing on the robot has the hue of an object
-# (yellow, greens, blue) nor the white of the table.
+# Colours: greys and black, so that nothing on the robot has the hue of an object
+# (yellow, greens, blue) nor the white of the table; but the palm is violet, HSV hue
+# HAND_HUE_DEG (between the objects' blue and the demonstrator's magenta glove), so that
+# Baltazar's eyes see its hand as they see the demonstrator's gloved one.
 DARK = (0.18, 0.18, 0.19, 1.0)
 GREY = (0.38, 0.38, 0.40, 1.0)
 BLACK = (0.05, 0.05, 0.05, 1.0)
+HAND_HUE_DEG = 285.0
+VIOLET = (*colorsys.hsv_to_rgb(HAND_HUE_DEG / 360.0, 0.85, 0.9), 1.0)
 
 # Dimensions (m).
 SHOULDER_XYZ = (0.0, -0.20, 1.10)
@@ -256,7 +261,7 @@ def make_urdf() -> str:
     px, py, pz = PALM
     palm_center = (0, 0, -PALM_TOP - pz / 2)
     palm_end = -PALM_TOP - pz
-    body = visual("box", PALM, palm_center, rgba=DARK)
+    body = visual("box", PALM, palm_center, rgba=VIOLET)
     body += collision("palm", "box", PALM, palm_center)
     pad = (px - 0.004, py - 0.012, PAD_THICKNESS)
     pad_xyz = (0, 0, palm_end - PAD_THICKNESS / 2 + 0.0005)
