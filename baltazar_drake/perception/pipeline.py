@@ -57,7 +57,6 @@ class HandMarker:
                 max(hands, key=lambda o: o.area) if hands else None)
 
 
-
 @dataclass(frozen=True)
 class PerceptionParams:
     segmentation: SegmentationParams = field(default_factory=SegmentationParams)
