@@ -25,7 +25,8 @@ def test_a_demonstration_recognised_then_an_action_chosen_and_done():
     assert seen["recognised"] == "tap", seen
     assert result["choice"]["action"] == "tap"
     assert result["choice"]["object"] == game.candidates[0]
-    # Baltazar's own tap sends the ball off fast: the high velocity it saw, the game's goal
-    # (§5.5.2).
+    # Baltazar's own tap sends the ball off fast: the high velocity it saw (§5.5.2), and the
+    # whole goal (the object and object-hand velocities) is what it saw.
     assert result["own_states"]["ObjVel"] == seen["states"]["ObjVel"] == "fast", \
         (result["own_states"], seen)
+    assert result["reproduced"], (result["goal"], result["own_states"])

@@ -23,11 +23,11 @@ velocities and the object's features (`DemonstrationParams.observed_effects`).
 `interaction_games_in_simulation(model, discretizer, ...)` -- Fig. 5.12 (a)-(d): the
     demonstrator taps a small ball (a, b) or grasps a small box (c, d); Baltazar sees the
     effects, takes the object and object-hand velocity states it saw as the goal
-    (`GOAL_EFFECTS`; in (d) also the demonstrated object's Shape), looks at the objects on the table, chooses the
-    action and object with the block's "best_choice" (Table 5.3), the height λ that makes
-    the goal most likely for them, and does it with its own primitives. Per game: the
-    probability table, the choice, and whether its own action's effects fell in the goal's
-    states.
+    (`GOAL_EFFECTS`; in (d) also the demonstrated object's Shape), looks at the objects on
+    the table, chooses the action and object with the block's "best_choice" (Table 5.3),
+    the height λ that makes the goal most likely for them, and does it with its own
+    primitives. Per game: the probability table, the choice, and whether its own action's
+    effects fell in the goal's states.
 
 Decisions the chapter leaves open, taken here:
 - The goal is the object's and the object-hand velocity, the two effects the chapter

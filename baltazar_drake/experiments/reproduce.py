@@ -180,13 +180,10 @@ def _discretize(s: ReproduceSettings) -> dict:
         return {str(r): {str(c): int(table.loc[r, c]) for c in table.columns}
                 for r in table.index}
 
-    def bic_by_k(group) -> dict:
-        described = group.describe()
-        return {"visited": described["bic"], "refused": described["bic_refused"]}
-
+    described = {g.variable.name: g.describe() for g in discretizer.groups}
     return {"states": states,
-            "bic": {g.variable.name: bic_by_k(g) for g in discretizer.groups
-                    if g.describe().get("method") == "xmeans"},
+            "bic": {name: {"visited": d["bic"], "refused": d["bic_refused"]}
+                    for name, d in described.items() if d.get("method") == "xmeans"},
             "truth": {"Shape": crosstab("Shape", "true_shape"),
                       "Color": crosstab("Color", "true_color"),
                       "Size": crosstab("Size", "true_size_m")},

@@ -52,8 +52,9 @@ class HandMarker:
 
     def split(self, objects) -> tuple[tuple, "PerceivedObject | Blob | None"]:
         """(the objects (or blobs) that are not the hand, the largest that is, or None)."""
-        hands = [o for o in objects if self.marks(o)]
-        return (tuple(o for o in objects if not self.marks(o)),
+        marked = [self.marks(o) for o in objects]
+        hands = [o for o, m in zip(objects, marked) if m]
+        return (tuple(o for o, m in zip(objects, marked) if not m),
                 max(hands, key=lambda o: o.area) if hands else None)
 
 
