@@ -1,5 +1,3 @@
-import warnings
-
 import numpy as np
 import pytest
 
@@ -17,7 +15,6 @@ def random_dataset(rng, n_vars=6, n_rows=200):
 
 @pytest.mark.parametrize("ess", [1.0, 10.0])
 def test_family_scores_match_pgmpy_bdeu(ess):
-    warnings.simplefilter("ignore", FutureWarning)
     from pgmpy.structure_score import BDeu
     rng = np.random.default_rng(7)
     data = random_dataset(rng)

@@ -10,8 +10,6 @@ from baltazar_drake.affordances.synthetic import random_network
 from baltazar_drake.affordances.variables import Variable
 from baltazar_drake.errors import BaltazarError
 
-pytestmark = pytest.mark.filterwarnings("ignore::FutureWarning")   # pgmpy's deprecations
-
 
 def pgmpy_query(oracle, targets, evidence):
     """pgmpy's answer as an array over `targets` in the order asked."""

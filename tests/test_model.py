@@ -1,5 +1,3 @@
-import warnings
-
 import numpy as np
 import pytest
 
@@ -41,7 +39,6 @@ def test_model_file_round_trip(tmp_path, model):
 
 
 def test_bif_and_xmlbif_exports_open_in_pgmpy(tmp_path, model):
-    warnings.simplefilter("ignore", FutureWarning)
     from pgmpy.readwrite import BIFReader, XMLBIFReader
     model.export(tmp_path / "m.bif")
     model.export(tmp_path / "m.xmlbif")

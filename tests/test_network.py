@@ -1,5 +1,3 @@
-import warnings
-
 import numpy as np
 import pytest
 
@@ -33,7 +31,6 @@ def test_dirichlet_posterior_mean_by_hand(real_trials):
 
 
 def test_pgmpy_model_has_the_same_cpds(real_trials):
-    warnings.simplefilter("ignore", FutureWarning)
     net = BayesNet.from_edges(real_trials, PUBLISHED)
     model = net.to_pgmpy()
     cpd = model.get_cpds("Contact")
