@@ -679,7 +679,6 @@ class DemonstrationDiagram(Diagram):
                  params: DemonstrationParams = None):
         super().__init__()
         from systems.affordance_block import AffordanceNetworkSystem
-        from systems.effects import EffectMonitor
         from systems.playground import AddPerception, FeatureRecorder, PlaygroundParams
         from systems.primitives import AddActionSystems
         from systems.scenario import EYES
@@ -725,14 +724,14 @@ class DemonstrationDiagram(Diagram):
                         actions.servo.GetInputPort("track_target"))
 
         unfelt = builder.AddNamedSystem("no_contact", ConstantVectorSource([np.nan]))
-        demo_effects = builder.AddNamedSystem("demo_effects", EffectMonitor(period))
+        demo_effects = builder.AddNamedSystem("demo_effects", pp.effect_monitor())
         for port, source in (
                 ("object_image_position", perception.GetOutputPort("target_image_position")),
                 ("hand_image_position", glove.GetOutputPort("hand_image_position")),
                 ("contact", unfelt.get_output_port()),
                 ("window", demonstrator.GetOutputPort("window"))):
             builder.Connect(source, demo_effects.GetInputPort(port))
-        own_effects = builder.AddNamedSystem("own_effects", EffectMonitor(period))
+        own_effects = builder.AddNamedSystem("own_effects", pp.effect_monitor())
         for port, source in (
                 ("object_image_position", perception.GetOutputPort("target_image_position")),
                 ("hand_image_position", perception.GetOutputPort("hand_image_position")),

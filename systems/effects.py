@@ -6,8 +6,8 @@ Input ports (all vectors)
 - "hand_image_position" (2): the hand's image position (px), NaN when not seen; e.g.
   ObjectPerception's "hand_image_position" (the robot's hand as its eyes see it) or a
   GloveTracker's (a demonstrator's).
-- "contact" (1): the tactile signal, 1 when a hand contact pad touches the object, 0
-  otherwise (values in between are used as they are; see `contact_threshold`).
+- "contact" (1): the tactile signal, 1 when the hand touches the object, 0 otherwise
+  (values in between are used as they are; see `contact_threshold`).
 - "window" (1): > 0.5 while the action window is open.
 
 Output port
@@ -17,15 +17,18 @@ Output port
   contact duration in s. NaN where undefined (no window yet, or too few samples).
 
 State: one abstract state holding an `EffectRecord` (the samples of the current or last
-window). A periodic unrestricted update every `period_sec` samples the inputs: when the
-window opens (closed at the previous sample) the record restarts; while it is open each
-sample is appended; while it is closed the record is kept, so "effects" describes the last
-window until the next one opens. The update is also declared as a forced event.
+window). A periodic unrestricted update every `contact_period_sec` samples the contact, and
+the image positions at every `period_sec` (the cameras' frames; a whole multiple of the
+contact period): touch is sampled at its own, faster rate, so that a brief contact (a ball
+struck by a tap, a few tens of ms) is measured rather than caught or missed by a frame.
+When the window opens (closed at the previous sample) the record restarts; while it is
+open each sample is appended; while it is closed the record is kept, so "effects"
+describes the last window until the next one opens. A forced update samples everything.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.common.value import Value
@@ -37,11 +40,13 @@ from baltazar_drake.perception.effects import EFFECT_NAMES, effect_descriptors
 
 @dataclass(frozen=True, eq=False)
 class EffectRecord:
-    """Samples of one action window: times (N,), positions (N, 2), contact (N,)."""
+    """Samples of one action window: image samples at times t (N,) with positions (N, 2),
+    and tactile samples at times contact_t (M,) with contact (M,)."""
 
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     obj_uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     hand_uv: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    contact_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     contact: np.ndarray = field(default_factory=lambda: np.zeros(0))
     open: bool = False
     windows: int = 0          # number of windows opened so far
@@ -49,21 +54,33 @@ class EffectRecord:
     def __len__(self) -> int:
         return len(self.t)
 
-    def appended(self, t, obj_uv, hand_uv, contact) -> "EffectRecord":
-        return EffectRecord(np.append(self.t, t), np.vstack([self.obj_uv, obj_uv]),
-                            np.vstack([self.hand_uv, hand_uv]),
-                            np.append(self.contact, contact), True, self.windows)
+    def with_images(self, t, obj_uv, hand_uv) -> "EffectRecord":
+        return replace(self, t=np.append(self.t, t), obj_uv=np.vstack([self.obj_uv, obj_uv]),
+                       hand_uv=np.vstack([self.hand_uv, hand_uv]))
+
+    def with_contact(self, t, contact) -> "EffectRecord":
+        return replace(self, contact_t=np.append(self.contact_t, t),
+                       contact=np.append(self.contact, contact))
 
 
 class EffectMonitor(LeafSystem):
     """Records object, hand and contact signals over the action window; outputs effects."""
 
     def __init__(self, period_sec: float = 1.0 / 30.0, contact_threshold: float | None = None,
-                 max_samples: int = 10_000):
+                 max_samples: int = 10_000, contact_period_sec: float | None = None):
+        """`period_sec`: the image sampling period; `contact_period_sec`: the tactile one
+        (default: the same), which must divide `period_sec` into whole steps."""
         LeafSystem.__init__(self)
         if not period_sec > 0:
             raise BaltazarError(f"period_sec must be positive, got {period_sec}")
         self._period = float(period_sec)
+        self._contact_period = (self._period if contact_period_sec is None
+                                else float(contact_period_sec))
+        steps = self._period / self._contact_period if self._contact_period > 0 else 0.0
+        if not (round(steps) >= 1 and abs(steps - round(steps)) < 1e-6):
+            raise BaltazarError(f"contact_period_sec must divide period_sec ({self._period} s) "
+                                f"into whole steps, got {contact_period_sec}")
+        self._steps = int(round(steps))
         self._threshold = contact_threshold
         self._max_samples = int(max_samples)
         self._obj_port = self.DeclareVectorInputPort("object_image_position", 2)
@@ -71,8 +88,9 @@ class EffectMonitor(LeafSystem):
         self._contact_port = self.DeclareVectorInputPort("contact", 1)
         self._window_port = self.DeclareVectorInputPort("window", 1)
         self._state_index = self.DeclareAbstractState(Value[object](EffectRecord()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
-        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._contact_period, 0.0, self._periodic)
+        self.DeclareForcedUnrestrictedUpdateEvent(
+            lambda context, state: self._sample(context, state, images=True))
         self.DeclareVectorOutputPort(
             "effects", len(EFFECT_NAMES), self._calc_effects,
             prerequisites_of_calc={self.abstract_state_ticket(self._state_index)})
@@ -85,6 +103,10 @@ class EffectMonitor(LeafSystem):
     def period_sec(self) -> float:
         return self._period
 
+    @property
+    def contact_period_sec(self) -> float:
+        return self._contact_period
+
     def record(self, context) -> EffectRecord:
         """The EffectRecord in a context of this system."""
         return context.get_abstract_state(self._state_index).get_value()
@@ -94,31 +116,38 @@ class EffectMonitor(LeafSystem):
             raise BaltazarError(f"EffectMonitor: input port {port.get_name()!r} is not connected")
         return np.asarray(port.Eval(context), float).reshape(size)
 
-    def _update(self, context, state):
+    def _periodic(self, context, state):
+        tick = round(context.get_time() / self._contact_period)
+        self._sample(context, state, images=tick % self._steps == 0)
+
+    def _sample(self, context, state, images: bool):
         rec: EffectRecord = context.get_abstract_state(self._state_index).get_value()
         is_open = bool(self._eval(self._window_port, context, 1)[0] > 0.5)
         if not is_open:
             if rec.open:
                 state.get_mutable_abstract_state(self._state_index).set_value(
-                    EffectRecord(rec.t, rec.obj_uv, rec.hand_uv, rec.contact, False,
-                                 rec.windows))
+                    replace(rec, open=False))
             return
         if not rec.open:
-            rec = EffectRecord(windows=rec.windows + 1)
-        if len(rec) >= self._max_samples:
+            rec = EffectRecord(open=True, windows=rec.windows + 1)
+        if len(rec.contact_t) >= self._max_samples:
             raise BaltazarError(f"EffectMonitor: the action window exceeded {self._max_samples}"
                                 " samples; close the window or raise max_samples")
+        t = context.get_time()
         c = float(self._eval(self._contact_port, context, 1)[0])
         if self._threshold is not None:
             c = 1.0 if c > self._threshold else 0.0
-        rec = rec.appended(context.get_time(), self._eval(self._obj_port, context, 2),
-                           self._eval(self._hand_port, context, 2), c)
+        rec = rec.with_contact(t, c)
+        if images:
+            rec = rec.with_images(t, self._eval(self._obj_port, context, 2),
+                                  self._eval(self._hand_port, context, 2))
         state.get_mutable_abstract_state(self._state_index).set_value(rec)
 
     def _calc_effects(self, context, output):
         rec = self.record(context)
-        if len(rec) == 0:
+        if len(rec.contact_t) == 0:
             output.SetFromVector(np.full(len(EFFECT_NAMES), np.nan))
             return
-        eff = effect_descriptors(rec.t, rec.obj_uv, rec.hand_uv, rec.contact, dt=self._period)
+        eff = effect_descriptors(rec.t, rec.obj_uv, rec.hand_uv, rec.contact,
+                                 dt=self._contact_period, contact_t=rec.contact_t)
         output.SetFromVector([eff[name] for name in EFFECT_NAMES])

@@ -17,11 +17,12 @@ Systems (named, so `playground.GetSubsystemByName(...)` finds them):
                  `primitives.AddActionSystems`; the servo's "target_position" is
                  PERCEPTION's "target_position" (the stereo estimate, never ground
                  truth)
-  "effects"      EffectMonitor at the perception rate: object = perception's
-                 "target_image_position", hand = perception's "hand_image_position"
-                 (the hand as seen, as a demonstrator's glove is; the same frame, so
-                 the object-hand velocity has no lag between them), contact = the
-                 TactileSensor, window = the primitives'
+  "effects"      EffectMonitor (`PlaygroundParams.effect_monitor`): images at the
+                 perception rate, object = perception's "target_image_position", hand =
+                 perception's "hand_image_position" (the hand as seen, as a
+                 demonstrator's glove is; the same frame, so the object-hand velocity has
+                 no lag between them); contact = the TactileSensor, at `tactile_hz`;
+                 window = the primitives'
   "features"     FeatureRecorder: the mean of the target's descriptors over the
                  primitives' "record_features" window (Fig. 5.6: the Init ->
                  Approach transition, hand away from the object)
@@ -51,8 +52,9 @@ and two segmentations, ~1.5 ms each, per frame). `PlaygroundParams.perception_hz
 defaults to 10 Hz, chosen by measuring 12 trials at 10 and 15 Hz: the same phase
 durations and outcomes, effect descriptors within ~10-20% of each other (contact
 within one frame), and 15 Hz costs 22% more wall time (1.7x against 2.05x
-realtime). At 10 Hz the 0.3 s feature window holds 3 frames and every effect window
-(>= 2.5 s) at least 25 samples.
+realtime). At 10 Hz the 0.3 s feature window holds 3 frames and a tap's effect window
+(~0.75 s, the shortest) 7. Touch is sampled at 100 Hz (`tactile_hz`), which costs
+nothing measurable: a tap strikes a ball for 20-80 ms.
 """
 
 from __future__ import annotations
@@ -87,11 +89,11 @@ def exploration_primitive_params() -> PrimitiveParams:
       on its way to the via point instead of knocking them over before the action;
     - approach_speed 0.3 m/s (not 0.2);
     - hand_touch wide open ([-0.5, -0.3, -0.5, -0.3], not [-0.3, 0, -0.3, 0]): the
-      palm's pad comes down on the object between the spread fingers, so that a
-      touch gives tactile contact on the large and big objects too (measured on the
-      10 sizes x shapes at λ = 3 cm: contact on 7 of them, against 6 with the
-      default posture, where the fingertips land on the big boxes' tops); the
-      smallest objects still fit between the fingers without touching a pad.
+      palm's pad comes down on the object between the spread fingers and presses it,
+      where the default posture lands the fingertips on the big boxes' tops (measured
+      when only the pads were tactile, on the 10 sizes x shapes at λ = 3 cm: pad
+      contact on 7 of them, against 6); the smallest objects fit between the spread
+      fingers untouched.
     """
     return dataclasses.replace(PrimitiveParams(), approach_timeout=2.0, via_height=0.12,
                                approach_speed=0.3,
@@ -118,6 +120,7 @@ class PlaygroundParams:
     """What the closed loop is tuned with (plain values, so it pickles to workers)."""
 
     perception_hz: float = 10.0
+    tactile_hz: float = 100.0             # a whole multiple of perception_hz
     tactile_threshold: float = 0.05
     servo: ServoParams = dataclasses.field(default_factory=exploration_servo_params)
     primitives: PrimitiveParams = dataclasses.field(
@@ -127,6 +130,15 @@ class PlaygroundParams:
     def __post_init__(self):
         if not self.perception_hz > 0:
             raise BaltazarError(f"perception_hz must be > 0, got {self.perception_hz}")
+        steps = self.tactile_hz / self.perception_hz
+        if not (round(steps) >= 1 and abs(steps - round(steps)) < 1e-6):
+            raise BaltazarError(f"tactile_hz must be a whole multiple of perception_hz "
+                                f"({self.perception_hz}), got {self.tactile_hz}")
+
+    def effect_monitor(self) -> EffectMonitor:
+        """An EffectMonitor sampling images at perception_hz and touch at tactile_hz."""
+        return EffectMonitor(1.0 / self.perception_hz,
+                             contact_period_sec=1.0 / self.tactile_hz)
 
 
 # ------------------------------------------------------------------------- features
@@ -269,7 +281,7 @@ class Playground(Diagram):
         perception = AddPerception(builder, station, actions, period, params.perception)
         self.perception = perception
 
-        effects = builder.AddNamedSystem("effects", EffectMonitor(period))
+        effects = builder.AddNamedSystem("effects", params.effect_monitor())
         for port, source in (
                 ("object_image_position", perception.GetOutputPort("target_image_position")),
                 ("hand_image_position", perception.GetOutputPort("hand_image_position")),

@@ -3,16 +3,21 @@ is (HandTracker), each one concern, testable alone (design.md).
 
 TactileSensor (§5.4.3, the contact effect)
   input   "contact_results"  abstract ContactResults (the station's "contact_results")
-  outputs "tactile"        1  1.0 while the hand's pads touch anything that is not the
-                              robot with a total force above `threshold` (N), else 0.0
-          "contact_force"  1  the summed magnitude (N) of those pad contact forces
-          "pad_forces"     5  the same per pad, in TACTILE_PADS order (palm_pad,
-                              thumb_proximal_pad, thumb_distal_pad, fingers_proximal_pad,
-                              fingers_distal_pad)
-  Only the pads are tactile: a contact of the phalanges' backs or of the arm's links
-  does not count. The force of a point contact is its contact force, of a
-  hydroelastic contact the resultant force of its contact surface (normal and
-  friction together). No state: the outputs are functions of the input.
+  outputs "tactile"        1  1.0 while the hand touches an object (anything but the
+                              robot and, from a station, the fixed scene) with a total
+                              force above `threshold` (N), else 0.0
+          "contact_force"  1  the summed magnitude (N) of those hand contact forces
+          "skin_forces"   12  the same per tactile geometry, in TACTILE_SKIN order (the
+                              palm, the phalanges, then the pads)
+  The whole hand is tactile, the palm and the phalanges as well as their pads: a grasp
+  or a touch presses the pads, but a tap strikes with the fingers' outer edge and is felt
+  too (a brief contact, as the chapter's taps give). The arm's links are not tactile.
+  `FromStation` leaves out the contacts with the table, the floor and the bin (the bodies
+  welded to the world): the fingertips may graze the table in a low tap, and the contact
+  effect is the hand's contact with the object.
+  The force of a point contact is its contact force, of a hydroelastic contact the
+  resultant force of its contact surface (normal and friction together). No state: the
+  outputs are functions of the input.
 
 HandTracker (proprioception: forward kinematics of the arm)
   inputs  "arm.state"          12  [q; v] over ARM_JOINTS (the station's "arm.state")
@@ -45,7 +50,7 @@ from pydrake.common.value import AbstractValue, Value
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import BodyIndex, JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from baltazar_drake.errors import BaltazarError
@@ -104,28 +109,29 @@ def project_point(X_WC: RigidTransform, K: np.ndarray, p_W) -> np.ndarray:
 class TactileSensor(LeafSystem):
     """Contact results -> the hand's tactile signal (see the module docstring)."""
 
-    def __init__(self, pad_geometry_ids: typing.Mapping[str, object],
-                 robot_geometry_ids: typing.Iterable[object] = (),
+    def __init__(self, tactile_geometry_ids: typing.Mapping[str, object],
+                 ignored_geometry_ids: typing.Iterable[object] = (),
                  threshold: float = 0.05):
-        """`pad_geometry_ids`: pad name -> GeometryId (e.g. the station's
-        `tactile_geometry_ids()`; the order is the order of "pad_forces");
-        `robot_geometry_ids`: geometries whose contacts with a pad do not count (the
-        robot's own); `threshold`: total pad force (N) above which "tactile" is 1."""
+        """`tactile_geometry_ids`: name -> GeometryId of each tactile geometry (e.g. the
+        station's `tactile_geometry_ids()`; the order is the order of "skin_forces");
+        `ignored_geometry_ids`: geometries whose contacts with the hand do not count (the
+        robot's own, the fixed scene's); `threshold`: total force (N) above which
+        "tactile" is 1."""
         LeafSystem.__init__(self)
         if not threshold >= 0:
             raise BaltazarError(f"TactileSensor: threshold must be >= 0, got {threshold}")
-        self._pad_names = tuple(pad_geometry_ids)
-        if not self._pad_names:
-            raise BaltazarError("TactileSensor needs at least one pad geometry")
-        self._pad_index = {gid: k for k, gid in enumerate(pad_geometry_ids.values())}
-        self._ignored = frozenset(robot_geometry_ids)
+        self._names = tuple(tactile_geometry_ids)
+        if not self._names:
+            raise BaltazarError("TactileSensor needs at least one tactile geometry")
+        self._index = {gid: k for k, gid in enumerate(tactile_geometry_ids.values())}
+        self._ignored = frozenset(ignored_geometry_ids)
         self._threshold = float(threshold)
         self._contact_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
-        n = len(self._pad_names)
+        n = len(self._names)
         forces = self.DeclareCacheEntry(
-            "pad forces", ValueProducer(allocate=lambda: Value[object](np.zeros(n)),
-                                        calc=self._calc_pad_forces),
+            "skin forces", ValueProducer(allocate=lambda: Value[object](np.zeros(n)),
+                                         calc=self._calc_skin_forces),
             prerequisites_of_calc={self._contact_port.ticket()})
         self._forces = forces
         ticket = {forces.ticket()}
@@ -133,63 +139,71 @@ class TactileSensor(LeafSystem):
                                      prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("contact_force", 1, self._calc_total,
                                      prerequisites_of_calc=ticket)
-        self.DeclareVectorOutputPort("pad_forces", n, self._calc_pads,
+        self.DeclareVectorOutputPort("skin_forces", n, self._calc_skin,
                                      prerequisites_of_calc=ticket)
 
     @staticmethod
     def FromStation(station, threshold: float = 0.05) -> "TactileSensor":
-        """The pads of a BaltazarStation; contacts with its robot's geometries ignored."""
-        robot = []
+        """The hand of a BaltazarStation; contacts with its robot's geometries and with
+        the bodies welded to the world (table, floor, bin) ignored."""
         plant = station.plant
-        for index in plant.GetBodyIndices(station.robot):
-            robot += plant.GetCollisionGeometriesForBody(plant.get_body(index))
-        return TactileSensor(station.tactile_geometry_ids(), robot, threshold)
+        ignored = []
+        for k in range(plant.num_bodies()):
+            body = plant.get_body(BodyIndex(k))
+            if body.model_instance() == station.robot or plant.IsAnchored(body):
+                ignored += plant.GetCollisionGeometriesForBody(body)
+        return TactileSensor(station.tactile_geometry_ids(), ignored, threshold)
 
     @property
-    def pad_names(self) -> typing.Tuple[str, ...]:
-        return self._pad_names
+    def geometry_names(self) -> typing.Tuple[str, ...]:
+        return self._names
+
+    @property
+    def ignored_geometry_ids(self) -> frozenset:
+        return self._ignored
 
     @property
     def threshold(self) -> float:
         return self._threshold
 
-    def _pad_of(self, id_a, id_b):
-        """Index of the pad in the pair (a, b) when the other one counts, else None."""
-        for pad, other in ((id_a, id_b), (id_b, id_a)):
-            k = self._pad_index.get(pad)
-            if k is not None and other not in self._ignored and other not in self._pad_index:
+    def _tactile_of(self, id_a, id_b):
+        """Index of the tactile geometry in the pair (a, b) when the other one counts,
+        else None."""
+        for skin, other in ((id_a, id_b), (id_b, id_a)):
+            k = self._index.get(skin)
+            if k is not None and other not in self._ignored and other not in self._index:
                 return k
         return None
 
-    def _calc_pad_forces(self, context, value):
+    def _calc_skin_forces(self, context, value):
         results = self._contact_port.Eval(context)
-        forces = np.zeros(len(self._pad_names))
+        forces = np.zeros(len(self._names))
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
-            k = self._pad_of(pair.id_A, pair.id_B)
+            k = self._tactile_of(pair.id_A, pair.id_B)
             if k is not None:
                 forces[k] += np.linalg.norm(info.contact_force())
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
-            k = self._pad_of(surface.id_M(), surface.id_N())
+            k = self._tactile_of(surface.id_M(), surface.id_N())
             if k is not None:
                 forces[k] += np.linalg.norm(info.F_Ac_W().translational())
         value.set_value(forces)
 
-    def _pad_forces(self, context) -> np.ndarray:
+    def _skin_forces(self, context) -> np.ndarray:
         return self.get_cache_entry(self._forces.cache_index()).Eval(context)
 
     def _calc_tactile(self, context, output):
-        total = float(np.sum(self._pad_forces(context)))
+        total = float(np.sum(self._skin_forces(context)))
         output.SetAtIndex(0, 1.0 if total > self._threshold else 0.0)
 
     def _calc_total(self, context, output):
-        output.SetAtIndex(0, float(np.sum(self._pad_forces(context))))
+        output.SetAtIndex(0, float(np.sum(self._skin_forces(context))))
 
-    def _calc_pads(self, context, output):
-        output.SetFromVector(self._pad_forces(context))
+    def _calc_skin(self, context, output):
+        output.SetFromVector(self._skin_forces(context))
 
 
 # ------------------------------------------------------------------------- hand

@@ -93,7 +93,7 @@ from pydrake.multibody.math import SpatialVelocity
 from baltazar_drake.errors import BaltazarError
 from systems import objects as catalogue
 from systems.scenario import (JOINT_GROUPS, PACKAGE_XML, ROBOT_JOINTS,
-                              TACTILE_PADS, ObjectSpec, Scenario, expand_objects,
+                              TACTILE_SKIN, ObjectSpec, Scenario, expand_objects,
                               check_scenario)
 from systems.sensors import ROBOT_BASE, make_robot_plant
 
@@ -449,15 +449,16 @@ class BaltazarStation(Diagram):
             joint.set_angular_rate(plant_context, 0.0)
 
     def tactile_geometry_ids(self) -> typing.Dict[str, object]:
-        """GeometryId of each tactile pad (TACTILE_PADS), to read contact_results."""
+        """GeometryId of each tactile geometry of the hand (TACTILE_SKIN, in its order), to
+        read contact_results."""
         inspector = self.scene_graph.model_inspector()
         result = {}
         for index in self.plant.GetBodyIndices(self.robot):
             for gid in self.plant.GetCollisionGeometriesForBody(self.plant.get_body(index)):
                 name = inspector.GetName(gid).split("::")[-1]
-                if name in TACTILE_PADS:
+                if name in TACTILE_SKIN:
                     result[name] = gid
-        return {name: result[name] for name in TACTILE_PADS}
+        return {name: result[name] for name in TACTILE_SKIN}
 
     # ------------------------------------------------------------------ cameras
     def camera_info(self, eye: str) -> CameraInfo:

@@ -110,6 +110,18 @@ def test_xmeans_reports_the_model_it_refused_below_k_max():
     assert xmeans(points, k_min=2, k_max=2, seed=0).refused == {}
 
 
+def test_xmeans_makes_no_category_of_one_outlying_trial():
+    """Contact times of none (0) and long (~1.3 s) and one touch whose lift was blocked
+    (4.3 s): splitting the outlier off raises the BIC, but one trial is not a category. Two
+    such trials are not either; M + 2 = 3 are."""
+    rng = np.random.default_rng(1)
+    base = np.concatenate([np.zeros(120), rng.normal(1.3, 0.15, 180)])
+    for outliers, k in ((1, 2), (2, 2), (3, 3)):
+        points = np.concatenate([base, 4.3 + 0.01 * np.arange(outliers)])[:, None]
+        result = xmeans(points, k_min=2, k_max=3, seed=0, covariance="full")
+        assert result.k == k and np.bincount(result.labels).min() >= 3, outliers
+
+
 @pytest.mark.parametrize("seed", [0, 2, 3, 5])
 def test_xmeans_finds_a_sparse_cluster_between_two_modes(seed):
     """Two wide modes and a few values between them: at k = 2 the boundary cuts the middle
@@ -230,7 +242,7 @@ def test_baltazars_own_exploration_gives_the_classes_of_table_5_2():
     into three classes, each action falling where §5.4.4 and Table 5.2 put it. ObjHandVel
     gives two here: held and touched objects (slow) against tapped ones and hands lifting
     off without the object (fast), with no third group between them; the global BIC
-    prefers two (-358 against -383 for the best three X-means tried; README, "The
+    prefers two (-361 against -382 for the best three X-means tried; README, "The
     simulated playground")."""
     trials = pd.read_csv(SIMULATED_TRIALS)
     discretizer = Discretizer.fit(trials, seed=0)
@@ -259,7 +271,12 @@ def test_baltazars_own_exploration_gives_the_classes_of_table_5_2():
     assert share("ObjHandVel", "touch", "slow") == 1.0
     assert share("ObjHandVel", "tap", "fast") > 0.95
     assert share("ObjHandVel", "grasp", "slow") > 0.6
-    assert share("Contact", "tap", "none") > 0.95 and share("Contact", "touch", "none") < 0.3
+    # Contact is "more pronounced for grasp and touch actions than for tap ones": a tap is
+    # felt for a few tens of ms (a struck ball) or not at all (the hand passing over), both
+    # "none", or while the hand pushes a box along (short), seldom long.
+    assert share("Contact", "grasp", "long") > 0.7 and share("Contact", "touch", "long") > 0.7
+    assert share("Contact", "tap", "long") < 0.15 and share("Contact", "tap", "short") > 0.35
+    assert share("Contact", "touch", "none") < 0.3
 
 
 def test_a_box_seen_face_on_is_still_a_box():

@@ -314,6 +314,31 @@ def test_effect_monitor_periodic_update_in_a_diagram():
     assert eff[3] == pytest.approx(20 * 0.05)                  # contact throughout: 1 s
 
 
+def test_effect_monitor_samples_touch_faster_than_images():
+    """A 40 ms contact (a tap on a ball) is measured at the tactile rate, where the
+    cameras' 10 Hz would miss it."""
+    builder = DiagramBuilder()
+    m = builder.AddSystem(EffectMonitor(period_sec=0.1, contact_period_sec=0.01))
+    pulse = PiecewisePolynomial.ZeroOrderHold([0.0, 0.32, 0.36, 2.0], [[0.0, 1.0, 0.0, 0.0]])
+    contact = builder.AddSystem(TrajectorySource(pulse))
+    builder.Connect(contact.get_output_port(), m.GetInputPort("contact"))
+    for name, value in (("object_image_position", [50.0, 80.0]),
+                        ("hand_image_position", [160.0, 120.0]), ("window", [1.0])):
+        source = builder.AddSystem(ConstantVectorSource(value))
+        builder.Connect(source.get_output_port(), m.GetInputPort(name))
+    builder.ExportOutput(m.GetOutputPort("effects"), "effects")
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(1.0 - 1e-9)
+    rec = m.record(m.GetMyContextFromRoot(sim.get_context()))
+    assert len(rec) == 10 and len(rec.contact_t) == 100
+    np.testing.assert_allclose(rec.t, np.arange(10) * 0.1, atol=1e-9)   # the image frames
+    assert rec.contact[::10].sum() == 0                                 # missed at 10 Hz
+    assert diagram.GetOutputPort("effects").Eval(sim.get_context())[3] == pytest.approx(0.04)
+    with pytest.raises(BaltazarError, match="contact_period_sec must divide"):
+        EffectMonitor(period_sec=0.1, contact_period_sec=0.03)
+
+
 # --------------------------------------------------------------------------- wired together
 
 def test_perception_feeds_the_effect_monitor():

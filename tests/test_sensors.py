@@ -11,8 +11,9 @@ from pydrake.multibody.plant import ContactResults
 from pydrake.systems.analysis import Simulator
 
 from baltazar_drake.errors import BaltazarError
-from systems.scenario import (ARM_JOINTS, EYES, TACTILE_PADS, ObjectPool, ObjectSpec,
-                              Scenario)
+from systems.objects import object_extent
+from systems.scenario import (ARM_JOINTS, EYES, ROBOT_DESCRIPTION, TACTILE_SKIN, ObjectPool,
+                              ObjectSpec, Scenario)
 from systems.sensors import (HAND_POINT, HandTracker, TactileSensor, make_robot_plant,
                              project_point)
 from systems.station import MakeBaltazarStation
@@ -27,10 +28,10 @@ def station():
     return MakeBaltazarStation(scenario)
 
 
-def hand_pose(station, context) -> RigidTransform:
+def hand_pose(station, context, link: str = "hand") -> RigidTransform:
     plant = station.plant
     return RigidTransform(plant.EvalBodyPoseInWorld(
-        plant.GetMyContextFromRoot(context), plant.GetBodyByName("hand", station.robot)))
+        plant.GetMyContextFromRoot(context), plant.GetBodyByName(link, station.robot)))
 
 
 def contact_results_after_a_step(station, place, duration=0.004):
@@ -47,18 +48,18 @@ def tactile_outputs(sensor, results):
     context = sensor.CreateDefaultContext()
     sensor.GetInputPort("contact_results").FixValue(context, results)
     return {name: sensor.GetOutputPort(name).Eval(context).copy()
-            for name in ("tactile", "contact_force", "pad_forces")}
+            for name in ("tactile", "contact_force", "skin_forces")}
 
 
 # ------------------------------------------------------------------ TactileSensor
 def test_tactile_sensor_ports(station):
     sensor = TactileSensor.FromStation(station)
-    assert sensor.pad_names == TACTILE_PADS
+    assert sensor.geometry_names == TACTILE_SKIN
     assert [sensor.GetOutputPort(n).size() for n in ("tactile", "contact_force",
-                                                      "pad_forces")] == [1, 1, 5]
+                                                      "skin_forces")] == [1, 1, 12]
     out = tactile_outputs(sensor, ContactResults())
     assert out["tactile"][0] == 0 and out["contact_force"][0] == 0
-    assert not out["pad_forces"].any()
+    assert not out["skin_forces"].any()
 
 
 def test_box_between_the_jaws_is_felt_by_the_pads(station):
@@ -69,9 +70,9 @@ def test_box_between_the_jaws_is_felt_by_the_pads(station):
     results = contact_results_after_a_step(station, in_hand)
     out = tactile_outputs(TactileSensor.FromStation(station), results)
     assert out["tactile"][0] == 1.0
-    forces = dict(zip(TACTILE_PADS, out["pad_forces"]))
+    forces = dict(zip(TACTILE_SKIN, out["skin_forces"]))
     assert forces["thumb_proximal_pad"] > 0.1 and forces["fingers_proximal_pad"] > 0.1
-    assert out["contact_force"][0] == pytest.approx(out["pad_forces"].sum())
+    assert out["contact_force"][0] == pytest.approx(out["skin_forces"].sum())
     # The same contacts do not count when the box is declared part of the robot.
     box = station.plant.GetCollisionGeometriesForBody(station.object_body("box"))
     ignoring = TactileSensor(station.tactile_geometry_ids(), box)
@@ -79,6 +80,35 @@ def test_box_between_the_jaws_is_felt_by_the_pads(station):
     # Nor below the threshold.
     high = TactileSensor.FromStation(station, threshold=1e4)
     assert tactile_outputs(high, results)["tactile"][0] == 0.0
+
+
+def test_a_box_against_the_outer_edge_of_the_fingers_is_felt(station):
+    """A tap strikes with the finger block's side, where there is no pad: still felt."""
+    half = object_extent("small") / 2
+    _, width = ROBOT_DESCRIPTION.PHALANX
+    edge = (width + ROBOT_DESCRIPTION.FINGER_GAP) / 2 + width / 2   # finger 1's outer face
+
+    def against_the_edge(context):
+        X_WF = hand_pose(station, context, "fingers_proximal")
+        station.set_object_pose(context, "box", RigidTransform(
+            X_WF.rotation(), X_WF @ np.array([0.0, edge + half - 0.0005, -0.045])))
+    out = tactile_outputs(TactileSensor.FromStation(station),
+                          contact_results_after_a_step(station, against_the_edge))
+    forces = dict(zip(TACTILE_SKIN, out["skin_forces"]))
+    assert out["tactile"][0] == 1.0
+    assert forces["fingers_proximal_1"] + forces["fingers_distal_1"] > 0.1   # finger 1's side
+    assert all(forces[name] == 0.0 for name in TACTILE_SKIN if name.endswith("_pad"))
+
+
+def test_a_station_sensor_ignores_the_robot_and_the_fixed_scene(station):
+    """The fingertips may graze the table in a low tap: the contact effect is the object's."""
+    plant, inspector = station.plant, station.scene_graph.model_inspector()
+    ignored = TactileSensor.FromStation(station).ignored_geometry_ids
+    names = {inspector.GetName(gid) for gid in ignored}
+    assert any(n.startswith("table::") for n in names)
+    assert any(n.startswith("baltazar::") for n in names)
+    box = plant.GetCollisionGeometriesForBody(station.object_body("box"))
+    assert box and not ignored & set(box)
 
 
 def test_box_on_the_table_away_from_the_hand_is_not_felt(station):
@@ -91,7 +121,7 @@ def test_box_on_the_table_away_from_the_hand_is_not_felt(station):
 
 
 def test_tactile_sensor_checks_its_arguments():
-    with pytest.raises(BaltazarError, match="at least one pad"):
+    with pytest.raises(BaltazarError, match="at least one tactile geometry"):
         TactileSensor({})
     with pytest.raises(BaltazarError, match="threshold"):
         TactileSensor({"palm_pad": object()}, threshold=-1.0)

@@ -20,7 +20,7 @@ from baltazar_drake.errors import BaltazarError
 from systems import objects as catalogue
 from systems.scenario import (ARM_JOINTS, DEFAULT_SCENARIO, EYES, HAND_JOINTS,
                               HEAD_JOINTS, RECYCLING_SCENARIO, ROBOT_DESCRIPTION,
-                              ROBOT_JOINTS, TACTILE_PADS, Scenario, expand_objects,
+                              ROBOT_JOINTS, TACTILE_PADS, TACTILE_SKIN, Scenario, expand_objects,
                               load_scenario, scenario_to_yaml)
 from systems.station import MakeBaltazarStation
 
@@ -92,10 +92,14 @@ def test_robot_has_14_position_controlled_dofs(station):
         assert joint.position_lower_limits()[0] <= q <= joint.position_upper_limits()[0]
 
 
-def test_tactile_pads_and_colours(station):
-    pads = station.tactile_geometry_ids()
-    assert list(pads) == list(TACTILE_PADS)
-    assert len(set(pads.values())) == len(TACTILE_PADS)
+def test_the_whole_hand_is_tactile_and_colours(station):
+    skin = station.tactile_geometry_ids()
+    assert list(skin) == list(TACTILE_SKIN) and set(TACTILE_PADS) < set(TACTILE_SKIN)
+    # Every collision geometry of the hand's links, and nothing else.
+    plant = station.plant
+    links = [plant.GetBodyByName(name, station.robot) for name in ("hand",) + HAND_JOINTS]
+    hand = {gid for link in links for gid in plant.GetCollisionGeometriesForBody(link)}
+    assert set(skin.values()) == hand and len(hand) == len(TACTILE_SKIN)
     # Object hues are the catalogue's and clearly apart.
     hues = [hue_deg(np.array(catalogue.object_rgba(c)[:3]) * 255)[0]
             for c in catalogue.COLORS]

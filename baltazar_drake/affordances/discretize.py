@@ -37,8 +37,10 @@ Decisions the chapter leaves open:
   mixture with per-cluster variances). When every local split is refused, `xmeans` still
   tries each split refined globally and keeps one that raises the global BIC and leaves no
   two clusters that the split test would merge (see `xmeans`). On the default run's table
-  there is no such middle (global BIC -358 at two, -383 for the best three it tried, which
-  the fitted group keeps as `bic_refused`): two classes.
+  there is no such middle (global BIC -361 at two, -382 for the best three it tried, which
+  the fitted group keeps as `bic_refused`): two classes. A split that would leave a child
+  of fewer than M + 2 rows is not made: on another seed's table, one touch whose lift was
+  blocked for 3 s (contact 4.3 s, the next longest 1.7 s) was split off as a category.
 - Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
   to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
   clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°
@@ -142,10 +144,13 @@ def _split_gain(region, seed: int, n_init: int, covariance: str):
     """(local BIC gain, two child centres) of describing a region by two Gaussians (2-means)
     rather than one (Pelleg & Moore's improve-structure test), or None for a region too small
     to split: under 2 (M + 2) points, or one distinct value (BIC splits a few points in M
-    dimensions by chance)."""
+    dimensions by chance), or whose 2-means leaves a child of fewer than M + 2 points (one
+    outlying trial, e.g. a touch whose lift was blocked for 3 s, is not a category)."""
     if len(region) < 2 * (region.shape[1] + 2) or len(np.unique(region, axis=0)) < 2:
         return None
     two = _kmeans(region, 2, seed, n_init)
+    if np.bincount(two.labels_, minlength=2).min() < region.shape[1] + 2:
+        return None
     whole = bic_score(region, np.zeros(len(region), dtype=np.int64), region.mean(0)[None],
                       covariance)
     return bic_score(region, two.labels_, two.cluster_centers_, covariance) - whole, \

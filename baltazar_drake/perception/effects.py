@@ -15,14 +15,16 @@ window:
   positions whose velocities those are: the bias it discards is then the image position it
   names, and the inclination is a velocity in the units it reports. A fit over the window
   also averages out the frame-to-frame tracking noise that finite differences amplify.
-- Contact. From the tactile signal c_k (1 when a contact pad touches, 0 otherwise, or a
+- Contact. From the tactile signal c_k (1 when the hand touches, 0 otherwise, or a
   value in between), the line c(t) ~ a (t - t_mid) + b is fitted with time measured from
-  the middle t_mid of the window (the mean sample time; the midpoint for even sampling). Its *bias* b is then the mean contact level over the
-  window (the least-squares intercept at the centre of the regressor is the mean), and the
-  descriptor `contact` = b T, with T = N dt the duration of the window (N samples of
-  period dt), is the total contact time in seconds: 0 for no contact, T for contact
-  throughout, and larger for longer contact wherever in the window it happens (the slope a
-  only says whether contact came early or late and is not kept).
+  the middle t_mid of the window (the mean sample time; the midpoint for even sampling).
+  Its *bias* b is then the mean contact level over the window (the least-squares
+  intercept at the centre of the regressor is the mean), and the descriptor `contact` =
+  b T, with T = N dt the duration of the window (N samples of period dt), is the total
+  contact time in seconds: 0 for no contact, T for contact throughout, and larger for
+  longer contact wherever in the window it happens (the slope a only says whether contact
+  came early or late and is not kept). The tactile signal may be sampled at its own,
+  faster rate than the images (`contact_t`).
 
 Undefined values are NaN: a velocity needs at least two valid positions at distinct times;
 the contact needs at least one sample.
@@ -85,9 +87,10 @@ def contact_duration(t, c, dt: float | None = None) -> float:
     return float(bias * len(c) * dt)
 
 
-def effect_descriptors(t, obj_uv, hand_uv, contact, dt: float | None = None
-                       ) -> dict[str, float]:
-    """The four effect descriptors (EFFECT_NAMES) of one recorded window."""
+def effect_descriptors(t, obj_uv, hand_uv, contact, dt: float | None = None,
+                       contact_t=None) -> dict[str, float]:
+    """The four effect descriptors (EFFECT_NAMES) of one recorded window: positions at times
+    t, contact at times `contact_t` (default t: sampled together) with sample period dt."""
     t = np.asarray(t, float)
     obj = np.asarray(obj_uv, float).reshape(len(t), 2)
     hand = np.asarray(hand_uv, float).reshape(len(t), 2)
@@ -95,5 +98,5 @@ def effect_descriptors(t, obj_uv, hand_uv, contact, dt: float | None = None
         "obj_vel": image_velocity(t, obj),
         "hand_vel": image_velocity(t, hand),
         "obj_hand_vel": image_velocity(t, obj - hand),
-        "contact": contact_duration(t, contact, dt),
+        "contact": contact_duration(t if contact_t is None else contact_t, contact, dt),
     }

@@ -22,8 +22,10 @@ head looks straight ahead and the fingers are straight. Positive angles:
 
 The hand is a thumb opposing a two-finger block, each with two phalanges, on either
 side of the distal face of the palm: it closes like a pinch around objects below the
-palm. Tactile pads are the collision geometries named `*_pad` (palm, thumb and finger
-phalanges), compliant-hydroelastic so that grasps are stable; see TACTILE_PADS.
+palm. The pads are the collision geometries named `*_pad` on the palm's distal face and
+the phalanges' inner faces, compliant-hydroelastic so that grasps are stable (TACTILE_PADS).
+The whole hand is tactile (TACTILE_SKIN: the palm and the phalanges with their pads): a tap
+strikes with the outer edge of the fingers, and is felt.
 Each eye carries a camera frame `<eye>_camera` in Drake's camera convention (+z along
 the line of sight, +x right, +y down in the image), 1 mm in front of the eyeball.
 """
@@ -40,6 +42,10 @@ ARM_JOINTS = ("shoulder_pitch", "shoulder_roll", "shoulder_yaw", "elbow", "wrist
 HAND_JOINTS = ("thumb_proximal", "thumb_distal", "fingers_proximal", "fingers_distal")
 TACTILE_PADS = ("palm_pad", "thumb_proximal_pad", "thumb_distal_pad",
                 "fingers_proximal_pad", "fingers_distal_pad")
+# Every collision geometry of the hand's links: the palm, each phalanx (the finger block's
+# two fingers are `_0` and `_1`) and the pads.
+TACTILE_SKIN = ("palm", "thumb_proximal_0", "thumb_distal_0", "fingers_proximal_0",
+                "fingers_proximal_1", "fingers_distal_0", "fingers_distal_1") + TACTILE_PADS
 
 # Colours: greys and black, so that nothing on the robot has the hue of an object
 # (yellow, greens, blue) nor the white of the table; but the palm is violet, HSV hue
