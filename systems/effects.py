@@ -63,6 +63,13 @@ class EffectRecord:
                        contact=np.append(self.contact, contact))
 
 
+def whole_steps(period_sec: float, step_sec: float) -> int | None:
+    """How many steps of `step_sec` make `period_sec`, or None when that is not a whole
+    number (>= 1)."""
+    steps = period_sec / step_sec if step_sec > 0 else 0.0
+    return int(round(steps)) if round(steps) >= 1 and abs(steps - round(steps)) < 1e-6 else None
+
+
 class EffectMonitor(LeafSystem):
     """Records object, hand and contact signals over the action window; outputs effects."""
 
@@ -76,11 +83,10 @@ class EffectMonitor(LeafSystem):
         self._period = float(period_sec)
         self._contact_period = (self._period if contact_period_sec is None
                                 else float(contact_period_sec))
-        steps = self._period / self._contact_period if self._contact_period > 0 else 0.0
-        if not (round(steps) >= 1 and abs(steps - round(steps)) < 1e-6):
+        self._steps = whole_steps(self._period, self._contact_period)
+        if self._steps is None:
             raise BaltazarError(f"contact_period_sec must divide period_sec ({self._period} s) "
                                 f"into whole steps, got {contact_period_sec}")
-        self._steps = int(round(steps))
         self._threshold = contact_threshold
         self._max_samples = int(max_samples)
         self._obj_port = self.DeclareVectorInputPort("object_image_position", 2)

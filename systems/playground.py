@@ -71,7 +71,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.pipeline import HandMarker, PerceptionParams
-from systems.effects import EffectMonitor
+from systems.effects import EffectMonitor, whole_steps
 from systems.perception import ObjectPerception
 from systems.primitives import ActionSystems, AddActionSystems, PrimitiveParams
 from systems.scenario import EYES, HAND_HUE_DEG, Scenario
@@ -130,8 +130,7 @@ class PlaygroundParams:
     def __post_init__(self):
         if not self.perception_hz > 0:
             raise BaltazarError(f"perception_hz must be > 0, got {self.perception_hz}")
-        steps = self.tactile_hz / self.perception_hz
-        if not (round(steps) >= 1 and abs(steps - round(steps)) < 1e-6):
+        if whole_steps(self.tactile_hz, self.perception_hz) is None:
             raise BaltazarError(f"tactile_hz must be a whole multiple of perception_hz "
                                 f"({self.perception_hz}), got {self.tactile_hz}")
 

@@ -106,6 +106,10 @@ def test_set_up_trial_hides_parked_objects_in_that_context_only(playground):
 def test_params_are_checked():
     with pytest.raises(BaltazarError, match="perception_hz"):
         PlaygroundParams(perception_hz=0.0)
+    with pytest.raises(BaltazarError, match="tactile_hz must be a whole multiple"):
+        PlaygroundParams(tactile_hz=25.0)
+    monitor = PlaygroundParams(perception_hz=10.0, tactile_hz=50.0).effect_monitor()
+    assert (monitor.period_sec, monitor.contact_period_sec) == (0.1, 0.02)
 
 
 # ------------------------------------------------------------------------- FeatureRecorder
