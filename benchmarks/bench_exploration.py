@@ -1,7 +1,7 @@
 """Exploration throughput: the design's target is 300 trials, stereo cameras in the loop,
 in <= 5 min on 2 cores, near-linear in workers.
 
-    python benchmarks/bench_exploration.py [--trials 40] [--seed 0] [--json]
+    python benchmarks/bench_exploration.py [--trials 40] [--seed 0] [--json] [--tactile-peer]
     python benchmarks/bench_exploration.py --trials 300     # the full run (~20 min)
 
 Runs the same `--trials` trials (run seed `--seed`) with workers=1 and workers=2 (the
@@ -17,7 +17,10 @@ same table both times: checked), and reports
 - the per-frame cost in the loop (workers=1 run, in this process): rendering both
   eyes (VTK, software GL), and perception of the stereo pair (segmentation,
   descriptors, matching, triangulation, tracking), per perception frame; and the
-  share of a trial's wall time they take.
+  share of a trial's wall time they take;
+- with --tactile-peer, the CPU time per trial with touch sampled at the playground's
+  tactile rate against the same trials with touch sampled with the camera frames (a
+  peer run after the others, on 2 workers): what the faster tactile sampling costs.
 """
 
 from __future__ import annotations
@@ -65,9 +68,17 @@ class FrameTimer:
         return original
 
 
-def run(trials: int, seed: int, workers: int, out: Path) -> dict:
+def run(trials: int, seed: int, workers: int, out: Path, config=None) -> dict:
     from baltazar_drake.experiments.exploration import explore
-    return explore(trials, seed, workers, out, progress=False)
+    return explore(trials, seed, workers, out, progress=False, config=config)
+
+
+def camera_rate_touch_config():
+    """The default exploration, but touch sampled with the camera frames."""
+    from baltazar_drake.experiments.exploration import make_config
+    from systems.playground import PlaygroundParams
+    defaults = PlaygroundParams()
+    return make_config(params=PlaygroundParams(tactile_hz=defaults.perception_hz))
 
 
 def main(argv=None) -> int:
@@ -75,6 +86,8 @@ def main(argv=None) -> int:
     parser.add_argument("--trials", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--tactile-peer", action="store_true",
+                        help="also run the trials with touch sampled at the camera rate")
     args = parser.parse_args(argv)
 
     import os
@@ -86,6 +99,8 @@ def main(argv=None) -> int:
         one = run(args.trials, args.seed, 1, tmp / "w1.csv")
         two = run(args.trials, args.seed, 2, tmp / "w2.csv")
         same = (tmp / "w1.csv").read_text() == (tmp / "w2.csv").read_text()
+        peer = (run(args.trials, args.seed, 2, tmp / "peer.csv", camera_rate_touch_config())
+                if args.tactile_peer else None)
 
     ms = 1000.0
     render = statistics.median(timer.render) * ms
@@ -121,6 +136,10 @@ def main(argv=None) -> int:
                          "total": render + perceive},
         "frame_share_of_trial_wall": frame_share,
     }
+    if peer is not None:
+        result["cpu_sec_per_trial_touch_at_camera_rate"] = peer["trial_cpu_sec"] / args.trials
+        result["tactile_rate_cost_ratio"] = cpu_per_trial / result[
+            "cpu_sec_per_trial_touch_at_camera_rate"]
     if args.json:
         print(json.dumps(result, indent=1))
         return 0
@@ -145,6 +164,12 @@ def main(argv=None) -> int:
           f"{cpu_bound_300:.0f} s ({cpu_per_trial:.2f} CPU s per trial)")
     print(f"  per perception frame (10 Hz): render both eyes {render:.1f} ms, perceive "
           f"{perceive:.1f} ms; frames take {100 * frame_share:.0f}% of a trial's wall time")
+    if peer is not None:
+        from systems.playground import PlaygroundParams
+        print(f"  touch at {PlaygroundParams().tactile_hz:.0f} Hz against touch with the "
+              f"frames (2 workers): "
+              f"{cpu_per_trial:.3f} vs {result['cpu_sec_per_trial_touch_at_camera_rate']:.3f}"
+              f" CPU s per trial ({result['tactile_rate_cost_ratio']:.3f}x)")
     return 0
 
 

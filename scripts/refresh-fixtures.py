@@ -18,9 +18,14 @@ import shutil
 import sys
 from pathlib import Path
 
-DATA = Path(__file__).resolve().parent.parent / "tests" / "data"
-STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games", "demonstrator",
-          "imitation", "fig516", "play")
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from baltazar_drake.experiments.reproduce import NEEDS  # noqa: E402
+
+DATA = ROOT / "tests" / "data"
+STAGES = NEEDS["report"]          # every stage whose result the report reads
 # Lists that hold one entry per demonstrated step: long, and read by no test.
 EMPTIED = (("demonstrator", "demonstrations"), ("imitation", "demo1", "steps"),
            ("imitation", "demo2", "steps"))
@@ -30,9 +35,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path, help="the --out directory of a finished run")
     run = parser.parse_args().run
-    missing = [s for s in STAGES if not (run / "stages" / f"{s}.json").is_file()]
-    if missing or not (run / "raw.csv").is_file():
-        print(f"{run}: not a finished run (missing: {missing or ['raw.csv']})", file=sys.stderr)
+    needed = [f"stages/{s}.json" for s in STAGES] + ["raw.csv", "model.json"]
+    missing = [name for name in needed if not (run / name).is_file()]
+    if missing:
+        print(f"{run}: not a finished run (missing: {', '.join(missing)})", file=sys.stderr)
         return 1
     records = {s: json.loads((run / "stages" / f"{s}.json").read_text()) for s in STAGES}
     results = {s: r["result"] for s, r in records.items()}

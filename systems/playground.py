@@ -53,8 +53,9 @@ defaults to 10 Hz, chosen by measuring 12 trials at 10 and 15 Hz: the same phase
 durations and outcomes, effect descriptors within ~10-20% of each other (contact
 within one frame), and 15 Hz costs 22% more wall time (1.7x against 2.05x
 realtime). At 10 Hz the 0.3 s feature window holds 3 frames and a tap's effect window
-(~0.75 s, the shortest) 7. Touch is sampled at 100 Hz (`tactile_hz`), which costs
-nothing measurable: a tap strikes a ball for 20-80 ms.
+(~0.75 s, the shortest) 7. Touch is sampled at 100 Hz (`tactile_hz`): a tap strikes a
+ball for 20-80 ms. It costs 2% of a trial's CPU time (1.636 against 1.605 s with touch
+sampled with the frames: `python benchmarks/bench_exploration.py --tactile-peer`).
 """
 
 from __future__ import annotations

@@ -162,7 +162,8 @@ def run_trial(playground, spec: TrialSpec, timeout: float = DEFAULT_TIMEOUT,
     """Runs one trial on `playground` in a fresh context and returns its row.
 
     `place(playground, context, spec)` puts the objects (default:
-    `playground.set_up_trial`: only spec.object, on the table at spec.xy, spec.yaw_deg); `start_time` offsets the context's clock (recordings put several
+    `playground.set_up_trial`: only spec.object, on the table at spec.xy, spec.yaw_deg);
+    `start_time` offsets the context's clock (recordings put several
     trials one after the other on one Meshcat timeline)."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import EventStatus

@@ -365,7 +365,8 @@ def write_report(out: Path, results: dict, headline: dict, walls: dict) -> Path:
         '<div class="pair"><div>', _table(["headline", "ours", "chapter"], summary),
         "</div><div>", _table(["stage", "wall time"], stage_rows), "</div></div>",
         _exploration(out, results), _discretization(out, results), _network(out, results),
-        _controller(out, results), _evaluation(out, results), _games(out, results), _demonstrator(out, results),
+        _controller(out, results), _evaluation(out, results), _games(out, results),
+        _demonstrator(out, results),
         _table54(out, results, headline), _fig516(out, results), _play(out, results),
         '<p><a href="results.json">results.json</a> · <a href="model.json">model.json</a> · '
         '<a href="raw.csv">raw.csv</a> · <a href="discrete.csv">discrete.csv</a></p>'])

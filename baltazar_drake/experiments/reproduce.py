@@ -45,7 +45,8 @@ STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games",
           "demonstrator", "imitation", "fig516", "play", "report")
 # What each stage reads from the stages before it.
 NEEDS = {"explore": (), "discretize": ("explore",), "learn": ("discretize",),
-         "controller": ("discretize",), "evaluate": ("learn",), "games": ("learn",), "demonstrator": ("learn",),
+         "controller": ("discretize",), "evaluate": ("learn",), "games": ("learn",),
+         "demonstrator": ("learn",),
          "imitation": ("learn", "controller"), "fig516": ("learn", "controller"),
          "play": ("controller", "imitation"),
          "report": STAGES[:-1]}
