@@ -54,7 +54,7 @@ durations and outcomes, effect descriptors within ~10-20% of each other (contact
 within one frame), and 15 Hz costs 22% more wall time (1.7x against 2.05x
 realtime). At 10 Hz the 0.3 s feature window holds 3 frames and a tap's effect window
 (~0.75 s, the shortest) 7. Touch is sampled at 100 Hz (`tactile_hz`): a tap strikes a
-ball for 20-80 ms. It costs 2% of a trial's CPU time (1.636 against 1.605 s with touch
+ball for 20-80 ms. It costs 2.4% of a trial's CPU time (1.721 against 1.681 s with touch
 sampled with the frames: `python benchmarks/bench_exploration.py --tactile-peer`).
 """
 

@@ -130,7 +130,11 @@ class PrimitiveParams:
     close_sec: float = 0.6
     lift_height: float = 0.10
     lift_speed: float = 0.2
-    hold_sec: float = 0.2
+    # Held up long enough to tell a grasp that holds from one that fails: a failed grasp
+    # is felt for ~1 s (descent, the 0.6 s closing, the start of the lift), so with a
+    # 0.2 s hold a held object (~1.3 s) was barely longer and the big ball's failed
+    # grasps fell on both sides of the short/long cut; with 0.6 s it is ~1.7 s.
+    hold_sec: float = 0.6
     # Carry (the recycling game, §5.5.3: a grasped box goes into the bin): the arm posture
     # (ARM_JOINTS) a grasp carries the object to before the hand opens. Empty (the
     # default, exploration): no carry, the hand opens where it lifted the object.
@@ -147,7 +151,7 @@ class PrimitiveParams:
     touch_bottom: float = -0.05       # m, lowest hand point relative to the centre
     touch_speed: float = 0.06
     touch_timeout: float = 3.0
-    rest_sec: float = 1.2
+    rest_sec: float = 1.6             # s: contact about as long as a held grasp's
     touch_lift: float = 0.06          # m above the pre-action height
     # Return / Observe.
     raise_height: float = 0.06

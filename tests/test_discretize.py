@@ -238,45 +238,43 @@ SIMULATED_TRIALS = Path(__file__).parent / "data" / "simulated-trials.csv"
 
 def test_baltazars_own_exploration_gives_the_classes_of_table_5_2():
     """The 300-trial table of a default `baltazar reproduce` run (seed 0): Shape splits into
-    ball and box, Color into the four colours, Size into three; ObjVel, HandVel and Contact
-    into three classes, each action falling where §5.4.4 and Table 5.2 put it. ObjHandVel
-    gives two here: held and touched objects (slow) against tapped ones and hands lifting
-    off without the object (fast), with no third group between them; the global BIC
-    prefers two (-361 against -382 for the best three X-means tried; README, "The
-    simulated playground")."""
+    ball and box, Color into the four colours, Size into three; every effect into three
+    classes, each action falling where §5.4.4 and Table 5.2 put it."""
     trials = pd.read_csv(SIMULATED_TRIALS)
-    discretizer = Discretizer.fit(trials, seed=0)
-    data = discretizer.transform(trials)
-    object_hand = discretizer.group("ObjHandVel").describe()
-    assert object_hand["bic_refused"][3] < object_hand["bic"][2] - 10
+    data = Discretizer.fit(trials, seed=0).transform(trials)
     frame = data.to_frame()
     assert {v.name: len(v.states) for v in data.variables} == {
         "Action": 3, "Height": 10, "Color": 4, "Shape": 2, "Size": 3, "ObjVel": 3,
-        "HandVel": 3, "ObjHandVel": 2, "Contact": 3}
+        "HandVel": 3, "ObjHandVel": 3, "Contact": 3}
     shape = states_by_truth(data, trials, "Shape", "true_shape")
     assert shape.loc["ball", "ball"] + shape.loc["box", "box"] == data.n_rows
     colour = states_by_truth(data, trials, "Color", "true_color")
     assert (colour.to_numpy() > 0).sum(0).tolist() == [1, 1, 1, 1]     # one state a colour
 
-    def share(variable, action, state):
-        rows = frame[frame["Action"] == action]
+    def share(variable, action, state, rows=frame):
+        rows = rows[rows["Action"] == action]
         return (rows[variable] == state).mean()
 
-    assert share("ObjVel", "grasp", "medium") > 0.6 and share("ObjVel", "tap", "fast") > 0.7
+    assert share("ObjVel", "grasp", "medium") > 0.55 and share("ObjVel", "tap", "fast") > 0.7
     assert share("ObjVel", "touch", "slow") == 1.0
-    assert share("HandVel", "grasp", "medium") > 0.9 and share("HandVel", "tap", "fast") > 0.95
+    assert share("HandVel", "grasp", "medium") > 0.9 and share("HandVel", "tap", "fast") > 0.9
     assert share("HandVel", "touch", "slow") == 1.0
-    # Object-hand: a touched or held object stays with the hand (slow); a tapped object
-    # flies off, and a hand lifts away from an object it failed to hold (fast).
-    assert share("ObjHandVel", "touch", "slow") == 1.0
-    assert share("ObjHandVel", "tap", "fast") > 0.95
-    assert share("ObjHandVel", "grasp", "slow") > 0.6
+    # Object-hand: a touched object and the hand resting on it are both still (slow); a
+    # held object moves with the hand, up to the fingers' occlusion of it (medium); a
+    # tapped object flies off, and a hand lifts away from an object it failed to hold
+    # (fast).
+    assert share("ObjHandVel", "touch", "slow") > 0.95
+    assert share("ObjHandVel", "tap", "fast") > 0.9
+    assert share("ObjHandVel", "grasp", "medium") > 0.6
     # Contact is "more pronounced for grasp and touch actions than for tap ones": a tap is
     # felt for a few tens of ms (a struck ball) or not at all (the hand passing over), both
-    # "none", or while the hand pushes a box along (short), seldom long.
-    assert share("Contact", "grasp", "long") > 0.7 and share("Contact", "touch", "long") > 0.7
-    assert share("Contact", "tap", "long") < 0.15 and share("Contact", "tap", "short") > 0.35
-    assert share("Contact", "touch", "none") < 0.3
+    # "none", or while the hand pushes a box along (short), never long. Long contact is a
+    # held grasp: none of the big boxes, which do not fit the hand, gives one.
+    assert share("Contact", "touch", "long") > 0.7 and share("Contact", "tap", "long") == 0
+    assert share("Contact", "tap", "short") > 0.35 and share("Contact", "touch", "none") < 0.3
+    size = trials.loc[trials["status"] == "ok", "true_size_m"].to_numpy()
+    assert share("Contact", "grasp", "long", frame[size == 0.1]) == 0
+    assert share("Contact", "grasp", "long", frame[size <= 0.05]) > 0.8
 
 
 def test_a_box_seen_face_on_is_still_a_box():

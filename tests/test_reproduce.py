@@ -129,5 +129,14 @@ def test_report_page_shows_every_experiment(stored, tmp_path):
     loo = 100 * result["loo_accuracy_with_contact"]
     assert f"{loo:.1f}%" in page
     assert f"{result['recycling_cleared']} of 15" in page
-    refused = stored["results"]["discretize"]["bic"]["ObjHandVel"]["refused"]["3"]
-    assert f"3: {refused:.1f} (refused)" in page      # why ObjHandVel has two classes
+    bic = stored["results"]["discretize"]["bic"]["ObjHandVel"]["visited"]
+    assert " · ".join(f"{k}: {v:.1f}" for k, v in bic.items()) in page   # why three classes
+
+
+def test_report_shows_the_model_x_means_refused(stored, tmp_path):
+    """A group that stopped below its bound says how decisively the next class was refused."""
+    results = json.loads(json.dumps(stored["results"]))
+    results["discretize"]["bic"]["Size"]["refused"] = {"4": -431.3}
+    result = headline(results, stored["walls"], 300)
+    page = write_report(tmp_path, results, result, stored["walls"]).read_text()
+    assert "4: -431.3 (refused)" in page

@@ -37,10 +37,10 @@ Decisions the chapter leaves open:
   mixture with per-cluster variances). When every local split is refused, `xmeans` still
   tries each split refined globally and keeps one that raises the global BIC and leaves no
   two clusters that the split test would merge (see `xmeans`). On the default run's table
-  there is no such middle (global BIC -361 at two, -382 for the best three it tried, which
-  the fitted group keeps as `bic_refused`): two classes. A split that would leave a child
-  of fewer than M + 2 rows is not made: on another seed's table, one touch whose lift was
-  blocked for 3 s (contact 4.3 s, the next longest 1.7 s) was split off as a category.
+  the local test itself splits the slow region (touched objects from held ones). A split
+  that would leave a child of fewer than M + 2 rows is not made: on another seed's table,
+  one touch whose lift was blocked for 3 s (contact 4.3 s, the next longest 1.7 s) was
+  split off as a category.
 - Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
   to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
   clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°

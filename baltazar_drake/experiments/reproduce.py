@@ -245,8 +245,12 @@ def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     roots = tuple(v.name for v in data.variables if v.role.interventional)
     model = learn(data, LearnSettings(seed=s.seed, roots=roots), discretizer.to_json())
     model.save(s.out / "controller" / "model.json")
-    heights = conditional_table(InferenceEngine(model.network), "Height", "Size",
-                                {"Contact": "long"})
+    # A size none of these balls had (Size big: only the big boxes look that big) would
+    # show the Dirichlet prior alone; it is left out.
+    seen = set(data.to_frame()["Size"])
+    heights = {size: table for size, table in conditional_table(
+        InferenceEngine(model.network), "Height", "Size", {"Contact": "long"}).items()
+        if size in seen}
     plot_controller_optimisation(heights, s.out / "fig-5-8b.png",
                                  f"P(Height | Size, Ct = long): {summary['ok']} grasps on balls")
     return {"trials": summary["ok"], "wall_sec": summary["wall_sec"],
