@@ -48,7 +48,7 @@ def main() -> int:
             node = node[key]
         node[path[-1]] = []
     trials = results["explore"]["trials"]
-    stored = {"source": f"stages/*.json of `baltazar reproduce --out out/report` ({trials} "
+    stored = {"source": f"stages/*.json of `baltazar reproduce --out {run}` ({trials} "
                         f"trials, seed {results['explore']['seed']}), long per-trial lists "
                         "emptied",
               "results": results,

@@ -120,8 +120,9 @@ def controller_optimisation(engine: Model, parameter: str = "Height",
                             ) -> dict[str, Distribution]:
     """Fig. 5.8b: for each state s of `over`, P(parameter | given, over = s), the controller
     values most likely to give the effects in `given` (e.g. a long contact: a successful
-    grasp). States of `over` that cannot occur with `given` (big balls cannot be grasped)
-    are left out."""
+    grasp). States of `over` of zero probability with `given` are left out; a network
+    with Dirichlet-smoothed CPDs gives every state some probability, so a caller that
+    knows which states its data had leaves out the others (the controller stage does)."""
     engine = _engine(engine)
     if parameter not in engine.net.names:
         raise BaltazarError(f"the network has no parameter variable {parameter!r} (its "
