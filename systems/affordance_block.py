@@ -15,10 +15,10 @@ stands for its `descriptors`; a vector in `DESCRIPTOR_NAMES` order for those col
 Input ports (every one optional: unconnected is "not given")
 - "object_features" (abstract): the perceived object: a `PerceivedObject`, values, or the
   perception's tuple of `PerceivedObject`s (then the one whose track id is "target_id", or
-  the only one); None is no object.
+  the only one); an empty tuple (the default) is no object.
 - "object_descriptors" (vector, len(DESCRIPTOR_NAMES) = 22): the object's descriptors in
   `DESCRIPTOR_NAMES` order (e.g. the playground's FeatureRecorder "features"); read only when
-  "object_features" is unconnected or None; NaN entries are unobserved.
+  "object_features" is unconnected or holds no object; NaN entries are unobserved.
 - "target_id" (1): the track id that picks the object out of a tuple (negative: none).
 - "effects" (4): raw [obj_vel, hand_vel, obj_hand_vel, contact] (`EFFECT_NAMES`, as from the
   EffectMonitor); a NaN entry is not observed (e.g. contact when watching someone else).
@@ -29,7 +29,7 @@ Input ports (every one optional: unconnected is "not given")
   parameter variable (Height) when both it and the discretizer have one; NaN: not given.
 - "goal_effects" (abstract): the wanted outcome, values over effect variables (the desired
   effects), optionally with feature variables too (constraints the chosen object must meet,
-  e.g. the demonstrated Shape, Fig. 5.12d). None or empty: no choice.
+  e.g. the demonstrated Shape, Fig. 5.12d). Empty (the default): no choice.
 - "candidates" (abstract): a sequence of candidate objects (each a `PerceivedObject` or
   values). Empty: no choice.
 
@@ -42,8 +42,9 @@ Output ports (computed on demand from the inputs; no state)
   states, P(E | commanded action, object features [, Height]), exactly
   `queries.predict_effects`.
 - "best_choice" (abstract): the `queries.ChoiceResult` of `choose_action_object` (best
-  candidate index, best action, the P(goal | action, object) table), or None when there is no
-  goal, no candidate, or no candidate meets the goal's feature constraints.
+  candidate index, best action, the P(goal | action, object) table), or `NO_CHOICE` (an empty
+  tuple) when there is no goal, no candidate, or no candidate meets the goal's feature
+  constraints. Abstract values never hold None: newer Drakes' `Value[object]` refuses it.
 
 Evidence whose probability is zero in the network is an error (BaltazarError), as in
 `InferenceEngine.query`; networks learned with a BDeu prior have none.
@@ -74,6 +75,7 @@ from baltazar_drake.perception.effects import EFFECT_NAMES
 from systems.primitives import ACTIONS, STOP
 
 _ONE_ROW = np.zeros(1, dtype=np.int64)
+NO_CHOICE = ()     # "best_choice" when there is nothing to choose (falsy, unlike a choice)
 
 
 def as_discretizer(discretizer) -> Discretizer | None:
@@ -256,14 +258,14 @@ class AffordanceNetworkSystem(LeafSystem):
         self._id_actions = {i: s for s, i in self._action_ids.items()}
 
         # ---------------------------------------------------------------- ports
-        self._object_port = self.DeclareAbstractInputPort("object_features", Value[object](None))
+        self._object_port = self.DeclareAbstractInputPort("object_features", Value[object](()))
         self._descriptor_port = self.DeclareVectorInputPort("object_descriptors",
                                                             len(DESCRIPTOR_NAMES))
         self._target_port = self.DeclareVectorInputPort("target_id", 1)
         self._effects_port = self.DeclareVectorInputPort("effects", len(self._effect_columns))
         self._action_port = self.DeclareVectorInputPort("commanded_action", 1)
         self._height_port = self.DeclareVectorInputPort("commanded_height", 1)
-        self._goal_port = self.DeclareAbstractInputPort("goal_effects", Value[object](None))
+        self._goal_port = self.DeclareAbstractInputPort("goal_effects", Value[object]({}))
         self._candidates_port = self.DeclareAbstractInputPort("candidates", Value[object](()))
 
         def tickets(*ports):
@@ -280,7 +282,7 @@ class AffordanceNetworkSystem(LeafSystem):
             "effect_prediction", lambda: Value[object]({}), self._calc_prediction,
             prerequisites_of_calc=tickets(*object_ports, self._action_port, self._height_port))
         self.DeclareAbstractOutputPort(
-            "best_choice", lambda: Value[object](None), self._calc_choice,
+            "best_choice", lambda: Value[object](NO_CHOICE), self._calc_choice,
             prerequisites_of_calc=tickets(self._goal_port, self._candidates_port))
 
     # ------------------------------------------------------------------ properties
@@ -334,7 +336,7 @@ class AffordanceNetworkSystem(LeafSystem):
         return self._id_actions.get(int(round(value)))
 
     def _object_values(self, context) -> Mapping:
-        obj = self._object_port.Eval(context) if self._object_port.HasValue(context) else None
+        obj = self._object_port.Eval(context) if self._object_port.HasValue(context) else ()
         if isinstance(obj, (tuple, list)):
             obj = self._pick(obj, context)
         if obj is not None:
@@ -384,15 +386,15 @@ class AffordanceNetworkSystem(LeafSystem):
                                      list(self._effects), self._action_variable))
 
     def _calc_choice(self, context, output):
-        goal = self._goal_port.Eval(context) if self._goal_port.HasValue(context) else None
+        goal = self._goal_port.Eval(context) if self._goal_port.HasValue(context) else {}
         candidates = (self._candidates_port.Eval(context)
                       if self._candidates_port.HasValue(context) else ())
         output.set_value(self.choose(goal, candidates))
 
     def choose(self, goal, candidates):
-        """The "best_choice" for a goal and candidates (None: no choice to make)."""
+        """The "best_choice" for a goal and candidates (`NO_CHOICE`: no choice to make)."""
         if not goal or candidates is None or len(candidates) == 0:
-            return None
+            return NO_CHOICE
         if not isinstance(goal, Mapping):
             raise BaltazarError(f"AffordanceNetworkSystem: goal_effects must be a mapping of "
                                 f"effect (and feature) values, not {type(goal).__name__}")
@@ -403,12 +405,12 @@ class AffordanceNetworkSystem(LeafSystem):
                                 "raw columns")
         desired = self._coder.code(goal, self._effects)
         if not desired:
-            return None
+            return NO_CHOICE
         constraints = self._coder.code(goal, self._features)
         objects = [self._coder.code(object_values(c, "candidate"), self._features)
                    for c in candidates]
         if not any(all(o.get(n) == s for n, s in constraints.items()) for o in objects):
-            return None
+            return NO_CHOICE
         return self._query("choice", choose_action_object, self._engine, desired, objects,
                            feature_constraints=constraints,
                            action_variable=self._action_variable)

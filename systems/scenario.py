@@ -23,7 +23,6 @@ and sizes is `systems.objects`, the joint names and their order `ROBOT_JOINTS` h
 """
 
 import dataclasses
-import importlib.util
 import math
 import typing
 from pathlib import Path
@@ -35,25 +34,17 @@ from pydrake.multibody.parsing import ModelDirective, AddDirectives
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.sensors import CameraConfig
 
+import baltazar_models
+from baltazar_models.baltazar import make_baltazar as ROBOT_DESCRIPTION
 from baltazar_drake.errors import BaltazarError
 from systems import objects as catalogue
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+MODELS_DIR = Path(baltazar_models.__file__).resolve().parent
 PACKAGE_XML = MODELS_DIR / "package.xml"
 SCENARIOS_DIR = MODELS_DIR / "scenarios"
 DEFAULT_SCENARIO = SCENARIOS_DIR / "playground.yaml"
 RECYCLING_SCENARIO = SCENARIOS_DIR / "recycling.yaml"
 
-
-def _load_robot_description():
-    path = MODELS_DIR / "baltazar" / "make_baltazar.py"
-    spec = importlib.util.spec_from_file_location("baltazar_model_description", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-ROBOT_DESCRIPTION = _load_robot_description()
 HEAD_JOINTS: tuple = ROBOT_DESCRIPTION.HEAD_JOINTS
 ARM_JOINTS: tuple = ROBOT_DESCRIPTION.ARM_JOINTS
 HAND_JOINTS: tuple = ROBOT_DESCRIPTION.HAND_JOINTS

@@ -17,7 +17,7 @@ from baltazar_drake.affordances.variables import HUE_BINS, SHAPE_COLUMNS
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.pipeline import PerceivedObject
-from systems.affordance_block import AffordanceNetworkSystem, StateCoder
+from systems.affordance_block import NO_CHOICE, AffordanceNetworkSystem, StateCoder
 from systems.primitives import ACTIONS, GRASP, STOP, TAP
 
 NAN = float("nan")
@@ -224,12 +224,12 @@ def test_best_choice_equals_choose_action_object(block, engine):
 
 def test_no_choice_without_goal_or_candidates(block):
     context = block.CreateDefaultContext()
-    assert block.GetOutputPort("best_choice").Eval(context) is None
+    assert block.GetOutputPort("best_choice").Eval(context) == NO_CHOICE
     fix(block, context, goal_effects={"ObjVel": "fast"}, candidates=())
-    assert block.GetOutputPort("best_choice").Eval(context) is None
+    assert block.GetOutputPort("best_choice").Eval(context) == NO_CHOICE
     fix(block, context, goal_effects={"ObjVel": "fast", "Size": "big"},
         candidates=(SMALL_BALL,))
-    assert block.GetOutputPort("best_choice").Eval(context) is None   # no big candidate
+    assert block.GetOutputPort("best_choice").Eval(context) == NO_CHOICE   # no big candidate
     fix(block, context, goal_effects={"Speed": "fast"})
     with pytest.raises(BaltazarError, match="Speed"):
         block.GetOutputPort("best_choice").Eval(context)

@@ -401,7 +401,7 @@ def play_game(diagram, game: GameSpec, goal_effects=GOAL_EFFECTS,
              for n in placements}
         labels.append(min(d, key=d.get))
     result["perceived"] = labels
-    if choice is None:
+    if not choice:
         result.update(status="no choice", reproduced=False)
         return result
     table = {labels[k]: {a: float(p) for a, p in zip(choice.actions, row)}

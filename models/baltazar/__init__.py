@@ -1,0 +1,1 @@
+"""Baltazar's description (`make_baltazar`) and the URDF generated from it."""
