@@ -9,6 +9,9 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+from baltazar_drake.arguments import (input_file, integers, names, nonnegative_int,
+                                      output_file, output_folder, positive_float, positive_int,
+                                      scheduler_address)
 from baltazar_drake.errors import BaltazarError
 
 
@@ -24,7 +27,7 @@ def _emit(args, result: dict, text: Callable[[dict], str]) -> None:
 
 def _roots(args, names) -> list[str]:
     from baltazar_drake.affordances.variables import default_roots, parse_names
-    return parse_names(args.roots) if args.roots else default_roots(names)
+    return parse_names(args.roots) if args.roots is not None else default_roots(names)
 
 
 def _load_discrete(args):
@@ -99,7 +102,13 @@ def cmd_learn(args) -> None:
 
 def _parse_assignments(text: str | None, what: str) -> dict[str, str]:
     from baltazar_drake.affordances.variables import parse_pairs
-    return dict(parse_pairs(text, "=", what, "VARIABLE=state"))
+    pairs = parse_pairs(text, "=", what, "VARIABLE=state")
+    names = [name for name, _ in pairs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise BaltazarError(f"{what} gives {', '.join(twice)} more than once: "
+                            f"{text!r}")
+    return dict(pairs)
 
 
 def _parse_soft(text: str | None) -> dict[str, list[float]]:
@@ -233,10 +242,17 @@ def cmd_imitate_demos(args) -> None:
           + f"\nresult written to {r['out']}")
 
 
+def _meshcat(args):
+    if not args.meshcat:
+        return None
+    from systems.station import StartMeshcat
+    return StartMeshcat(args.meshcat_host)
+
+
 def cmd_explore(args) -> None:
     from baltazar_drake.experiments.exploration import explore
     r = explore(args.trials, args.seed, args.workers, args.out, resume=args.resume,
-                meshcat=True if args.meshcat else None, scheduler=args.scheduler,
+                meshcat=_meshcat(args), scheduler=args.scheduler,
                 scenario_path=args.scenario, record_html=args.record)
     _emit(args, r, lambda r: json.dumps(r, indent=1, default=str))
 
@@ -257,7 +273,7 @@ def cmd_play(args) -> None:
                             "exploration: give --discretizer D.json, or --model MODEL.json "
                             "that carries one")
     result = play_recycling(policy, discretizer, model, seed=args.seed, workers=args.workers,
-                            record_html=args.record, meshcat=True if args.meshcat else None,
+                            record_html=args.record, meshcat=_meshcat(args),
                             config=make_config(policy, discretizer, model))
     _emit(args, result, _format_play)
 
@@ -304,19 +320,20 @@ def cmd_synthetic(args) -> None:
 # --------------------------------------------------------------------------- parser
 
 def _add_learning_options(p) -> None:
-    p.add_argument("--roots", help="interventional variables (no parents), comma separated; "
-                   "default: the catalogue's Action, Height, Color, Shape, Size present")
+    p.add_argument("--roots", type=names,
+                   help="interventional variables (no parents), comma separated; "
+                   "default: the catalogue's Action, Height, Color, Shape, Size present; '' for none")
     p.add_argument("--method", default="auto", choices=["auto", "mcmc", "exact"],
                    help="auto: the exact posterior where enumeration is cheap, else MCMC")
-    p.add_argument("--samples", type=int, default=5000)
-    p.add_argument("--burn-in", type=int, default=500)
-    p.add_argument("--chains", type=int, default=2)
-    p.add_argument("--ess", type=float, default=1.0, help="BDeu equivalent sample size")
+    p.add_argument("--samples", type=positive_int, default=5000)
+    p.add_argument("--burn-in", type=nonnegative_int, default=500)
+    p.add_argument("--chains", type=positive_int, default=2)
+    p.add_argument("--ess", type=positive_float, default=1.0, help="BDeu equivalent sample size")
     p.add_argument("--choose", default="map", choices=["map", "average"],
                    help="chosen structure: MAP, or model averaging (edges with P >= 0.5)")
     p.add_argument("--forbid", help="forbidden edges, e.g. Color->Contact,Size->HandVel")
     p.add_argument("--require", help="required edges, e.g. Action->Contact")
-    p.add_argument("--max-indegree", type=int)
+    p.add_argument("--max-indegree", type=nonnegative_int)
 
 
 def cmd_reproduce(args) -> None:
@@ -342,59 +359,82 @@ def cmd_reproduce(args) -> None:
     _emit(args, r, text)
 
 
+def _add_scheduler(p) -> None:
+    p.add_argument("--scheduler", type=scheduler_address,
+                   help="Dask scheduler address, tcp://HOST:PORT or tls://HOST:PORT with Dask's "
+                   "TLS settings (optional [cluster] extra); Dask's protocol carries pickles: "
+                   "name only a scheduler you trust")
+
+
+def _add_meshcat(p) -> None:
+    p.add_argument("--meshcat", action="store_true", help="watch live in Meshcat")
+    p.add_argument("--meshcat-host", default="localhost", help="the interface Meshcat listens "
+                   "on: localhost (the default) or, to open it to other machines, 0.0.0.0")
+
+
 def _add_common(p) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=nonnegative_int, default=0)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="baltazar", description="Object affordances and affordance-based imitation on a "
         "simulated Baltazar humanoid (Drake).")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("explore", help="Baltazar explores the playground in simulation: one "
                        "row of the raw trial table per trial (Fig. 5.6)")
-    p.add_argument("--trials", type=int, default=300)
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", required=True, help="raw trial table (CSV), appended as trials end")
+    p.add_argument("--trials", type=positive_int, default=300)
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--out", required=True, type=output_file,
+                   help="raw trial table (CSV), appended as trials end")
     p.add_argument("--resume", action="store_true", help="continue an interrupted --out")
-    p.add_argument("--meshcat", action="store_true", help="watch live in Meshcat")
-    p.add_argument("--record", help="save a Meshcat recording of a few trials (HTML)")
-    p.add_argument("--scenario", help="scenario YAML (default: models/scenarios/playground.yaml)")
-    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    _add_meshcat(p)
+    p.add_argument("--record", type=output_file,
+                   help="save a Meshcat recording of a few trials (HTML)")
+    p.add_argument("--scenario", type=input_file,
+                   help="scenario YAML (default: models/scenarios/playground.yaml)")
+    _add_scheduler(p)
     _add_common(p)
     p.set_defaults(func=cmd_explore)
 
     p = sub.add_parser("play", help="Baltazar plays the recycling game (§5.5.3) with a policy "
                        "in simulation, from each of the 15 start states with an object")
-    p.add_argument("--policy", required=True, help="POLICY.json: what `baltazar imitate "
+    p.add_argument("--policy", required=True, type=input_file,
+                   help="POLICY.json: what `baltazar imitate "
                    "--json` prints (its \"policy\"), or a plain {state: action} mapping")
-    p.add_argument("--model", help="affordance model (JSON): the λ it prefers per action and "
+    p.add_argument("--model", type=input_file,
+                   help="affordance model (JSON): the λ it prefers per action and "
                    "object, its discretizer, and the task model the outcomes are compared with")
-    p.add_argument("--discretizer", help="the discretizer JSON of the exploration (when the "
+    p.add_argument("--discretizer", type=input_file,
+                   help="the discretizer JSON of the exploration (when the "
                    "model carries none, or without --model)")
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--meshcat", action="store_true", help="watch live in Meshcat")
-    p.add_argument("--record", help="save a Meshcat recording of a few games (HTML)")
+    p.add_argument("--workers", type=positive_int, default=2)
+    _add_meshcat(p)
+    p.add_argument("--record", type=output_file,
+                   help="save a Meshcat recording of a few games (HTML)")
     _add_common(p)
     p.set_defaults(func=cmd_play)
 
     p = sub.add_parser("learn", help="learn the affordance network from a discrete table")
-    p.add_argument("table", help="discrete table (CSV/TSV/Parquet), one column per variable")
-    p.add_argument("--out", help="model file (JSON)")
-    p.add_argument("--discretizer", help="the discretizer JSON that made the table (from "
+    p.add_argument("table", type=input_file,
+                   help="discrete table (CSV/TSV/Parquet), one column per variable")
+    p.add_argument("--out", type=output_file, help="model file (JSON)")
+    p.add_argument("--discretizer", type=input_file,
+                   help="the discretizer JSON that made the table (from "
                    "`baltazar discretize`): fixes the states and is kept in the model file")
-    p.add_argument("--export", action="append",
+    p.add_argument("--export", action="append", type=output_file,
                    help="also write the network as BIF (.bif) or XMLBIF (.xmlbif)")
-    p.add_argument("--plot", help="write the top structures and the posterior (Fig. 5.9) here")
+    p.add_argument("--plot", type=output_file,
+                   help="write the top structures and the posterior (Fig. 5.9) here")
     _add_learning_options(p)
     _add_common(p)
     p.set_defaults(func=cmd_learn)
 
     p = sub.add_parser("query", help="P(targets | evidence) from a model file")
-    p.add_argument("model")
-    p.add_argument("--target", required=True, help="X or X,Y (joint)")
+    p.add_argument("model", type=input_file)
+    p.add_argument("--target", required=True, type=names, help="X or X,Y (joint)")
     p.add_argument("--evidence", help="V=v,W=w")
     p.add_argument("--soft", help="soft evidence: V=l1:l2:..,W=.. (a likelihood per state)")
     _add_common(p)
@@ -402,56 +442,65 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("evaluate", help="leave-one-out recognition, or convergence (Fig. 5.10)")
     p.add_argument("kind", choices=["loo", "convergence"])
-    p.add_argument("table")
-    p.add_argument("--target", default="Action")
-    p.add_argument("--hide", help="variables not given as evidence, e.g. Contact,HandVel")
-    p.add_argument("--lengths", help="subset lengths, e.g. 10,20,50,100")
-    p.add_argument("--repeats", type=int, default=100)
-    p.add_argument("--plot", help="convergence: write the figure to this PNG")
-    p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    p.add_argument("table", type=input_file)
+    p.add_argument("--target", default="Action", type=names)
+    p.add_argument("--hide", type=names,
+                   help="variables not given as evidence, e.g. Contact,HandVel")
+    p.add_argument("--lengths", type=integers, help="subset lengths, e.g. 10,20,50,100")
+    p.add_argument("--repeats", type=positive_int, default=100)
+    p.add_argument("--plot", type=output_file, help="convergence: write the figure to this PNG")
+    p.add_argument("--workers", type=positive_int, default=1)
+    _add_scheduler(p)
     _add_learning_options(p)
     _add_common(p)
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("discretize", help="X-means categories from a raw trial table")
-    p.add_argument("raw", help="raw trial table (CSV/Parquet) from `baltazar explore`")
-    p.add_argument("--out", required=True, help="discrete table to write (CSV)")
-    p.add_argument("--model", required=True, help="discretizer file to write (JSON)")
+    p.add_argument("raw", type=input_file,
+                   help="raw trial table (CSV/Parquet) from `baltazar explore`")
+    p.add_argument("--out", required=True, type=output_file, help="discrete table to write (CSV)")
+    p.add_argument("--model", required=True, type=output_file,
+                   help="discretizer file to write (JSON)")
     _add_common(p)
     p.set_defaults(func=cmd_discretize)
 
     p = sub.add_parser("task", help="build a task's MDP from an affordance model (§5.5.3)")
     p.add_argument("name", help="a packaged task spec (recycling) or a YAML file")
-    p.add_argument("--model", required=True, help="affordance model file (JSON)")
-    p.add_argument("--out", required=True, help="MDP file to write (JSON)")
-    p.add_argument("--spec", help="a task spec YAML to use instead of the packaged one")
+    p.add_argument("--model", required=True, type=input_file, help="affordance model file (JSON)")
+    p.add_argument("--out", required=True, type=output_file, help="MDP file to write (JSON)")
+    p.add_argument("--spec", type=input_file,
+                   help="a task spec YAML to use instead of the packaged one")
     _add_common(p)
     p.set_defaults(func=cmd_task)
 
     p = sub.add_parser("imitate", help="learn a task from a demonstration by BIRL (§5.3.2)")
-    p.add_argument("--mdp", required=True, help="MDP file (JSON)")
-    p.add_argument("--demo", required=True, help="demonstration CSV with columns state,action")
-    p.add_argument("--eta", type=float, default=5.0, help="confidence in the demonstrator")
-    p.add_argument("--steps", type=int, default=5000, help="PolicyWalk steps per chain")
-    p.add_argument("--chains", type=int, default=4)
-    p.add_argument("--out", help="write the result (policy, reward, confidence) as JSON")
+    p.add_argument("--mdp", required=True, type=input_file, help="MDP file (JSON)")
+    p.add_argument("--demo", required=True, type=input_file,
+                   help="demonstration CSV with columns state,action")
+    p.add_argument("--eta", type=positive_float, default=5.0,
+                   help="confidence in the demonstrator")
+    p.add_argument("--steps", type=positive_int, default=5000, help="PolicyWalk steps per chain")
+    p.add_argument("--chains", type=positive_int, default=4)
+    p.add_argument("--out", type=output_file,
+                   help="write the result (policy, reward, confidence) as JSON")
     _add_common(p)
     p.set_defaults(func=cmd_imitate)
 
     p = sub.add_parser("games", help="the interaction games of §5.5.2 (Fig. 5.12, Table 5.3)")
-    p.add_argument("--model", required=True)
-    p.add_argument("--spec", help="a games spec YAML to use instead of the packaged one")
+    p.add_argument("--model", required=True, type=input_file)
+    p.add_argument("--spec", type=input_file,
+                   help="a games spec YAML to use instead of the packaged one")
     _add_common(p)
     p.set_defaults(func=cmd_games)
 
     p = sub.add_parser("imitation-experiments",
                        help="Table 5.4 and Fig. 5.16 on the recycling game of a model")
-    p.add_argument("--model", required=True)
-    p.add_argument("--trials", type=int, default=100, help="Fig. 5.16 trials per error rate")
-    p.add_argument("--plot", help="write Fig. 5.16 to this PNG")
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    p.add_argument("--model", required=True, type=input_file)
+    p.add_argument("--trials", type=positive_int, default=100,
+                   help="Fig. 5.16 trials per error rate")
+    p.add_argument("--plot", type=output_file, help="write Fig. 5.16 to this PNG")
+    p.add_argument("--workers", type=positive_int, default=2)
+    _add_scheduler(p)
     _add_common(p)
     p.set_defaults(func=cmd_imitation_experiments)
 
@@ -464,36 +513,41 @@ def build_parser() -> argparse.ArgumentParser:
         "contact). Writes OUT/demo1.csv and OUT/demo2.csv (the recognised demonstrations, "
         "state,action) and OUT/recycling-demos.json (per step: true and perceived state, true "
         "and recognised action, posterior; the learned policies against Table 5.4).")
-    p.add_argument("--model", required=True, help="affordance model file (JSON) learned from "
+    p.add_argument("--model", required=True, type=input_file,
+                   help="affordance model file (JSON) learned from "
                    "Baltazar's exploration")
-    p.add_argument("--discretizer", help="the discretizer JSON the model's table was made with "
+    p.add_argument("--discretizer", type=input_file,
+                   help="the discretizer JSON the model's table was made with "
                    "(needed when the model file carries none)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
-    p.add_argument("--limit", type=int, help="only the first N steps of each demonstration "
+    p.add_argument("--out", required=True, type=output_folder, help="output folder")
+    p.add_argument("--workers", type=positive_int, default=2)
+    _add_scheduler(p)
+    p.add_argument("--limit", type=positive_int,
+                   help="only the first N steps of each demonstration "
                    "(a quick check)")
-    p.add_argument("--eta", type=float, default=5.0, help="BIRL confidence in the demonstrator")
-    p.add_argument("--steps", type=int, default=5000, help="PolicyWalk steps per chain")
-    p.add_argument("--chains", type=int, default=4)
+    p.add_argument("--eta", type=positive_float, default=5.0,
+                   help="BIRL confidence in the demonstrator")
+    p.add_argument("--steps", type=positive_int, default=5000, help="PolicyWalk steps per chain")
+    p.add_argument("--chains", type=positive_int, default=4)
     _add_common(p)
     p.set_defaults(func=cmd_imitate_demos)
 
     p = sub.add_parser("synthetic", help="sample a discrete trial table from the known "
                        "playground network (a data set for users without a robot)")
-    p.add_argument("--out", required=True)
-    p.add_argument("--trials", type=int, default=300)
+    p.add_argument("--out", required=True, type=output_file)
+    p.add_argument("--trials", type=positive_int, default=300)
     _add_common(p)
     p.set_defaults(func=cmd_synthetic)
     p = sub.add_parser("reproduce", help="the whole chapter on defaults: explore, discretize, "
                        "learn, every experiment of §5.5, into REPORT_DIR/index.html and "
                        "results.json (finished stages are reused)")
-    p.add_argument("--out", required=True, help="the report directory")
-    p.add_argument("--trials", type=int, default=300)
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--scheduler", help="Dask scheduler address (optional [cluster] extra)")
+    p.add_argument("--out", required=True, type=output_folder, help="the report directory")
+    p.add_argument("--trials", type=positive_int, default=300)
+    p.add_argument("--workers", type=positive_int, default=2)
+    _add_scheduler(p)
     p.add_argument("--fresh", action="store_true", help="redo every stage")
-    p.add_argument("--redo", help="redo these stages (comma-separated) and those after them "
+    p.add_argument("--redo", type=names,
+                   help="redo these stages (comma-separated) and those after them "
                    "that read them")
     _add_common(p)
     p.set_defaults(func=cmd_reproduce)
@@ -501,12 +555,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line (the option and its value), exit code 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
     try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:     # --help, or a usage error already printed in one line
+        return e.code
+    try:
+        if getattr(args, "scheduler", None):
+            from baltazar_drake.executor import check_scheduler
+            check_scheduler(args.scheduler)
         args.func(args)
     except BaltazarError as e:
-        print(f"baltazar {args.command}: error: {e}", file=sys.stderr)
+        message = " ".join(str(e).split())      # one line, whatever a library wrote
+        print(f"baltazar {args.command}: error: {message}", file=sys.stderr)
+        return 2
+    except OSError as e:     # permissions, a full disk, a path under a file: one line too
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"baltazar {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
         return 2
     return 0
 

@@ -6,3 +6,10 @@ class BaltazarError(ValueError):
 
     The message names what is wrong; the CLI prints it without a traceback.
     """
+
+
+def shown(value, limit: int = 60) -> str:
+    """A bad value as a message shows it: its repr, cut to `limit` characters (a 400-digit
+    integer or a whole matrix edited into a file stays one readable line)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."

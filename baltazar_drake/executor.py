@@ -1,7 +1,10 @@
 """The one executor for embarrassingly parallel work (trials, folds, sweeps, chains).
 
 Local processes by default; a Dask distributed cluster when the user names a scheduler
-(`pip install baltazar-drake[cluster]`). Results come back in the order of the items, and
+(`pip install baltazar-drake[cluster]`). Dask's protocol carries pickles, so a scheduler can
+run code on this machine and this machine's jobs on its workers: name only a scheduler you
+trust. A `tls://` address uses Dask's security settings (the `distributed.comm.tls` section
+of the Dask configuration: CA, certificate and key files). Results come back in the order of the items, and
 `on_result(index, result)` is called as each one finishes, so that long runs can append
 results to disk as they go and resume after a crash.
 """
@@ -91,13 +94,34 @@ def _process_map(fn, items, workers, done, initializer, initargs):
             done(futures[future], future.result())
 
 
-def _dask_map(fn, items, scheduler, done, initializer, initargs):
+def _distributed():
     try:
-        from dask.distributed import Client, as_completed
+        import dask.distributed
     except ImportError:
         raise BaltazarError("a Dask scheduler was named but dask.distributed is not installed: "
                             "pip install 'baltazar-drake[cluster]'") from None
-    client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
+    return dask.distributed
+
+
+def connect(address: str, timeout: float = 10.0):
+    """A Dask client of the scheduler at `address`, or an error naming it."""
+    try:
+        return _distributed().Client(address, timeout=timeout)
+    except BaltazarError:
+        raise
+    except Exception as e:  # refused, timed out, bad TLS setup: all "cannot connect"
+        raise BaltazarError(f"--scheduler {address}: cannot connect to a Dask scheduler there "
+                            f"({type(e).__name__}: {e})") from None
+
+
+def check_scheduler(address: str) -> None:
+    """Fails now, before any work starts, when no scheduler answers at `address`."""
+    connect(address).close()
+
+
+def _dask_map(fn, items, scheduler, done, initializer, initargs):
+    as_completed = _distributed().as_completed
+    client = scheduler if not isinstance(scheduler, str) else connect(scheduler)
     try:
         if initializer is not None:
             client.run(initializer, *initargs)

@@ -6,12 +6,12 @@ import json
 from pathlib import Path
 
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.files import write_text_atomically
 
 
 def write_json(path: str | Path, content: dict) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(content, indent=1))
+    """Writes the file whole or not at all (a kill never leaves half a model)."""
+    write_text_atomically(path, json.dumps(content, indent=1))
 
 
 def read_json(path: str | Path, what: str):

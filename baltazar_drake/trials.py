@@ -5,26 +5,101 @@ descriptors, and ground truth for evaluation only. Rows are appended (and flushe
 finish, in any order; a resumed run reads the trials already written and skips them; when a
 run completes the table is rewritten sorted by trial, so the same seed gives the same file
 whatever the number of workers or interruptions. Provenance goes to a JSON sidecar.
+
+Every rewrite (the sort at the end, dropping a torn last line on resume) goes to a
+temporary file beside the table, fsynced, then renamed over it (`_replace_table`): a crash
+leaves the old table or the new one, never a part of either. On resume every row kept is
+checked: its fields, an integer trial seen once, a status, numbers in the numeric columns,
+and the seed `trial_seed(run seed, trial)` of the run being resumed (with or without the
+sidecar); only a last line without its line terminator (cut by a crash) is dropped.
+
+`COLUMN_RANGES` gives each numeric column's valid values in an ok row (readers of the table,
+such as `baltazar discretize`, refuse anything else).
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.files import atomic_open
 from baltazar_drake.jsonfile import read_json, write_json
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES as DESCRIPTOR_COLUMNS
+from baltazar_drake.perception.descriptors import HUE_COLUMNS
 from baltazar_drake.perception.effects import EFFECT_NAMES as EFFECT_COLUMNS
 
 TRUTH_COLUMNS = ("true_shape", "true_color", "true_size_m")
 TRIAL_COLUMNS = (("trial", "seed", "status", "action", "height") + DESCRIPTOR_COLUMNS
                  + EFFECT_COLUMNS + TRUTH_COLUMNS)
+TEXT_COLUMNS = ("status", "action", "true_shape", "true_color")
+
+
+@dataclass(frozen=True)
+class ValueRange:
+    """The values a numeric column can take: finite, from `low` to `high`, each end included
+    unless it is open (infinite ends are always open)."""
+
+    low: float
+    high: float
+    meaning: str
+    low_open: bool = False
+    high_open: bool = False
+
+    def contains(self, values):
+        """True where a value (a float or an array) is finite and in the range."""
+        v = np.asarray(values, dtype=float)
+        above = v > self.low if self.low_open else v >= self.low
+        below = v < self.high if self.high_open else v <= self.high
+        return np.isfinite(v) & above & below
+
+    def __str__(self) -> str:
+        low_open = self.low_open or math.isinf(self.low)
+        high_open = self.high_open or math.isinf(self.high)
+        low, high = (f"{x:g}" if isinstance(x, float) else str(x) for x in (self.low, self.high))
+        return f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+
+
+_INF = math.inf
+_HUE = ValueRange(0.0, 1.0, "a hue histogram entry (the fraction of the blob's pixels in "
+                  "the bin)")
+_HULL_RATIO = ValueRange(0.0, 1.0, "a shape ratio of a blob (see perception.descriptors)",
+                         low_open=True)
+_VELOCITY = ValueRange(0.0, _INF, "the norm of an image velocity (px/s)")
+
+# The valid values of each numeric column of an "ok" row (failed rows have empty
+# measurements), from the definitions in perception.descriptors and perception.effects.
+# Every column of TRIAL_COLUMNS is either here or in TEXT_COLUMNS.
+COLUMN_RANGES: dict[str, ValueRange] = {
+    "trial": ValueRange(0, _INF, "a trial index"),
+    "seed": ValueRange(0, 2 ** 32 - 1, "a trial seed (32 bits, see trial_seed)"),
+    # λ: the hand's height above the object's estimated centre; its range is the run's
+    # choice (make_config), so only finite here.
+    "height": ValueRange(-_INF, _INF, "a hand height (m)"),
+    **{c: _HUE for c in HUE_COLUMNS},
+    "convexity": _HULL_RATIO,
+    "eccentricity": ValueRange(0.0, 1.0, "an eccentricity (sqrt(1 - l2 / l1))"),
+    "compactness": _HULL_RATIO,
+    "roundness": _HULL_RATIO,
+    "squareness": _HULL_RATIO,
+    "size": ValueRange(0.0, _INF, "a blob's equivalent diameter (px)", low_open=True),
+    "obj_vel": _VELOCITY,
+    "hand_vel": _VELOCITY,
+    "obj_hand_vel": _VELOCITY,
+    "contact": ValueRange(0.0, _INF, "a total contact time (s)"),
+    "true_size_m": ValueRange(0.0, _INF, "an object's size (m)", low_open=True),
+}
+NUMERIC_COLUMNS = tuple(c for c in TRIAL_COLUMNS if c in COLUMN_RANGES)
+assert set(COLUMN_RANGES) | set(TEXT_COLUMNS) == set(TRIAL_COLUMNS), \
+    "every trial column needs a range (COLUMN_RANGES) or to be text (TEXT_COLUMNS)"
+assert not set(COLUMN_RANGES) & set(TEXT_COLUMNS)
 
 
 def trial_seed(run_seed: int, trial: int) -> int:
@@ -43,6 +118,40 @@ def _cell(value) -> str:
     if isinstance(value, float):
         return repr(value)
     return str(value)
+
+
+def _replace_table(path: Path, header: Sequence[str], rows: Iterable[Sequence[str]]) -> None:
+    """Rewrite the table whole or not at all (`files.atomic_open`)."""
+    with atomic_open(path, newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def _row_fault(record: Sequence[str], lines: Mapping[int, int]) -> tuple[str, str] | None:
+    """(column, problem) of a row that is not a trial row (column "" for the whole row), or
+    None. `lines` maps the trials already read to their lines."""
+    if len(record) != len(TRIAL_COLUMNS):
+        return "", f"it has {len(record)} fields, a trial row has {len(TRIAL_COLUMNS)}"
+    cells = dict(zip(TRIAL_COLUMNS, record))
+    for column in ("trial", "seed"):
+        try:
+            if int(cells[column]) < 0:
+                return column, f"{cells[column]!r} is negative"
+        except ValueError:
+            return column, f"{cells[column]!r} is not an integer"
+    trial = int(cells["trial"])
+    if trial in lines:
+        return "trial", f"trial {trial} is also the row at line {lines[trial]}"
+    if not cells["status"].strip():
+        return "status", "empty (an ok row says 'ok', a failed one its reason)"
+    for column in NUMERIC_COLUMNS:
+        if cells[column] != "":
+            try:
+                float(cells[column])
+            except ValueError:
+                return column, f"non-numeric value {cells[column]!r}"
+    return None
 
 
 class TrialTableWriter:
@@ -75,28 +184,55 @@ class TrialTableWriter:
             self._flush()
 
     def _valid_rows(self) -> dict[int, list[str]]:
-        """Rows of finished trials; a last line cut by a crash is dropped (and rewritten)."""
-        rows: dict[int, list[str]] = {}
+        """The rows of the trials already finished, each checked. csv.writer ends every row
+        with a line terminator, so a last line without one was cut by a crash: it is dropped
+        (its trial runs again) and the table rewritten without it. Any other row that is not
+        a trial row of this run is an error naming its line and column."""
         with self.path.open(newline="") as f:
-            reader = csv.reader(f)
-            header = next(reader, None)
-            if header is None:
-                return rows
-            if tuple(header) != TRIAL_COLUMNS:
-                raise BaltazarError(f"{self.path}: not a trial table (its columns are "
-                                    f"{header[:6]}...)")
-            for line in reader:
-                if len(line) == len(TRIAL_COLUMNS):
-                    try:
-                        rows[int(line[0])] = line
-                    except ValueError:
-                        continue
-        # Rewrite without any partial line, so appending continues on a clean table.
-        with self.path.open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(TRIAL_COLUMNS)
-            w.writerows(rows.values())
+            text = f.read()
+        if not text:
+            return {}
+        reader = csv.reader(io.StringIO(text, newline=""))
+        records, first_line = [], 1
+        for record in reader:
+            records.append((first_line, record))
+            first_line = reader.line_num + 1
+        torn = not text.endswith("\n")
+        if torn:
+            records.pop()
+        if not records:                     # only a torn header: start the table afresh
+            _replace_table(self.path, TRIAL_COLUMNS, [])
+            return {}
+        header = records[0][1]
+        if tuple(header) != TRIAL_COLUMNS:
+            raise BaltazarError(f"{self.path}: not a trial table (its columns are "
+                                f"{header[:6]}...)")
+        rows: dict[int, list[str]] = {}
+        lines: dict[int, int] = {}
+        for line, record in records[1:]:
+            trial = self._check_row(line, record, lines)
+            rows[trial], lines[trial] = record, line
+        if torn:
+            _replace_table(self.path, TRIAL_COLUMNS, rows.values())
         return rows
+
+    def _check_row(self, line: int, record: list[str], lines: Mapping[int, int]) -> int:
+        """The trial of a row read back from the table (`lines`: the line of each trial read
+        so far), or an error naming the line and the column."""
+        fault = _row_fault(record, lines)
+        if fault is not None:
+            column, problem = fault
+            where = f"line {line}" + (f", column {column!r}" if column else "")
+            raise BaltazarError(f"{self.path}: cannot resume: the row at {where}: {problem}; "
+                                "repair the row, or remove it to run its trial again")
+        trial, seed = int(record[0]), int(record[1])
+        run_seed = self.provenance.get("seed")
+        if run_seed is not None and seed != trial_seed(int(run_seed), trial):
+            raise BaltazarError(
+                f"{self.path}: cannot resume: the row at line {line} (trial {trial}) was "
+                f"drawn with seed {seed}, this run's seed {run_seed} gives "
+                f"{trial_seed(int(run_seed), trial)}")
+        return trial
 
     def _flush(self) -> None:
         self._file.flush()
@@ -118,12 +254,7 @@ class TrialTableWriter:
                 reader = csv.reader(f)
                 header = next(reader)
                 rows = sorted(reader, key=lambda r: int(r[0]))
-            tmp = self.path.with_name(self.path.name + ".tmp")
-            with tmp.open("w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(header)
-                w.writerows(rows)
-            os.replace(tmp, self.path)
+            _replace_table(self.path, header, rows)
 
     def __enter__(self):
         return self

@@ -2,7 +2,8 @@
 # Debian packages that Drake's VTK rendering (the robot's eye cameras) needs on a fresh
 # machine. Installs only what is missing; needs root (or sudo) when something is missing.
 set -euo pipefail
-packages=(libegl1 libgl1 libgl1-mesa-dri libglib2.0-0 libx11-6 libxext6 libxrender1 libxt6 libsm6 libgomp1)
+packages=(libegl1 libgl1 libgl1-mesa-dri libglib2.0-0 libx11-6 libxext6 libxrender1 libxt6 libsm6 libgomp1
+          openssl)   # openssl: the test of a TLS Dask scheduler makes its certificate
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -77,7 +77,7 @@ import typing
 
 import numpy as np
 
-from pydrake.geometry import (MakeRenderEngineVtk, MeshcatVisualizer,
+from pydrake.geometry import (MakeRenderEngineVtk, Meshcat, MeshcatParams, MeshcatVisualizer,
                               MeshcatVisualizerParams, RenderEngineVtkParams, Role)
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
@@ -127,6 +127,15 @@ class StationObject:
     @property
     def size(self) -> str:
         return self.spec.size
+
+
+def StartMeshcat(host: str = "localhost") -> Meshcat:
+    """Drake's Meshcat server listening on `host` only: the loopback interface unless asked
+    otherwise (Drake's own default, "*", is every interface), so that a viewer is not open
+    to the network by accident."""
+    params = MeshcatParams()
+    params.host = host
+    return Meshcat(params)
 
 
 def MakeBaltazarStation(scenario: Scenario, meshcat=None) -> "BaltazarStation":

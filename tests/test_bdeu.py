@@ -40,6 +40,8 @@ def test_scores_are_cached_and_structure_is_the_sum():
     assert s.cache_size == 6
 
 
-def test_bad_equivalent_sample_size():
-    with pytest.raises(BaltazarError, match="equivalent sample size"):
-        BDeuScorer(random_dataset(np.random.default_rng(0)), ess=0)
+@pytest.mark.parametrize("ess", [0, -1.0, float("inf"), float("nan"), 10 ** 400, True, "1"])
+def test_bad_equivalent_sample_size(ess):
+    """network.check_ess: a finite number > 0 (ess = inf made every family score NaN)."""
+    with pytest.raises(BaltazarError, match="equivalent sample size.*finite number > 0"):
+        BDeuScorer(random_dataset(np.random.default_rng(0)), ess=ess)

@@ -87,9 +87,9 @@ def test_help_is_instant_and_imports_nothing_heavy():
 
 
 def test_discretize_then_learn_keeps_the_discretizer(capsys, tmp_path):
-    from test_discretize import make_trials
+    from test_discretize import as_written, make_trials
     raw = tmp_path / "raw.csv"
-    make_trials(200, seed=2).to_csv(raw, index=False)
+    as_written(make_trials(200, seed=2)).to_csv(raw, index=False)
     disc, table, model = tmp_path / "disc.json", tmp_path / "discrete.csv", tmp_path / "m.json"
     code, out, _ = run(capsys, "discretize", str(raw), "--out", str(table), "--model",
                        str(disc), "--json")

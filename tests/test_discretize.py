@@ -1,15 +1,19 @@
 """X-means and the discretization of raw trial tables (§5.4.4)."""
 
+import copy
 import json
+import math
+import re
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from baltazar_drake.affordances.discretize import (
     Discretizer, colour_names, colour_word, discretize_file, magnitude_names, plot_clusters,
-    xmeans)
+    read_raw_table, xmeans)
 from baltazar_drake.affordances.variables import (
     CATALOGUE, HEIGHT_GRID, HUE_BINS, SHAPE_COLUMNS, Role, load_table, order_states)
 from baltazar_drake.errors import BaltazarError
@@ -53,6 +57,18 @@ def make_trials(n=300, seed=0, failed=0.05):
     bad = rng.random(n) < failed
     frame.loc[bad, "status"] = "failed: unreachable"
     frame.loc[bad, ["size", "roundness", "obj_vel", "hue_3"]] = np.nan
+    return frame
+
+
+def as_written(frame):
+    """make_trials' table with the values exploration writes (trials.COLUMN_RANGES): hue
+    fractions instead of pixel counts, velocities as norms, shape ratios in (0, 1]."""
+    frame = frame.copy()
+    hue = [f"hue_{i}" for i in range(HUE_BINS)]
+    frame[hue] = frame[hue].div(frame[hue].sum(axis=1), axis=0)
+    for column in ("obj_vel", "hand_vel", "obj_hand_vel"):
+        frame[column] = frame[column].abs()
+    frame[list(SHAPE_COLUMNS)] = frame[list(SHAPE_COLUMNS)].clip(1e-3, 1.0)
     return frame
 
 
@@ -382,10 +398,233 @@ def test_bad_model_files(tmp_path):
         Discretizer.load(path)
     with pytest.raises(BaltazarError, match="version"):
         Discretizer.from_json({"format": "baltazar-drake/discretizer", "version": 99})
-    with pytest.raises(BaltazarError, match="malformed"):
+    with pytest.raises(BaltazarError, match="<json>: group 1: missing field 'variable'"):
         Discretizer.from_json({"format": "baltazar-drake/discretizer", "version": 1,
                                "groups": [{"kind": "grid"}], "seed": 0})
 
+
+# --------------------------------------------------------------------------- file checks
+# A discretizer file edited by hand into nonsense is refused at loading, with one message
+# naming the file, the group, the field and the value.
+
+DELETE = object()      # an edit that removes the field
+
+
+@pytest.fixture(scope="module")
+def simulated():
+    """The raw simulated table and the discretizer JSON `baltazar discretize` writes for it."""
+    frame = read_raw_table(SIMULATED_TRIALS)
+    return frame, Discretizer.fit(frame, seed=0).to_json()
+
+
+def edited(doc, path, value):
+    """A copy of a discretizer JSON with one field replaced (or removed: DELETE). `path`
+    starts with a variable name for a field of its group, else it is a top-level field."""
+    doc = copy.deepcopy(doc)
+    names = [g["variable"]["name"] for g in doc["groups"]]
+    node = doc["groups"][names.index(path[0])] if path[0] in names else doc
+    path = path[1:] if path[0] in names else path
+    for key in path[:-1]:
+        node = node[key]
+    if value is DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return doc
+
+
+def refused(tmp_path, doc, words):
+    """Loading `doc` from a file fails with one line naming the file and every word."""
+    path = tmp_path / "disc.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(BaltazarError) as e:
+        Discretizer.load(path)
+    message = str(e.value)
+    assert message.startswith(f"{path}: ") and "\n" not in message
+    for w in words:
+        assert w in message, (w, message)
+    return message
+
+
+BIG = 10 ** 400        # an integer beyond the float range
+
+
+@pytest.mark.parametrize("path, value, words", [
+    (["Height", "edges"], [0.01, 0.02, 0.03],
+     ["group 2 (Height)", "edges", "one more than the 10 states", "has 3 entries"]),
+    (["Height", "edges", 3], 0.0, ["group 2 (Height)", "increase strictly", "edges[3] is 0.0"]),
+    (["Height", "edges"], [0.0, 0.1, 0.1] + [0.1 * i for i in range(3, 11)],   # an empty bin
+     ["edges[2] is 0.1, not above edges[1] = 0.1"]),
+    (["Height", "edges", 5], math.nan, ["edges", "finite", "edges[5] is nan"]),
+    (["Height", "edges", 5], math.inf, ["edges[5] is inf"]),
+    (["Height", "edges", 5], BIG, ["edges[5] is 1000"]),
+    (["Height", "edges", 5], "0.03", ["edges[5] is '0.03'"]),
+    (["Height", "edges", 5], True, ["edges[5] is True"]),
+    (["Height", "edges"], None, ["edges is None"]),
+    (["Height", "edges"], DELETE, ["group 2 (Height)", "missing field 'edges'"]),
+    (["Height", "columns"], "height", ["columns", "one column name", "'height'"]),
+    (["Height", "columns"], ["height", "size"], ["columns", "['height', 'size']"]),
+])
+def test_a_bad_grid_is_refused(tmp_path, simulated, path, value, words):
+    _, doc = simulated
+    refused(tmp_path, edited(doc, path, value), words)
+
+
+@pytest.mark.parametrize("path, value, words", [
+    (["Size", "scale", 0], 0, ["group 5 (Size)", "scale must be > 0", "scale[0] is 0.0"]),
+    (["Size", "scale", 0], -2.5, ["scale[0] is -2.5"]),
+    (["Size", "scale"], [1.0, 2.0], ["scale", "one per column of size", "has 2 entries"]),
+    (["Size", "offset", 0], math.nan, ["offset[0] is nan"]),
+    (["ObjVel", "log_unit", 0], -1.0, ["group 6 (ObjVel)", "log_unit[0] is -1.0"]),
+    (["ObjVel", "log_unit", 0], 0.0, ["log_unit must be > 0"]),
+    (["ObjVel", "log_unit"], [1.0, 2.0], ["log_unit has 2 entries"]),
+    (["Shape", "centres", 1, 2], math.inf, ["group 4 (Shape)", "centres[1][2] is inf"]),
+    (["Size", "centres"], [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]],
+     ["centres must be a k x 1 array", "centres[0] has 2 entries"]),
+    (["Size", "centres"], [], ["centres has 0 entries"]),
+    (["Size", "centres", 1], 2.0, ["centres[1] is 2.0"]),
+    (["Size", "centres", 2, 0], 1e300, ["centres[2] is [1e+300]", "too large"]),
+    (["Shape", "precision", 0, 1], 3.0,
+     ["precision must be symmetric", "precision[0][1] is 3.0"]),
+    (["Size", "precision"], [[-1.0]], ["precision", "positive definite", "eigenvalue is -1"]),
+    (["Shape", "precision"], np.diag([1.0, 1, 1, 1, -2]).tolist(),
+     ["positive definite", "eigenvalue is -2"]),
+    (["Shape", "precision"], np.eye(4).tolist(), ["precision must be a 5 x 5 array",
+                                                  "precision has 4 entries"]),
+    (["Shape", "precision", 2, 2], BIG, ["precision[2][2] is 1000"]),
+    (["Size", "cluster_codes"], [0, 1, 1],
+     ["cluster_codes [0, 1, 1]", "no cluster to the state 'big'"]),
+    (["Size", "cluster_codes"], [0, 1, 3], ["cluster_codes[2]", "in [0, 2]", "not 3"]),
+    (["Size", "cluster_codes"], [0, 1.5, 2], ["cluster_codes[1]", "not 1.5"]),
+    (["Size", "cluster_codes"], [0, 1, -1], ["cluster_codes[2]", "not -1"]),
+    (["Size", "cluster_codes"], [0, 1], ["3 state indices", "not [0, 1]"]),
+    (["Size", "cluster_codes"], "012", ["cluster_codes", "not '012'"]),
+    (["Size", "covariance"], "diagonal", ["covariance", "spherical, full", "'diagonal'"]),
+    (["Size", "covariance"], 5, ["covariance", "not 5"]),
+    (["Size", "bic", 0, 1], math.inf, ["bic[0]", "finite number", "not inf"]),
+    (["Size", "bic", 0, 0], 0, ["bic[0]: k", "not 0"]),
+    (["Size", "bic", 0, 0], math.nan, ["bic[0]: k", "not nan"]),
+    (["Size", "bic"], [[2, 1.0], [2, 3.0]], ["bic gives k=2 twice"]),
+    (["Size", "bic"], {"2": 1.0}, ["bic must be a list of pairs", "{'2': 1.0}"]),
+    (["Size", "bic_refused"], [[4, BIG]], ["bic_refused[0]", "not 1000"]),
+    (["Size", "normalize_rows"], "false", ["normalize_rows", "'false'"]),
+    (["Size", "log_unti"], [1.0], ["group 5 (Size)", "unknown field 'log_unti'"]),
+    (["Size", "centres"], DELETE, ["missing field 'centres'"]),
+    (["Size", "kind"], "xmeans", ["kind", "'xmeans'"]),
+])
+def test_bad_clusters_are_refused(tmp_path, simulated, path, value, words):
+    _, doc = simulated
+    refused(tmp_path, edited(doc, path, value), words)
+
+
+@pytest.mark.parametrize("path, value, words", [
+    (["seed"], math.inf, ["seed", "not inf"]),
+    (["seed"], math.nan, ["seed", "not nan"]),
+    (["seed"], BIG, ["seed", "not 1000"]),
+    (["seed"], -1, ["seed", "not -1"]),
+    (["seed"], 1.5, ["seed", "not 1.5"]),
+    (["seed"], "0", ["seed", "not '0'"]),
+    (["seed"], DELETE, ["missing field 'seed'"]),
+    (["groups"], [], ["groups", "non-empty list", "not []"]),
+    (["groups"], {"Size": 1}, ["groups", "{'Size': 1}"]),
+    (["groups", 3], 7, ["group 4:", "must be an object, not 7"]),
+    (["Size", "variable", "name"], "Shape", ["group 5 (Shape)", "'Shape'", "group 4"]),
+    (["groups", 8, "kind"], DELETE, ["group 9 (Contact)", "missing field 'kind'"]),
+    (["comment"], "edited", ["unknown field 'comment'"]),
+])
+def test_a_bad_discretizer_is_refused(tmp_path, simulated, path, value, words):
+    _, doc = simulated
+    refused(tmp_path, edited(doc, path, value), words)
+
+
+@pytest.mark.parametrize("path, value, words", [
+    (["Size", "variable", "states"], "ab", ["group 5 (Size)", "states", "'ab'"]),
+    (["Size", "variable", "states"], ["small", "", "big"], ["states", "['small', '', 'big']"]),
+    (["Size", "variable", "states"], ["small", 3, "big"], ["states", "['small', 3, 'big']"]),
+    (["Size", "variable", "states"], ["small", "small", "big"], ["repeats a state"]),
+    (["Size", "variable", "states"], ["small"], ["1 state(s)"]),
+    (["Size", "variable", "states"], None, ["states", "not None"]),
+    (["Size", "variable", "role"], "cause", ["variable 'Size'", "unknown role 'cause'"]),
+    (["Size", "variable", "role"], None, ["unknown role None"]),
+    (["Size", "variable", "name"], "", ["name", "non-empty string", "not ''"]),
+    (["Size", "variable", "name"], 5, ["name", "not 5"]),
+    (["Size", "variable", "role"], DELETE, ["group 5 (Size)", "a variable must be an object"]),
+    (["Size", "variable"], "Size", ["group 5", "not 'Size'"]),
+])
+def test_a_bad_variable_is_refused(tmp_path, simulated, path, value, words):
+    _, doc = simulated
+    refused(tmp_path, edited(doc, path, value), words)
+
+
+def test_a_bad_discretizer_in_a_model_file_is_refused(tmp_path):
+    """The model file's discretizer goes through the same checks, the model's path first."""
+    from baltazar_drake.affordances.model import AffordanceModel
+    d = json.loads((Path(__file__).parent / "data" / "simulated-model.json").read_text())
+    d["discretizer"] = edited(d["discretizer"], ["Size", "precision"], [[-1.0]])
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(d))
+    with pytest.raises(BaltazarError, match=re.escape(f"{path}: discretizer: group ")
+                       + r"\d+ \(Size\): precision .* positive definite"):
+        AffordanceModel.load(path)
+
+
+def test_a_valid_file_round_trips_unchanged(tmp_path, simulated):
+    """Loading checks the file and changes nothing: saved again it is the same text, and it
+    gives the same states; a file from before the precision was stored still loads."""
+    frame, doc = simulated
+    path = tmp_path / "disc.json"
+    path.write_text(json.dumps(doc, indent=1))
+    loaded = Discretizer.load(path)
+    assert loaded.to_json() == doc
+    again = tmp_path / "again.json"
+    loaded.save(again)
+    assert again.read_text() == path.read_text()
+    expected = Discretizer.fit(frame, seed=0).transform(frame).codes
+    np.testing.assert_array_equal(loaded.transform(frame).codes, expected)
+    old = edited(edited(doc, ["Size", "precision"], DELETE), ["Size", "bic_refused"], DELETE)
+    old_size = Discretizer.from_json(old).group("Size")
+    np.testing.assert_array_equal(old_size.precision, np.eye(1))
+
+
+def _subtrees(node):
+    yield node
+    children = node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
+    for child in children:
+        yield from _subtrees(child)
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.just(BIG) | st.floats()
+    | st.text(max_size=6),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner,
+                                                                max_size=4),
+    max_leaves=8)
+
+
+@settings(max_examples=100, deadline=None)
+@given(data=st.data())
+def test_a_fuzzed_discretizer_loads_and_transforms_or_is_refused(simulated, data):
+    """One field of a valid file, at any depth, replaced by any JSON value (or by another
+    part of the file): loading then transforming the raw table works or raises BaltazarError
+    naming the file, nothing else."""
+    frame, doc = simulated
+    doc = copy.deepcopy(doc)
+    parent, key = doc, data.draw(st.sampled_from(list(doc)))
+    while isinstance(parent[key], (dict, list)) and parent[key] and data.draw(st.integers(0, 3)):
+        parent = parent[key]
+        key = data.draw(st.sampled_from(list(parent) if isinstance(parent, dict)
+                                        else range(len(parent))))
+    parent[key] = data.draw(JSON_VALUES | st.sampled_from(list(_subtrees(simulated[1]))))
+    text = json.dumps(doc)                       # NaN and Infinity as Python's json writes them
+    try:
+        discretizer = Discretizer.from_json(json.loads(text), "fuzzed.json")
+    except BaltazarError as e:
+        assert str(e).startswith("fuzzed.json: ") and "\n" not in str(e)
+        return
+    try:
+        discretizer.transform(frame, "raw.csv")
+    except BaltazarError:
+        pass
 
 def test_transform_of_new_trials(fitted):
     new = make_trials(120, seed=11)
@@ -469,9 +708,56 @@ def test_degenerate_groups_name_the_variable(trials):
         Discretizer.fit(one_blob, k_min=1)
 
 
+@pytest.mark.parametrize("column, value, meaning, valid", [
+    ("contact", "-0.5", "a total contact time (s)", "[0, inf)"),
+    ("contact", "inf", "a total contact time (s)", "[0, inf)"),
+    ("size", "-20.0", "a blob's equivalent diameter (px)", "(0, inf)"),
+    ("size", "0.0", "a blob's equivalent diameter (px)", "(0, inf)"),
+    ("obj_vel", "-1.5", "the norm of an image velocity (px/s)", "[0, inf)"),
+    ("obj_hand_vel", "-0.2", "the norm of an image velocity (px/s)", "[0, inf)"),
+    ("hue_4", "1.5", "a hue histogram entry", "[0, 1]"),
+    ("hue_7", "-0.1", "a hue histogram entry", "[0, 1]"),
+    ("convexity", "1.2", "a shape ratio of a blob", "(0, 1]"),
+    ("roundness", "0.0", "a shape ratio of a blob", "(0, 1]"),
+    ("eccentricity", "-0.1", "an eccentricity", "[0, 1]"),
+    ("true_size_m", "-0.05", "an object's size (m)", "(0, inf)"),
+])
+def test_an_impossible_value_in_an_ok_row_is_refused(tmp_path, column, value, meaning, valid):
+    """Raw tables are read with their physical ranges (trials.COLUMN_RANGES): the error names
+    the file, the column, the row, the trial and the value."""
+    frame = pd.read_csv(SIMULATED_TRIALS, dtype=str)
+    row = 7
+    frame.loc[row, column] = value
+    raw = tmp_path / "raw.csv"
+    frame.to_csv(raw, index=False)
+    message = (f"{raw}: column '{column}', row {row + 1} (data row, trial "
+               f"{frame.loc[row, 'trial']}): value {value} is impossible for {meaning}")
+    with pytest.raises(BaltazarError, match=re.escape(message) + ".*valid values are "
+                       + re.escape(valid)):
+        discretize_file(raw, tmp_path / "discrete.csv", tmp_path / "disc.json")
+    assert not (tmp_path / "discrete.csv").exists()
+
+
+def test_impossible_values_in_a_failed_row_are_not_looked_at(tmp_path):
+    """Failed rows have empty measurements: only ok rows are held to the ranges."""
+    frame = pd.read_csv(SIMULATED_TRIALS, dtype=str)
+    frame.loc[7, ["status", "size", "contact", "hue_4"]] = ["timeout", "-1", "-1", "7"]
+    frame.loc[9, "size"] = "-2"
+    raw = tmp_path / "raw.csv"
+    frame.to_csv(raw, index=False)
+    with pytest.raises(BaltazarError, match=r"column 'size', row 10 \(data row, trial 9\): "
+                                            r"value -2 is impossible"):
+        discretize_file(raw, tmp_path / "discrete.csv", tmp_path / "disc.json")
+    frame.loc[9, "status"] = "object_fell"
+    frame.to_csv(raw, index=False)
+    summary = discretize_file(raw, tmp_path / "discrete.csv", tmp_path / "disc.json")
+    assert summary["rows"] == 300 and summary["ok_rows"] == 298
+
+
 # --------------------------------------------------------------------------- file job, figure
 
 def test_discretize_file_writes_table_and_model(trials, tmp_path):
+    trials = as_written(trials)
     raw = tmp_path / "raw.csv"
     trials.to_csv(raw, index=False)
     summary = discretize_file(raw, tmp_path / "out" / "discrete.csv", tmp_path / "disc.json")

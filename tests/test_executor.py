@@ -56,3 +56,34 @@ def test_worker_cached_builds_once_per_key_and_named_variant():
     assert worker_cached("test.cached", "b", build("plain")) == "viewer"   # any variant serves
     assert worker_cached("test.cached", "b", build("other"), variant=2) == "other"
     assert built == ["a", "b", "viewer", "other"]
+
+
+@pytest.mark.slow
+def test_a_tls_scheduler_is_reached_with_dasks_tls_settings_and_refused_without(tmp_path):
+    import subprocess
+
+    import dask
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    from baltazar_drake.errors import BaltazarError
+    from baltazar_drake.executor import check_scheduler
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout",
+                    str(key), "-out", str(cert), "-days", "1", "-subj", "/CN=localhost"],
+                   check=True, capture_output=True)
+    pem = {f"tls_{who}_{what}": str(path) for who in ("scheduler", "worker", "client")
+           for what, path in (("cert", cert), ("key", key))}
+    security = Security(tls_ca_file=str(cert), require_encryption=True, **pem)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tls://",
+                      host="127.0.0.1", security=security, dashboard_address=None) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://")
+        settings = {"distributed.comm.tls.ca-file": str(cert),
+                    "distributed.comm.tls.client.cert": str(cert),
+                    "distributed.comm.tls.client.key": str(key)}
+        with dask.config.set(settings):
+            check_scheduler(address)
+            assert parallel_map(square, [1, 2, 3], scheduler=address, progress=False) == [1, 4, 9]
+        with pytest.raises(BaltazarError, match="cannot connect to a Dask scheduler"):
+            check_scheduler(address)

@@ -146,7 +146,7 @@ def test_box_game_ends_cleared(spec, policy):
 
 # ---------------------------------------------------------------- the command
 @pytest.mark.parametrize("content, message", [
-    (None, "no such policy file"),
+    (None, "no such file"),
     ("{not json", "not JSON"),
     ('{"policy": 3}', "must map task states to actions"),
     ('{"policy": {"box|box": "GrL"}}', "no action for state"),

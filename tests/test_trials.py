@@ -1,5 +1,8 @@
 import csv
+import io
 import math
+import os
+import re
 
 import pytest
 
@@ -72,3 +75,121 @@ def test_failed_trial_row_keeps_reason_and_truth(tmp_path):
 def test_trial_seeds_depend_on_run_seed_and_index_only():
     assert trial_seed(1, 5) == trial_seed(1, 5)
     assert len({trial_seed(1, t) for t in range(100)} | {trial_seed(2, 0)}) == 101
+
+
+# --------------------------------------------------------------------------- resume faults
+
+def csv_line(cells):
+    """One row as csv.writer writes it (with its \\r\\n terminator)."""
+    out = io.StringIO(newline="")
+    csv.writer(out).writerow(cells)
+    return out.getvalue()
+
+
+def cells(n, **changes):
+    r = {**row(n), **changes}
+    return [str(r[c]) for c in TRIAL_COLUMNS]
+
+
+def uninterrupted(path, trials=(0, 1, 2)):
+    with TrialTableWriter(path, {"seed": 7}) as w:
+        for t in trials:
+            w.append(row(t))
+    return path.read_bytes()
+
+
+def test_a_crash_while_resume_rewrites_the_table_leaves_it_intact(tmp_path, monkeypatch):
+    path = tmp_path / "raw.csv"
+    path.write_text(csv_line(TRIAL_COLUMNS) + csv_line(cells(0)) + csv_line(cells(1))
+                    + "2,123,ok,ta", newline="")          # a torn last line: a rewrite
+    before = path.read_bytes()
+    real_writer = csv.writer
+
+    class DiesAfterOneRow:
+        """A csv writer killed after writing the header and one row of the rewrite."""
+
+        def __init__(self, f):
+            self.f, self.w = f, real_writer(f)
+
+        def writerow(self, r):
+            self.w.writerow(r)
+
+        def writerows(self, rows):
+            for r in rows:
+                self.w.writerow(r)
+                self.f.flush()
+                raise OSError("killed")
+
+    monkeypatch.setattr(csv, "writer", DiesAfterOneRow)
+    with pytest.raises(OSError, match="killed"):
+        TrialTableWriter(path, {"seed": 7}, resume=True)
+    assert path.read_bytes() == before
+    monkeypatch.setattr(csv, "writer", real_writer)
+
+    def no_rename(*_):
+        raise OSError("killed before the rename")
+
+    monkeypatch.setattr(os, "replace", no_rename)
+    with pytest.raises(OSError, match="before the rename"):
+        TrialTableWriter(path, {"seed": 7}, resume=True)
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["raw.csv"]   # no temporary left
+    monkeypatch.undo()
+    with TrialTableWriter(path, {"seed": 7}, resume=True) as w:
+        assert w.done == {0, 1}
+        w.append(row(2))
+    assert path.read_bytes() == uninterrupted(tmp_path / "whole.csv")
+
+
+def test_resume_without_the_sidecar_refuses_rows_of_another_seed(tmp_path):
+    path = tmp_path / "raw.csv"
+    uninterrupted(path, (0, 1))
+    sidecar_path(path).unlink()
+    before = path.read_bytes()
+    message = (f"{path}: cannot resume: the row at line 2 (trial 0) was drawn with seed "
+               f"{trial_seed(7, 0)}, this run's seed 8 gives {trial_seed(8, 0)}")
+    with pytest.raises(BaltazarError, match=re.escape(message)):
+        TrialTableWriter(path, {"seed": 8}, resume=True)
+    assert path.read_bytes() == before and not sidecar_path(path).exists()
+    # one row of another seed among the right ones (the sidecar agrees) is refused too
+    path.write_text(csv_line(TRIAL_COLUMNS) + csv_line(cells(0))
+                    + csv_line(cells(1, seed=trial_seed(8, 1))), newline="")
+    with pytest.raises(BaltazarError, match=r"line 3 \(trial 1\) was drawn with seed "):
+        TrialTableWriter(path, {"seed": 7}, resume=True)
+    path.write_bytes(before)
+    with TrialTableWriter(path, {"seed": 7}, resume=True) as w:
+        assert w.done == {0, 1}
+
+
+@pytest.mark.parametrize("cut", [2, 0, -1], ids=["inside-last-field", "no-terminator",
+                                                 "half-terminator"])
+def test_a_torn_last_line_is_dropped_and_its_trial_run_again(tmp_path, cut):
+    whole = uninterrupted(tmp_path / "whole.csv")
+    header, first, second, third, _ = whole.split(b"\r\n")
+    assert third.endswith(b",0.05")
+    torn = {2: third[:-2], 0: third, -1: third + b"\r"}[cut]    # 0.05 -> "0.", ...
+    path = tmp_path / "raw.csv"
+    path.write_bytes(b"\r\n".join([header, second, first]) + b"\r\n" + torn)
+    with TrialTableWriter(path, {"seed": 7}, resume=True) as w:
+        assert w.done == {0, 1}
+        assert path.read_bytes().endswith(first + b"\r\n")   # appends go on a clean line
+        w.append(row(2))
+    assert path.read_bytes() == whole
+
+
+@pytest.mark.parametrize("fault, middle, message", [
+    ("fields", cells(1)[:-3], r"line 3: it has 31 fields, a trial row has 34"),
+    ("trial", cells(1, trial="1x"), r"line 3, column 'trial': '1x' is not an integer"),
+    ("duplicate", cells(0), r"line 3, column 'trial': trial 0 is also the row at line 2"),
+    ("numeric", cells(1, obj_vel="abc"), r"line 3, column 'obj_vel': non-numeric value 'abc'"),
+    ("status", cells(1, status=""), r"line 3, column 'status': empty"),
+])
+def test_a_corrupt_row_is_refused_with_its_line_and_column(tmp_path, fault, middle, message):
+    path = tmp_path / "raw.csv"
+    path.write_text(csv_line(TRIAL_COLUMNS) + csv_line(cells(0)) + csv_line(middle)
+                    + csv_line(cells(2)), newline="")
+    before = path.read_bytes()
+    prefix = re.escape(f"{path}: cannot resume: the row at ")
+    with pytest.raises(BaltazarError, match=prefix + message):
+        TrialTableWriter(path, {"seed": 7}, resume=True)
+    assert path.read_bytes() == before

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import gammaln
 
+from baltazar_drake.affordances.network import check_ess
 from baltazar_drake.affordances.variables import Dataset
 from baltazar_drake.errors import BaltazarError
 
@@ -31,12 +32,10 @@ class BDeuScorer:
     """Family scores log P(x_i | x_Pa(i)) for one data set, keyed by (child, parent bitmask)."""
 
     def __init__(self, data: Dataset, ess: float = 1.0):
-        if not ess > 0:
-            raise BaltazarError(f"the BDeu equivalent sample size must be > 0, got {ess}")
+        self.ess = check_ess(ess)
         if data.n_rows == 0:
             raise BaltazarError(f"{data.source}: no rows to learn from")
         self.data = data
-        self.ess = float(ess)
         self.codes = data.codes
         self.cards = data.cardinalities
         self.n_variables = len(data.variables)

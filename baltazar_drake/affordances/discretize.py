@@ -58,8 +58,10 @@ import numpy as np
 from baltazar_drake.affordances.variables import (
     CATALOGUE, HUE_BINS, SHAPE_COLUMNS, CatalogueEntry, Dataset, Role, Variable, order_states,
     read_frame)
-from baltazar_drake.errors import BaltazarError
+from baltazar_drake.affordances.network import check_integer, is_finite_number
+from baltazar_drake.errors import BaltazarError, shown
 from baltazar_drake.jsonfile import check_format, read_json, write_json
+from baltazar_drake.trials import COLUMN_RANGES
 
 FORMAT = "baltazar-drake/discretizer"
 VERSION = 1
@@ -374,6 +376,36 @@ def _numeric(frame, columns: Sequence[str], positions: np.ndarray, source: str) 
     return out
 
 
+def check_ranges(frame, source: str) -> None:
+    """Refuse a physically impossible value in an ok row of a raw trial table: every column of
+    `trials.COLUMN_RANGES` in the table (sizes > 0, contact >= 0, hue entries in [0, 1], ...)
+    must hold a value in its range. Failed rows (their measurements are empty) are not
+    looked at; an empty or non-numeric cell is left to the group that reads it (`_numeric`)."""
+    import pandas as pd
+    positions = _ok_positions(frame, source)
+    for column, valid in COLUMN_RANGES.items():
+        if column not in frame.columns:
+            continue
+        raw = frame[column].iloc[positions]
+        values = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(~np.isnan(values) & ~valid.contains(values))
+        if len(bad):
+            position = positions[bad[0]]
+            trial = (f", trial {str(frame['trial'].iloc[position]).strip()}"
+                     if "trial" in frame.columns and column != "trial" else "")
+            raise BaltazarError(
+                f"{source}: column {column!r}, row {position + 1} (data row{trial}): value "
+                f"{str(raw.iloc[bad[0]]).strip()} is impossible for {valid.meaning}; the "
+                f"valid values are {valid}")
+
+
+def read_raw_table(path: str | Path):
+    """A raw trial table (exploration's), read as strings and checked by `check_ranges`."""
+    frame = read_frame(path)
+    check_ranges(frame, str(path))
+    return frame
+
+
 def _strings(frame, column: str, positions, source: str) -> np.ndarray:
     raw = frame[column].iloc[positions]
     values = raw.fillna("").astype(str).str.strip().to_numpy(dtype=object)
@@ -442,7 +474,7 @@ class _Categories(_Group):
 
     @staticmethod
     def from_json(d) -> "_Categories":
-        return _Categories(Variable.from_json(d["variable"]), tuple(d["columns"]))
+        return _Categories(*_group_base(d, (), n_columns=1))
 
     def describe(self) -> dict:
         return {**super().describe(), "method": "categorical"}
@@ -483,8 +515,18 @@ class _Grid(_Group):
 
     @staticmethod
     def from_json(d) -> "_Grid":
-        return _Grid(Variable.from_json(d["variable"]), tuple(d["columns"]),
-                     np.array(d["edges"], dtype=float))
+        """Edges finite, strictly increasing, one more than the states."""
+        variable, columns = _group_base(d, ("edges",), n_columns=1)
+        n = variable.cardinality
+        edges = _float_array(d["edges"], "edges", (n + 1,),
+                             f" (one more than the {n} states of {variable.name})")
+        down = np.flatnonzero(np.diff(edges) <= 0)
+        if len(down):
+            i = int(down[0]) + 1
+            raise BaltazarError(f"edges must increase strictly: edges[{i}] is "
+                                f"{float(edges[i])!r}, not above edges[{i - 1}] = "
+                                f"{float(edges[i - 1])!r}")
+        return _Grid(variable, columns, edges)
 
     def describe(self) -> dict:
         return {**super().describe(), "method": "grid", "edges": self.edges.tolist()}
@@ -574,19 +616,40 @@ class _Clusters(_Group):
 
     @staticmethod
     def from_json(d) -> "_Clusters":
-        m = len(d["offset"])
+        """Every array finite and of its group's shape (k centres, m columns), scale and
+        log_unit > 0, the precision symmetric positive definite (it is the Mahalanobis metric
+        of `encode`), cluster codes naming every state."""
+        variable, columns = _group_base(
+            d, ("normalize_rows", "offset", "scale", "centres", "cluster_codes", "covariance",
+                "bic"), optional=("log_unit", "precision", "bic_refused"))
+        m = len(columns)
+        per_column = f" (one per column of {_span(columns)})"
+        if not isinstance(d["normalize_rows"], bool):
+            raise BaltazarError(f"normalize_rows must be true or false, not "
+                                f"{shown(d['normalize_rows'])}")
+        offset = _float_array(d["offset"], "offset", (m,), per_column)
+        scale = _positive(_float_array(d["scale"], "scale", (m,), per_column), "scale")
+        log_unit = (None if d.get("log_unit") is None else
+                    _positive(_float_array(d["log_unit"], "log_unit", (m,), per_column),
+                              "log_unit"))
+        centres = _float_array(d["centres"], "centres", (None, m),
+                               f" (k clusters, one value per column of {_span(columns)})")
         # A file written before the precision was stored encodes as it did then (Euclidean).
-        precision = (np.array(d["precision"], dtype=float).reshape(m, m) if "precision" in d
-                     else np.eye(m))
-        return _Clusters(Variable.from_json(d["variable"]), tuple(d["columns"]),
-                         bool(d["normalize_rows"]), np.array(d["offset"], dtype=float),
-                         np.array(d["scale"], dtype=float),
-                         None if d.get("log_unit") is None
-                         else np.array(d["log_unit"], dtype=float),
-                         np.array(d["centres"], dtype=float).reshape(-1, m), precision,
-                         np.array(d["cluster_codes"], dtype=np.int64), str(d["covariance"]),
-                         {int(k): float(v) for k, v in d["bic"]},
-                         {int(k): float(v) for k, v in d.get("bic_refused", [])})
+        precision = _precision(d["precision"], m) if "precision" in d else np.eye(m)
+        with np.errstate(over="ignore", invalid="ignore"):
+            norms = ((centres @ precision) * centres).sum(1)     # as `encode` computes them
+        if not np.isfinite(norms).all():
+            j = int(np.flatnonzero(~np.isfinite(norms))[0])
+            raise BaltazarError(f"centres[{j}] is {shown(centres[j].tolist())}: too large for "
+                                "the precision (its squared norm in that metric overflows)")
+        codes = _cluster_codes(d["cluster_codes"], len(centres), variable)
+        covariance = d["covariance"]
+        if not isinstance(covariance, str) or covariance not in COVARIANCES:
+            raise BaltazarError(f"covariance must be one of {', '.join(COVARIANCES)}, not "
+                                f"{shown(covariance)}")
+        return _Clusters(variable, columns, d["normalize_rows"], offset, scale, log_unit,
+                         centres, precision, codes, covariance, _bic_json(d["bic"], "bic"),
+                         _bic_json(d.get("bic_refused", []), "bic_refused"))
 
     def describe(self) -> dict:
         return {**super().describe(), "method": "xmeans", "covariance": self.covariance,
@@ -603,6 +666,144 @@ def _span(columns: Sequence[str]) -> str:
 
 
 _GROUP_KINDS = {"categories": _Categories, "grid": _Grid, "clusters": _Clusters}
+
+
+# --------------------------------------------------------------------------- file checks
+# A discretizer file edited by hand into nonsense is refused by `Discretizer.from_json`, the
+# message naming the file, the group, the field and its value (`transform` would otherwise
+# give wrong states or crash). The helpers raise without the file and group: from_json
+# prefixes them.
+
+def _fields(d, required: Sequence[str], optional: Sequence[str] = ()) -> dict:
+    """`d` as an object with every `required` field, perhaps the `optional` ones, no other
+    (a misspelt optional field would silently be left out)."""
+    if not isinstance(d, dict):
+        raise BaltazarError(f"must be an object, not {shown(d)}")
+    missing = [k for k in required if k not in d]
+    if missing:
+        raise BaltazarError(f"missing field {missing[0]!r}")
+    unknown = [k for k in d if k not in required and k not in optional]
+    if unknown:
+        raise BaltazarError(f"unknown field {shown(unknown[0])}")
+    return d
+
+
+def _group_base(d, required: Sequence[str], optional: Sequence[str] = (),
+                n_columns: int | None = None) -> tuple[Variable, tuple[str, ...]]:
+    """The fields every group has: its variable and its raw columns (distinct names;
+    `n_columns` of them if given)."""
+    _fields(d, ("kind", "variable", "columns", *required), optional)
+    variable = Variable.from_json(d["variable"])
+    columns = d["columns"]
+    if not (isinstance(columns, list) and columns
+            and all(isinstance(c, str) and c.strip() for c in columns)
+            and len(set(columns)) == len(columns)
+            and (n_columns is None or len(columns) == n_columns)):
+        want = ("a list of one column name" if n_columns == 1 else
+                "a list of distinct non-empty column names")
+        raise BaltazarError(f"columns must be {want}, not {shown(columns)}")
+    return variable, tuple(columns)
+
+
+def _float_array(value, name: str, shape: tuple[int | None, ...], meaning: str = ""
+                 ) -> np.ndarray:
+    """Nested JSON lists of finite numbers (not bools) of this shape (None: any length
+    >= 1); the error names the first entry that is not."""
+    def walk(v, depth: int, where: str):
+        if depth == len(shape):
+            if is_finite_number(v):
+                return float(v)
+            problem = f"{where} is {shown(v)}"
+        elif not isinstance(v, list):
+            problem = f"{where} is {shown(v)}"
+        elif (not v) if shape[depth] is None else len(v) != shape[depth]:
+            problem = f"{where} has {len(v)} entries"
+        else:
+            return [walk(x, depth + 1, f"{where}[{i}]") for i, x in enumerate(v)]
+        dims = " x ".join("k" if n is None else str(n) for n in shape)
+        kind = f"a list of {dims}" if len(shape) == 1 else f"a {dims} array of"
+        raise BaltazarError(f"{name} must be {kind} finite numbers{meaning}; {problem}")
+    return np.array(walk(value, 0, name), dtype=float)
+
+
+def _positive(values: np.ndarray, name: str) -> np.ndarray:
+    bad = np.flatnonzero(values <= 0)
+    if len(bad):
+        raise BaltazarError(f"{name} must be > 0; {name}[{bad[0]}] is {float(values[bad[0]])!r}")
+    return values
+
+
+_SYMMETRY_TOLERANCE = 1e-9   # relative to the largest entry
+
+
+def _precision(value, m: int) -> np.ndarray:
+    """The inverse of the pooled covariance: m x m, symmetric, positive definite (`encode`'s
+    nearest centre is only the Mahalanobis nearest for such a matrix)."""
+    p = _float_array(value, "precision", (m, m), f" ({m} columns)")
+    off = np.argwhere(np.abs(p - p.T) > _SYMMETRY_TOLERANCE * np.abs(p).max())
+    if len(off):
+        i, j = (int(x) for x in off[0])
+        raise BaltazarError(f"precision must be symmetric; precision[{i}][{j}] is "
+                            f"{float(p[i, j])!r} but precision[{j}][{i}] is {float(p[j, i])!r}")
+    try:
+        lowest = float(np.linalg.eigvalsh(p).min())
+    except np.linalg.LinAlgError:
+        lowest = float("nan")
+    if not lowest > 0:
+        raise BaltazarError(f"precision (the inverse of the pooled covariance) must be "
+                            f"positive definite; its smallest eigenvalue is {lowest:.6g}")
+    return p
+
+
+def _cluster_codes(value, k: int, variable: Variable) -> np.ndarray:
+    """One state index per centre; every state has a cluster."""
+    n = variable.cardinality
+    if not isinstance(value, list) or len(value) != k:
+        raise BaltazarError(f"cluster_codes must be a list of {k} state indices (one per "
+                            f"centre), not {shown(value)}")
+    codes = np.array([check_integer(c, f"cluster_codes[{j}]", 0, n - 1)
+                      for j, c in enumerate(value)], dtype=np.int64)
+    empty = [s for i, s in enumerate(variable.states) if i not in codes]
+    if empty:
+        raise BaltazarError(f"cluster_codes {shown(value)} give no cluster to the state "
+                            f"{empty[0]!r} (index {variable.states.index(empty[0])}) of "
+                            f"{variable.name}")
+    return codes
+
+
+def _bic_json(value, name: str) -> dict[int, float]:
+    """`[[k, BIC], ...]`: k an integer >= 1, each once; the BIC a finite number."""
+    if not isinstance(value, list):
+        raise BaltazarError(f"{name} must be a list of pairs [k, BIC], not {shown(value)}")
+    out = {}
+    for j, pair in enumerate(value):
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise BaltazarError(f"{name} must be a list of pairs [k, BIC]; {name}[{j}] is "
+                                f"{shown(pair)}")
+        k = check_integer(pair[0], f"{name}[{j}]: k", 1)
+        if not is_finite_number(pair[1]):
+            raise BaltazarError(f"{name}[{j}]: the BIC of k={k} must be a finite number, not "
+                                f"{shown(pair[1])}")
+        if k in out:
+            raise BaltazarError(f"{name} gives k={k} twice")
+        out[k] = float(pair[1])
+    return out
+
+
+def _group_label(i: int, g) -> str:
+    """`group 3 (Color)`: its position in the file and, if readable, its variable's name."""
+    name = g.get("variable") if isinstance(g, dict) else None
+    name = name.get("name") if isinstance(name, dict) else None
+    return f"group {i} ({name})" if isinstance(name, str) else f"group {i}"
+
+
+def _group_from_json(g) -> _Group:
+    if not isinstance(g, dict) or "kind" not in g:
+        _fields(g, ("kind",))
+    kind = g["kind"]
+    if not isinstance(kind, str) or kind not in _GROUP_KINDS:
+        raise BaltazarError(f"kind must be one of {', '.join(_GROUP_KINDS)}, not {shown(kind)}")
+    return _GROUP_KINDS[kind].from_json(g)
 
 
 # --------------------------------------------------------------------------- the discretizer
@@ -689,13 +890,30 @@ class Discretizer:
 
     @classmethod
     def from_json(cls, d, source: str = "<json>") -> "Discretizer":
+        """The discretizer `to_json` wrote, every field checked (see "file checks"): a file
+        edited into nonsense is refused with one message naming `source`, the group, the
+        field and its value."""
         check_format(d, source, FORMAT, VERSION, "discretizer")
         try:
-            return cls(tuple(_GROUP_KINDS[g["kind"]].from_json(g) for g in d["groups"]),
-                       int(d["seed"]))
-        except (KeyError, TypeError, ValueError) as e:
-            raise BaltazarError(f"{source}: malformed discretizer ({type(e).__name__}: {e})"
-                                ) from None
+            _fields(d, ("format", "version", "seed", "groups"))
+            seed = check_integer(d["seed"], "seed", 0, 2 ** 32 - 1)
+            if not isinstance(d["groups"], list) or not d["groups"]:
+                raise BaltazarError(f"groups must be a non-empty list, not {shown(d['groups'])}")
+        except BaltazarError as e:
+            raise BaltazarError(f"{source}: {e}") from None
+        groups, seen = [], {}
+        for i, g in enumerate(d["groups"], 1):
+            try:
+                group = _group_from_json(g)
+                name = group.variable.name
+                if name in seen:
+                    raise BaltazarError(f"the variable name {name!r} is already group "
+                                        f"{seen[name]}'s")
+            except BaltazarError as e:
+                raise BaltazarError(f"{source}: {_group_label(i, g)}: {e}") from None
+            seen[name] = i
+            groups.append(group)
+        return cls(tuple(groups), seed)
 
     def save(self, path: str | Path) -> None:
         write_json(path, self.to_json())
@@ -708,9 +926,9 @@ class Discretizer:
 def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,
                     seed: int = 0, k_min: int = 2, k_max: int | None = None,
                     covariance: str = "full") -> dict:
-    """The whole `baltazar discretize` job: fit on a raw trial table, write the discrete table
-    and the discretizer, and return the summary the CLI prints."""
-    frame = read_frame(raw_path)
+    """The whole `baltazar discretize` job: fit on a raw trial table (`read_raw_table`), write the discrete table and the discretizer, and return the summary the
+    CLI prints."""
+    frame = read_raw_table(raw_path)
     source = str(raw_path)
     discretizer = Discretizer.fit(frame, seed, k_min, k_max, covariance=covariance,
                                   source=source)

@@ -4,17 +4,20 @@ The file holds everything needed to answer queries and to audit the learning: th
 variables (states, roles), the discretizer that made the states (when there is one), the
 sampled structures with their posterior weights, the edge probabilities, the chosen
 structure and its Dirichlet counts. JSON only (no pickle); BIF and XMLBIF through pgmpy.
+Loading checks every field, so a file edited into nonsense fails with one message.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from baltazar_drake.affordances.bdeu import BDeuScorer, mask_members
-from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.network import (
+    CPD_SUM_TOLERANCE, BayesNet, check_acyclic, check_cpd, check_ess, check_integer, cpd_entry,
+    is_finite_number)
 from baltazar_drake.affordances.structure import (
     EXACT_MAX_FREE, Constraints, StructurePosterior, exact_posterior, graph_edges,
     graph_from_edges, mcmc_posterior)
@@ -125,45 +128,34 @@ class AffordanceModel:
 
     @staticmethod
     def load(path: str | Path) -> "AffordanceModel":
+        """The model in a file; a file edited into nonsense is refused, naming what is wrong."""
         d = read_versioned(path, FORMAT, VERSION, "baltazar affordance model")
         try:
             return AffordanceModel._from_json(d)
-        except (KeyError, TypeError, ValueError) as e:
+        except BaltazarError as e:
+            raise BaltazarError(f"{path}: {e}") from None
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError,
+                OverflowError) as e:
             raise BaltazarError(f"{path}: malformed model file ({type(e).__name__}: {e})") \
                 from None
 
     @staticmethod
     def _from_json(d: dict) -> "AffordanceModel":
+        """The model `to_json` wrote, every field checked (the file checks below)."""
         variables = tuple(Variable.from_json(v) for v in d["variables"])
         names = [v.name for v in variables]
         idx = {n: i for i, n in enumerate(names)}
-        parents = tuple(tuple(idx[p] for p in d["cpds"][n]["parents"]) for n in names)
-        counts = [d["cpds"][n]["counts"] for n in names]
-        if all(c is not None for c in counts):
-            net = BayesNet._from_counts(variables, parents,
-                                        tuple(np.array(c, dtype=float) for c in counts),
-                                        float(d["ess"]))
-        else:
-            net = BayesNet(variables, parents,
-                           tuple(np.array(d["cpds"][n]["probabilities"]) for n in names),
-                           None, float(d["ess"]))
-        sp = d["structure_posterior"]
-        n = len(names)
-        to_graph = lambda edges: graph_from_edges(n, [(idx[a], idx[b]) for a, b in edges])
-        edge_p = np.zeros((n, n))
-        for e in sp["edge_probabilities"]:
-            edge_p[idx[e["from"]], idx[e["to"]]] = e["probability"]
-        posterior = StructurePosterior(
-            sp["method"], [to_graph(s["edges"]) for s in sp["structures"]],
-            np.array([s["posterior"] for s in sp["structures"]]),
-            np.array([s["log_marginal_likelihood"] for s in sp["structures"]]),
-            edge_p, to_graph(sp["map_structure"]), sp["diagnostics"])
-        s = dict(d["settings"])
-        s["roots"] = tuple(s["roots"]) if s.get("roots") else None
-        s["forbidden"] = tuple(tuple(e) for e in s.get("forbidden", ()))
-        s["required"] = tuple(tuple(e) for e in s.get("required", ()))
-        return AffordanceModel(net, posterior, LearnSettings(**s), d.get("discretizer"),
-                               d.get("provenance", {}))
+        if len(idx) < len(names):
+            raise BaltazarError(f"variables: {_repeated(names)!r} appears twice")
+        net = _network(variables, idx, d["cpds"], d["ess"])
+        _same_edges(variables, _dag(variables, idx, d["structure"], "structure"),
+                    [(p, i) for i, ps in enumerate(net.parents) for p in ps])
+        posterior = _posterior(variables, idx, d["structure_posterior"])
+        settings = _settings(idx, d["settings"], net.ess)
+        discretizer = d.get("discretizer")
+        if discretizer is not None:
+            _check_discretizer(discretizer, variables)
+        return AffordanceModel(net, posterior, settings, discretizer, d.get("provenance", {}))
 
     def export(self, path: str | Path) -> None:
         """BIF (`.bif`) or XMLBIF (`.xml`, `.xmlbif`), written by pgmpy."""
@@ -198,6 +190,176 @@ def learn(data: Dataset, settings: LearnSettings | None = None,
     network = BayesNet.fit(data, [mask_members(m) for m in graph], settings.ess)
     provenance = {"source": data.source, "rows": data.n_rows}
     return AffordanceModel(network, posterior, settings, discretizer, provenance)
+
+
+# --------------------------------------------------------------------------- file checks
+
+def _repeated(items):
+    seen = set()
+    return next(x for x in items if x in seen or seen.add(x))
+
+
+def _number(value, what: str, low: float | None = None, high: float | None = None) -> float:
+    """A finite number within [low, high] (high allowing rounding of CPD_SUM_TOLERANCE)."""
+    if not (is_finite_number(value) and (low is None or value >= low) and
+            (high is None or value <= high + CPD_SUM_TOLERANCE)):
+        bounds = (f" in [{low:g}, {high:g}]" if high is not None else
+                  f" >= {low:g}" if low is not None else "")
+        raise BaltazarError(f"{what} must be a finite number{bounds}, not {value!r}")
+    return float(value)
+
+
+def _index(idx: dict, name, what: str, kind: str = "variable") -> int:
+    if not isinstance(name, str) or name not in idx:
+        raise BaltazarError(f"{what}: unknown {kind} {name!r} (the variables are "
+                            f"{', '.join(idx)})")
+    return idx[name]
+
+
+def _edges(idx: dict, edges, what: str) -> list[tuple[int, int]]:
+    """`[[FROM, TO], ...]` as index pairs: known variables, no edge twice."""
+    out = []
+    for e in edges:
+        if not isinstance(e, (list, tuple)) or len(e) != 2:
+            raise BaltazarError(f"{what}: {e!r} is not an edge [FROM, TO]")
+        where = f"{what}: edge {e[0]} -> {e[1]}"
+        pair = (_index(idx, e[0], where), _index(idx, e[1], where))
+        if pair in out:
+            raise BaltazarError(f"{what} lists the edge {e[0]} -> {e[1]} twice")
+        out.append(pair)
+    return out
+
+
+def _dag(variables, idx: dict, edges, what: str) -> list[tuple[int, int]]:
+    """`_edges`, acyclic."""
+    pairs = _edges(idx, edges, what)
+    parents = [[i for i, jj in pairs if jj == j] for j in range(len(variables))]
+    check_acyclic(variables, parents, what)
+    return pairs
+
+
+def _same_edges(variables, structure, cpd_edges) -> None:
+    """The file's `structure` is the graph of its CPD parents."""
+    name = lambda e: f"{variables[e[0]].name} -> {variables[e[1]].name}"
+    for e in structure:
+        if e not in cpd_edges:
+            raise BaltazarError(f"structure has the edge {name(e)} but the CPD of "
+                                f"{variables[e[1]].name} has no parent {variables[e[0]].name}")
+    for e in cpd_edges:
+        if e not in structure:
+            raise BaltazarError(f"structure lacks the edge {name(e)} of the CPD of "
+                                f"{variables[e[1]].name}")
+
+
+def _network(variables, idx: dict, cpds: dict, ess) -> BayesNet:
+    """The CPDs: parents, probabilities, and (all or none) counts that give them."""
+    names = [v.name for v in variables]
+    for n in cpds:
+        _index(idx, n, "cpds")
+    missing = [n for n in names if n not in cpds]
+    if missing:
+        raise BaltazarError(f"cpds: no CPD for {', '.join(missing)}")
+    parents = []
+    for n in names:
+        ps = [_index(idx, p, f"CPD of {n}", "parent") for p in cpds[n]["parents"]]
+        if len(set(ps)) < len(ps):
+            raise BaltazarError(f"CPD of {n}: parents list {names[_repeated(ps)]} twice")
+        parents.append(tuple(ps))
+    parents = tuple(parents)
+    check_acyclic(variables, parents, "the graph of the CPD parents")
+    ess = check_ess(ess)
+    probabilities = tuple(check_cpd(variables, i, ps, cpds[n]["probabilities"])
+                          for i, (n, ps) in enumerate(zip(names, parents)))
+    counts = [cpds[n]["counts"] for n in names]
+    if all(c is None for c in counts):
+        return BayesNet(variables, parents, probabilities, None, ess)
+    if any(c is None for c in counts):
+        raise BaltazarError(f"CPD of {names[counts.index(None)]} has no counts but others "
+                            "have: counts are given for every CPD or for none")
+    net = BayesNet._from_counts(variables, parents, tuple(counts), ess)
+    totals = [float(c.sum()) for c in net.counts]
+    for n, t in zip(names, totals):
+        if abs(t - totals[0]) > CPD_SUM_TOLERANCE * max(1.0, totals[0]):
+            raise BaltazarError(f"CPD of {n}: counts sum to {t:g} trials, those of "
+                                f"{names[0]} to {totals[0]:g} (every CPD counts the same "
+                                "trials)")
+    for i, (given, made) in enumerate(zip(probabilities, net.cpts)):
+        off = np.argwhere(np.abs(given - made) > CPD_SUM_TOLERANCE)
+        if len(off):
+            k = tuple(int(c) for c in off[0])
+            raise BaltazarError(f"CPD of {names[i]}: probability {given[k]:.6g} of "
+                                f"{cpd_entry(variables, i, parents[i], k)} is not the "
+                                f"{made[k]:.6g} its counts (and ess {ess:g}) give")
+    return net
+
+
+def _posterior(variables, idx: dict, sp: dict) -> StructurePosterior:
+    """Sampled structures (DAGs, weights >= 0 summing to <= 1), edge probabilities, MAP."""
+    graph = lambda edges, what: graph_from_edges(len(variables),
+                                                 _dag(variables, idx, edges, what))
+    stored = [(f"sampled structure {k}", s) for k, s in enumerate(sp["structures"], 1)]
+    weights = [_number(s["posterior"], f"{what}: posterior", 0) for what, s in stored]
+    if sum(weights) > 1 + CPD_SUM_TOLERANCE:
+        raise BaltazarError(f"the posteriors of the sampled structures sum to "
+                            f"{sum(weights):.6g}, more than 1")
+    return StructurePosterior(
+        sp["method"], [graph(s["edges"], what) for what, s in stored], np.array(weights),
+        np.array([_number(s["log_marginal_likelihood"], f"{what}: log_marginal_likelihood")
+                  for what, s in stored]),
+        _edge_probabilities(idx, sp["edge_probabilities"]),
+        graph(sp["map_structure"], "map_structure"), sp["diagnostics"])
+
+
+def _edge_probabilities(idx: dict, entries) -> np.ndarray:
+    p = np.zeros((len(idx), len(idx)))
+    seen = []
+    for e in entries:
+        what = f"edge_probabilities: edge {e['from']} -> {e['to']}"
+        i, j = _index(idx, e["from"], what), _index(idx, e["to"], what)
+        if i == j or (i, j) in seen:
+            raise BaltazarError(f"{what}: " + ("an edge from a variable to itself" if i == j
+                                               else "listed twice"))
+        seen.append((i, j))
+        p[i, j] = _number(e["probability"], f"{what}: probability", 0, 1)
+    return p
+
+
+def _settings(idx: dict, s: dict, ess: float) -> LearnSettings:
+    """The learning settings, with the checks `learn` applies to them."""
+    known = {f.name for f in fields(LearnSettings)}
+    unknown = [k for k in s if k not in known]
+    if unknown:
+        raise BaltazarError(f"settings: unknown field {unknown[0]!r}")
+    s = dict(s)
+    if "ess" in s and check_ess(s["ess"], "settings: ess") != ess:
+        raise BaltazarError(f"settings: ess {s['ess']!r} is not the ess {ess:g} of the CPDs")
+    for key, low in (("samples", 1), ("burn_in", 0), ("chains", 1), ("seed", 0)):
+        if key in s:
+            check_integer(s[key], f"settings: {key}", low)
+    if s.get("max_indegree") is not None:
+        check_integer(s["max_indegree"], "settings: max_indegree", 0)
+    for key, allowed in (("method", ("auto", "mcmc", "exact")), ("choose", ("map", "average"))):
+        if key in s and s[key] not in allowed:
+            raise BaltazarError(f"settings: {key} must be one of {', '.join(allowed)}, not "
+                                f"{s[key]!r}")
+    s["roots"] = tuple(s["roots"]) if s.get("roots") else None
+    for r in s["roots"] or ():
+        _index(idx, r, "settings: roots")
+    for key in ("forbidden", "required"):
+        s[key] = tuple(tuple(e) for e in s.get(key, ()))
+        _edges(idx, s[key], f"settings: {key}")
+    return LearnSettings(**s)
+
+
+def _check_discretizer(content, variables) -> None:
+    """The discretizer the file carries parses, and names the model's states."""
+    from baltazar_drake.affordances.discretize import Discretizer
+    disc = Discretizer.from_json(content, "discretizer")
+    for v in variables:
+        g = disc.group(v.name)
+        if g is not None and g.variable.states != v.states:
+            raise BaltazarError(f"discretizer: {v.name} has states {list(g.variable.states)}, "
+                                f"the model's {v.name} {list(v.states)}")
 
 
 def parse_edges(text: str | None) -> tuple[tuple[str, str], ...]:

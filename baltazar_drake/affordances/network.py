@@ -7,13 +7,17 @@ kept, so new trials update the network online and the result equals a refit from
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from baltazar_drake.affordances.variables import Dataset, Variable
-from baltazar_drake.errors import BaltazarError
+from baltazar_drake.errors import BaltazarError, shown
+
+CPD_SUM_TOLERANCE = 1e-6     # how far a CPT row's sum may be from 1
 
 
 def topological_order(parents: Sequence[Sequence[int]]) -> list[int]:
@@ -30,6 +34,113 @@ def topological_order(parents: Sequence[Sequence[int]]) -> list[int]:
             raise BaltazarError(f"the structure has a cycle among variables "
                                 f"{[i for i in range(n) if not placed[i]]}")
     return order
+
+
+def find_cycle(parents: Sequence[Sequence[int]]) -> list[int] | None:
+    """A shortest directed cycle `[a, b, ..., a]` (edges a -> b -> ...), or None for a DAG."""
+    try:
+        topological_order(parents)
+        return None
+    except BaltazarError:
+        pass
+    best = None
+    for start in range(len(parents)):    # breadth-first along parent links, back to start
+        back, frontier = {start: None}, [start]
+        while frontier and start not in [p for i in frontier for p in parents[i]]:
+            nxt = []
+            for i in frontier:
+                for p in parents[i]:
+                    if p not in back:
+                        back[p] = i
+                        nxt.append(p)
+            frontier = nxt
+        if frontier:
+            last = next(i for i in frontier if start in parents[i])
+            path = [last]
+            while path[-1] != start:
+                path.append(back[path[-1]])
+            cycle = [start] + path       # start -> last -> ... -> start
+            if best is None or len(cycle) < len(best):
+                best = cycle
+    return best
+
+
+def check_acyclic(variables: Sequence[Variable], parents: Sequence[Sequence[int]],
+                  what: str = "the structure") -> None:
+    cycle = find_cycle(parents)
+    if cycle:
+        raise BaltazarError(f"{what} has a cycle " +
+                            " -> ".join(variables[i].name for i in cycle))
+
+
+def is_finite_number(x) -> bool:
+    """A real number (not a bool) that is finite as a float."""
+    try:
+        return isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x)
+    except OverflowError:          # an integer beyond the float range
+        return False
+
+
+def check_integer(value, what: str, low: int, high: int | None = None) -> int:
+    """An integer (not a bool, not 2.0) >= low (and <= high)."""
+    if (isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low
+            or (high is not None and value > high)):
+        bounds = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise BaltazarError(f"{what} must be an integer {bounds}, not {shown(value)}")
+    return int(value)
+
+
+def check_ess(ess, what: str = "ess") -> float:
+    """The BDeu equivalent sample size: a finite number > 0."""
+    if not (is_finite_number(ess) and ess > 0):
+        raise BaltazarError(f"{what} (the BDeu equivalent sample size) must be a finite "
+                            f"number > 0, not {ess!r}")
+    return float(ess)
+
+
+def check_cpd(variables: Sequence[Variable], child: int, parents: Sequence[int], table,
+              kind: str = "probabilities") -> np.ndarray:
+    """`table` as a float array of the CPT layout: finite, >= 0, and for probabilities rows
+    summing to 1 (`kind` "counts": Dirichlet counts). The error names the first bad entry."""
+    var = variables[child]
+    try:
+        a = np.asarray(table, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise BaltazarError(f"CPD of {var.name}: {kind} are not an array of numbers") from None
+    shape = tuple(variables[p].cardinality for p in parents) + (var.cardinality,)
+    if a.shape != shape:
+        axes = " x ".join(f"{variables[k].name} ({variables[k].cardinality})"
+                          for k in (*parents, child))
+        raise BaltazarError(f"CPD of {var.name}: {kind} have shape {a.shape}, not {shape} "
+                            f"({axes})")
+    bad = np.argwhere(~np.isfinite(a) | (a < 0))
+    if len(bad):
+        k = tuple(int(c) for c in bad[0])
+        word = "probability" if kind == "probabilities" else "count"
+        raise BaltazarError(f"CPD of {var.name}: {word} {a[k]:g} of "
+                            f"{cpd_entry(variables, child, parents, k)} is "
+                            f"{'negative' if a[k] < 0 else 'not finite'}")
+    if kind == "probabilities":
+        sums = a.sum(axis=-1)
+        off = np.argwhere(np.abs(sums - 1) > CPD_SUM_TOLERANCE)
+        if len(off):
+            k = tuple(int(c) for c in off[0])
+            raise BaltazarError(f"CPD of {var.name}: probabilities"
+                                f"{cpd_given(variables, parents, k)} sum to {sums[k]:.6g}, "
+                                "not 1")
+    return a
+
+
+def cpd_given(variables: Sequence[Variable], parents: Sequence[int], k) -> str:
+    """`" for parents (A=a, B=b)"` for the parent states `k` of a CPT row ("" for none)."""
+    given = ", ".join(f"{variables[p].name}={variables[p].states[c]}" for p, c in zip(parents, k))
+    return f" for parents ({given})" if given else ""
+
+
+def cpd_entry(variables: Sequence[Variable], child: int, parents: Sequence[int], k) -> str:
+    """`"C=c for parents (A=a, B=b)"` for the CPT entry at index `k`."""
+    var = variables[child]
+    return f"{var.name}={var.states[k[-1]]}{cpd_given(variables, parents, k[:-1])}"
 
 
 def family_counts(codes: np.ndarray, cards: np.ndarray, child: int,
@@ -52,12 +163,16 @@ class BayesNet:
     ess: float = 1.0                               # BDeu equivalent sample size of the prior
 
     def __post_init__(self):
-        cards = [v.cardinality for v in self.variables]
-        for i, (ps, cpt) in enumerate(zip(self.parents, self.cpts)):
-            shape = tuple(cards[p] for p in ps) + (cards[i],)
-            if cpt.shape != shape or not np.allclose(cpt.sum(axis=-1), 1.0):
-                raise BaltazarError(f"CPT of {self.variables[i].name!r} has shape {cpt.shape} "
-                                    f"(needs {shape}, rows summing to 1)")
+        n = len(self.variables)
+        if len(self.parents) != n or len(self.cpts) != n or \
+                (self.counts is not None and len(self.counts) != n):
+            raise BaltazarError(f"{n} variables need {n} parent lists, CPTs (and counts)")
+        check_acyclic(self.variables, self.parents)
+        check_ess(self.ess)
+        for i, ps in enumerate(self.parents):
+            check_cpd(self.variables, i, ps, self.cpts[i])
+            if self.counts is not None:
+                check_cpd(self.variables, i, ps, self.counts[i], "counts")
 
     # ----------------------------------------------------------------- construction
     @staticmethod
@@ -67,7 +182,7 @@ class BayesNet:
         if len(parents) != len(data.variables):
             raise BaltazarError(f"the structure has {len(parents)} families for "
                                 f"{len(data.variables)} variables")
-        topological_order(parents)
+        check_acyclic(data.variables, parents)
         cards = data.cardinalities
         counts = tuple(family_counts(data.codes, cards, i, ps) for i, ps in enumerate(parents))
         return BayesNet._from_counts(tuple(data.variables), parents, counts, float(ess))
@@ -75,6 +190,9 @@ class BayesNet:
     @staticmethod
     def _from_counts(variables, parents, counts, ess) -> "BayesNet":
         """Posterior-mean CPTs: (N_ijk + a/(q r)) / (N_ij + a/q), with a the ESS."""
+        ess = check_ess(ess)
+        counts = tuple(check_cpd(variables, i, ps, c, "counts")
+                       for i, (ps, c) in enumerate(zip(parents, counts)))
         cpts = []
         for c in counts:
             q = int(np.prod(c.shape[:-1]))

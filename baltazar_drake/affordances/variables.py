@@ -14,7 +14,8 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from baltazar_drake.errors import BaltazarError
+from baltazar_drake.errors import BaltazarError, shown
+from baltazar_drake.files import atomic_open
 
 
 class Role(str, enum.Enum):
@@ -62,7 +63,22 @@ class Variable:
 
     @staticmethod
     def from_json(d: Mapping) -> "Variable":
-        return Variable(d["name"], tuple(d["states"]), Role(d["role"]))
+        """The variable `to_json` wrote; a field edited into nonsense is refused by name."""
+        if not isinstance(d, Mapping) or not {"name", "states", "role"} <= d.keys():
+            raise BaltazarError(f"a variable must be an object with a name, states and a role, "
+                                f"not {shown(d)}")
+        name, states, role = d["name"], d["states"], d["role"]
+        if not isinstance(name, str) or not name.strip():
+            raise BaltazarError(f"a variable's name must be a non-empty string, not {shown(name)}")
+        if not (isinstance(states, list)
+                and all(isinstance(s, str) and s.strip() for s in states)):
+            raise BaltazarError(f"variable {name!r}: states must be a list of distinct non-empty "
+                                f"strings, not {shown(states)}")
+        roles = [r.value for r in Role]
+        if not isinstance(role, str) or role not in roles:
+            raise BaltazarError(f"variable {name!r}: unknown role {shown(role)}; the roles are "
+                                f"{', '.join(roles)}")
+        return Variable(name, tuple(states), Role(role))
 
 
 # Orders states named by magnitude ("small" < "medium" < "big"), so that tables and plots
@@ -155,7 +171,8 @@ class Dataset:
     def save(self, path: str | Path) -> None:
         path = Path(path)
         sep = "\t" if path.suffix.lower() in (".tsv", ".txt") else ","
-        self.to_frame().to_csv(path, sep=sep, index=False)
+        with atomic_open(path, newline="") as f:
+            self.to_frame().to_csv(f, sep=sep, index=False)
 
 
 # --------------------------------------------------------------------------- the catalogue
@@ -209,23 +226,67 @@ def catalogue_role(name: str) -> Role:
 
 # --------------------------------------------------------------------------- loading tables
 
+_DELIMITERS = ",\t;|"
+
+
 def read_frame(path: str | Path):
-    """A table from CSV, TSV or Parquet as strings, with a clear error for a bad file."""
+    """A table from CSV, TSV or Parquet as strings, with a clear error for a bad file.
+
+    Only an empty cell is missing: `None`, `NA` or `null` are state names like any other
+    (pandas would read them as missing). A `.tsv` (`.tab`, `.txt`) is tab-separated; a `.csv`
+    may use any of `, ; | tab`, found from its header. Duplicated column names are refused.
+    """
     import pandas as pd
     path = Path(path)
     if not path.is_file():
         raise BaltazarError(f"{path}: no such file")
     suffix = path.suffix.lower()
-    try:
-        if suffix == ".parquet":
+    if suffix == ".parquet":
+        try:
             frame = pd.read_parquet(path)
+        except ImportError as e:
+            raise BaltazarError(f"{path}: cannot read Parquet ({e})") from None
+        except Exception as e:  # pyarrow's errors are its own types: a file that is not Parquet
+            raise BaltazarError(f"{path}: not a readable Parquet file "
+                                f"({type(e).__name__}: {e})") from None
+        header = [str(c).strip() for c in frame.columns]
+        frame = frame.astype(str).where(frame.notna())
+    else:
+        try:
+            text = path.read_text()
+        except UnicodeDecodeError as e:
+            raise BaltazarError(f"{path}: not a text table ({e})") from None
+        first = text.lstrip("\ufeff").split("\n", 1)[0]
+        if not text.strip():
+            raise BaltazarError(f"{path}: the file is empty")
+        if suffix in (".tsv", ".txt", ".tab"):
+            sep = "\t"
+            if "\t" not in first:
+                other = [d for d in _DELIMITERS if d in first]
+                raise BaltazarError(f"{path}: a {suffix} table is tab-separated, but its header "
+                                    f"has no tab" + (f" (it has {other[0]!r}: name the file "
+                                                     ".csv)" if other else ""))
         else:
-            sep = "\t" if suffix in (".tsv", ".txt", ".tab") else None
-            frame = pd.read_csv(path, sep=sep, engine="python", dtype=str,
-                                keep_default_na=True, skipinitialspace=True)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, OSError) as e:
-        raise BaltazarError(f"{path}: cannot read the table ({e})") from None
-    frame.columns = [str(c).strip() for c in frame.columns]
+            counts = {d: first.count(d) for d in _DELIMITERS}
+            sep = max(counts, key=counts.get)
+            if counts[sep] == 0:
+                raise BaltazarError(f"{path}: the header {first[:60]!r} has a single column: "
+                                    "separate columns by commas (or tabs, ; or |)")
+        try:
+            frame = pd.read_csv(path, sep=sep, engine="python", dtype=str, header=None,
+                                keep_default_na=False, na_values=[""],
+                                skipinitialspace=True, encoding_errors="strict")
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError,
+                ValueError) as e:
+            raise BaltazarError(f"{path}: cannot read the table ({e})") from None
+        header = ["" if pd.isna(c) else str(c).strip().lstrip("\ufeff") for c in frame.iloc[0]]
+        frame = frame.iloc[1:].reset_index(drop=True)
+    twice = sorted({c for c in header if header.count(c) > 1})
+    if twice:
+        raise BaltazarError(f"{path}: column(s) {twice} appear more than once in the header")
+    if "" in header:
+        raise BaltazarError(f"{path}: column {header.index('') + 1} of the header has no name")
+    frame.columns = header
     return frame
 
 
@@ -236,6 +297,23 @@ def _is_row_identifier(values) -> bool:
     except ValueError:
         return False
     return len(ints) > 2 and len(np.unique(ints)) == len(ints)
+
+
+def _check_action_states(column: str, values, source: str) -> None:
+    """An Action column that uses the catalogue's action names uses only those: a row with
+    another name (a typo, `kick`) is an error, not a new action. A column that uses none of
+    them is another robot's action set, taken as it is."""
+    entry = catalogue_entry(column)
+    if entry is None or entry.role is not Role.ACTION:
+        return
+    known = set(entry.state_names)
+    if not known.intersection(values):
+        return
+    for row, value in enumerate(values, start=1):
+        if value not in known:
+            raise BaltazarError(f"{source}: column {column!r}, row {row}: unknown action "
+                                f"{value!r}; the other rows use {sorted(known & set(values))} "
+                                f"(the actions are {list(entry.state_names)})")
 
 
 def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] = (),
@@ -281,6 +359,7 @@ def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] = ()
                                         f"{v!r}; the states are {list(var.states)}")
             codes[:, j] = [lookup[v] for v in values]
         else:
+            _check_action_states(col, values, source)
             states = order_states(values)
             if len(states) < 2:
                 raise BaltazarError(f"{source}: column {col!r} has a single state {states[0]!r} "

@@ -486,15 +486,15 @@ def learn_exploration_model(raw_csv, out_dir, discretizer_path=None, seed: int =
     with the given discretizer JSON (the exploration's), else fitted here (X-means), then
     learned with the catalogue's interventional roots. Writes the discrete table, the
     discretizer and the model into `out_dir`; returns (model, discretizer)."""
-    from baltazar_drake.affordances.discretize import Discretizer, discretize_file
+    from baltazar_drake.affordances.discretize import (Discretizer, discretize_file,
+                                                        read_raw_table)
     from baltazar_drake.affordances.model import learn
-    from baltazar_drake.affordances.variables import read_frame
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     discrete = out_dir / "discrete.csv"
     if discretizer_path is not None:
         discretizer = Discretizer.load(discretizer_path)
-        data = discretizer.transform(read_frame(raw_csv), str(raw_csv))
+        data = discretizer.transform(read_raw_table(raw_csv), str(raw_csv))
         data.save(discrete)
         discretizer.save(out_dir / "discretizer.json")
     else:

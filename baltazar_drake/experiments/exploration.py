@@ -397,8 +397,8 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
     config = config or make_config(scenario_path)
     notes = []
     if meshcat is True:
-        from pydrake.geometry import Meshcat
-        meshcat = Meshcat()
+        from systems.station import StartMeshcat
+        meshcat = StartMeshcat()
     if meshcat is not None and (workers > 1 or scheduler):
         notes.append("live Meshcat viewing runs the trials in this process: ran with one "
                      f"worker instead of {workers if not scheduler else 'the cluster'}")
@@ -520,8 +520,8 @@ def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_pa
     The replays are the same trials as in the table (same seed, same diagram
     structure, each from t = 0; the Meshcat only publishes), so their rows are the
     table's rows: they are compared when `table` (its path) is given."""
-    from pydrake.geometry import Meshcat
-    meshcat = meshcat if meshcat is not None else Meshcat()
+    from systems.station import StartMeshcat
+    meshcat = meshcat if meshcat is not None else StartMeshcat()
     playground = _build_playground(config, meshcat)
     specs = recorded_trials(run_seed, trials, playground.station, config, per_action)
     html_path = Path(html_path)

@@ -376,8 +376,8 @@ def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers:
     workers = max(1, int(workers or 1))
     notes = []
     if meshcat is True:
-        from pydrake.geometry import Meshcat
-        meshcat = Meshcat()
+        from systems.station import StartMeshcat
+        meshcat = StartMeshcat()
     if meshcat is not None and (workers > 1 or scheduler):
         notes.append("live Meshcat viewing runs the games in this process: one worker")
         workers, scheduler = 1, None
@@ -414,8 +414,8 @@ def record_games(config: RecyclingConfig, games: typing.Sequence[tuple], html_pa
     the recording as a self-contained HTML page (`Meshcat.StaticHtml`). Each game runs from
     t = 0 as in the table (the same results); its frames go `offset` later on the
     recording's timeline."""
-    from pydrake.geometry import Meshcat
-    meshcat = meshcat if meshcat is not None else Meshcat()
+    from systems.station import StartMeshcat
+    meshcat = meshcat if meshcat is not None else StartMeshcat()
     game = build_game(config, meshcat)
     p_T = game.station.X_WT().translation()
     meshcat.SetCameraPose(p_T + np.array([0.75, -0.95, 0.60]), p_T + [-0.15, -0.12, 0.05])

@@ -223,10 +223,10 @@ def _learn(s: ReproduceSettings) -> dict:
 def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     """§5.5.1.1: the action (grasp) and the shape (ball) fixed, the height λ free; the
     network learned from those trials says which heights give a long contact per size."""
-    from baltazar_drake.affordances.discretize import Discretizer
+    from baltazar_drake.affordances.discretize import Discretizer, read_raw_table
     from baltazar_drake.affordances.inference import InferenceEngine
     from baltazar_drake.affordances.model import LearnSettings, learn
-    from baltazar_drake.affordances.variables import default_roots, read_frame
+    from baltazar_drake.affordances.variables import default_roots
     from baltazar_drake.experiments.exploration import explore, make_config
     from baltazar_drake.experiments.figures import (conditional_table,
                                                     plot_controller_optimisation)
@@ -239,7 +239,7 @@ def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
                       config=make_config(objects=balls, actions=("grasp",),
                                          action_lambda_ranges=()))
     discretizer = Discretizer.load(s.out / "discretizer.json")
-    data = discretizer.transform(read_frame(raw), str(raw))
+    data = discretizer.transform(read_raw_table(raw), str(raw))
     data = data.select([n for n in data.names if n not in ("Action", "Shape")])
     data = data.with_roles(default_roots(data.names))
     roots = tuple(v.name for v in data.variables if v.role.interventional)

@@ -19,6 +19,7 @@ import numpy as np
 
 from baltazar_drake.affordances.variables import read_frame
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.files import atomic_open, write_text_atomically
 from baltazar_drake.jsonfile import read_json
 
 ROW_SUM_TOLERANCE = 1e-6
@@ -165,7 +166,7 @@ class MDP:
         return MDP.from_json(read_json(path, "MDP"), str(path))
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        write_text_atomically(path, json.dumps(self.to_json(), indent=1) + "\n")
 
 
 # --------------------------------------------------------------------------- demonstrations
@@ -221,7 +222,7 @@ def save_demonstration(path: str | Path, mdp: MDP, demo: Demonstration) -> None:
     """Writes a demonstration as the CSV `load_demonstration` reads (state,action names of
     `mdp`), one row per pair in the demonstration's order."""
     import csv
-    with open(path, "w", newline="") as f:
+    with atomic_open(path, newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["state", "action"])
         for x, a in zip(demo.states, demo.actions):

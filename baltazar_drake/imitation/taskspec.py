@@ -189,7 +189,10 @@ def read_spec(name_or_path: str | Path) -> tuple[Mapping, str]:
     try:
         return yaml.safe_load(text), source
     except yaml.YAMLError as e:
-        raise BaltazarError(f"{source}: not valid YAML ({e})") from None
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise BaltazarError(f"{source}: not valid YAML{where}: {problem}") from None
 
 
 def load_task_spec(name_or_path: str | Path = "recycling") -> TaskSpec:
