@@ -4,7 +4,8 @@ VisualServoController + TactileSensor + HandTracker, one action on one object ea
 The servo's target comes from the object's true position (a small adapter reading the
 station's "body_poses"), except in the last test, where ObjectPerception triangulates
 it from the two eye cameras and an EffectMonitor summarises the effects. One diagram
-per module, reused across tests with a fresh context each (as exploration does).
+per module, reused across tests with a fresh context each (as exploration does). How fast
+the trials run: benchmarks/bench_actions.py.
 """
 
 import time
@@ -27,7 +28,6 @@ TABLE_Z = 0.70
 WHERE = [-0.13, -0.16]      # table frame: the centre of the exploration region
 OBJECTS = [("box", "small"), ("ball", "small"), ("ball", "big")]
 SAMPLE = 0.02               # s between log samples
-TIMINGS = {}
 
 
 class TrueTargetPosition(LeafSystem):
@@ -91,10 +91,12 @@ class Loop:
         builder.Connect(target, self.systems.servo.GetInputPort("target_position"))
         builder.ExportInput(self.systems.primitives.GetInputPort("command"), "command")
         self.diagram = builder.Build()
+        self.last_timing = None     # (wall s, simulated s) of the last trial
 
     def trial(self, name, action, lam, render=False, until=20.0):
         """Runs one action on object `name` at WHERE in a fresh context; returns the
-        log (one row per SAMPLE) and the context."""
+        log (one row per SAMPLE) and the context (its wall and simulated time:
+        `last_timing`)."""
         station, diagram = self.station, self.diagram
         context = diagram.CreateDefaultContext()
         station.place_object_on_table(context, name, WHERE)
@@ -130,13 +132,7 @@ class Loop:
                 force=tactile.GetOutputPort("contact_force").Eval(tc)[0]))
             if primitives.GetOutputPort("done").Eval(pc)[0] == 1:
                 break
-        wall = time.perf_counter() - start
-        key = f"{action}({lam}) {name}{' +cameras' if render else ''}"
-        key += " +perception" if self.perception is not None else ""
-        TIMINGS[key] = (wall, context.get_time())
-        print(f"\n{action}({lam}) on {name}{' with cameras' if render else ''}: "
-              f"{context.get_time():.2f} s simulated in {wall:.2f} s "
-              f"({context.get_time() / wall:.2f}x realtime)")
+        self.last_timing = (time.perf_counter() - start, context.get_time())
         return log, context
 
 
@@ -214,7 +210,8 @@ def test_one_diagram_many_trials_fresh_contexts_are_deterministic(loop):
 
 
 def test_a_grasp_with_cameras_rendering(loop):
-    """Cost of rendering both eyes at 15 Hz during an action (ground-truth target)."""
+    """An action with both eyes rendering at 15 Hz (ground-truth target); its cost:
+    benchmarks/bench_actions.py."""
     log, _ = loop.trial("box_small", "grasp", 0.02, render=True)
     assert log[-1]["phase"] == DONE
 
@@ -232,8 +229,3 @@ def test_grasp_with_stereo_perception_in_the_loop():
     names = loop.effects.effect_names
     contact = effects[list(names).index("contact")]
     assert np.isfinite(contact) and contact > 0.5, dict(zip(names, effects))
-
-
-def test_report_timings():
-    for what, (wall, sim) in TIMINGS.items():
-        print(f"{what:40s} {sim:5.2f} s sim  {wall:5.2f} s wall  {sim / wall:5.2f}x")

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.imitation.birl import (acceptance_probability, birl, birl_batch,
-                                           log_likelihood)
+from baltazar_drake.imitation.birl import birl, birl_batch, log_acceptance, log_likelihood
 from baltazar_drake.imitation.mdp import (MDP, Demonstration, optimal_actions, policy_iteration,
                                           value_iteration)
 from test_mdp import two_state_mdp
@@ -30,9 +29,11 @@ def test_likelihood_is_the_product_of_softmaxes():
 
 
 def test_acceptance_is_the_likelihood_ratio_capped_at_one():
-    assert acceptance_probability(-3.0, -1.0) == 1.0
-    assert acceptance_probability(-1.0, -3.0) == pytest.approx(np.exp(-2.0))
-    assert acceptance_probability(-1.0, -1.0) == 1.0
+    """log min(1, L'/L) per chain: the sampler accepts where log u is below it."""
+    current = np.array([-3.0, -1.0, -1.0, -np.inf])
+    proposed = np.array([-1.0, -3.0, -1.0, -2.0])
+    np.testing.assert_array_equal(log_acceptance(current, proposed), [0.0, -2.0, 0.0, 0.0])
+    assert np.exp(log_acceptance(-1.0, -3.0)) == pytest.approx(np.exp(-2.0))
 
 
 def test_sampler_matches_the_exact_posterior():
@@ -55,6 +56,21 @@ def test_sampler_matches_the_exact_posterior():
     # The MAP is the grid's most probable reward.
     assert result.map_log_likelihood == pytest.approx(log_post.max())
     assert 0.0 < result.acceptance_rate < 1.0
+    # Every kept sample has one action per state: frequencies over the kept samples sum to 1.
+    np.testing.assert_allclose(result.action_frequency.sum(axis=1), 1.0, atol=1e-12)
+
+
+def test_map_is_the_best_reward_of_all_chains():
+    """Short chains on a big grid find different bests; the MAP is the best of them (chain 0
+    runs the same walk alone), and its likelihood is that of the MAP reward."""
+    mdp = grid_world()
+    demo = Demonstration.from_pairs(mdp, [("00", "E"), ("01", "S"), ("11", "S")])
+    pooled = birl(mdp, demo, steps=40, seed=0, chains=4)
+    first = birl(mdp, demo, steps=40, seed=0, chains=1)
+    assert pooled.map_log_likelihood > first.map_log_likelihood
+    for r in (pooled, first):
+        q = policy_iteration(mdp, r.map_reward).q
+        assert log_likelihood(q, demo.counts(mdp), 5.0) == pytest.approx(r.map_log_likelihood)
 
 
 def grid_world(size=3, slip=0.1, gamma=0.9) -> MDP:

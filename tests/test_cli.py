@@ -53,7 +53,13 @@ def test_evaluate_loo_and_convergence(capsys, synthetic_csv, tmp_path):
     code, out, _ = run(capsys, "evaluate", "loo", str(synthetic_csv), "--hide", "Contact",
                        "--json")
     r = json.loads(out)
-    assert code == 0 and r["n"] == 300 and 0.5 < r["accuracy"] <= 1
+    # The synthetic table of seed 1: 224 of the 300 actions recognised without contact
+    # (75 of 105 grasps, 80 of 97 taps, 69 of 98 touches), structure relearned per fold.
+    assert code == 0 and r["n"] == 300
+    assert r["accuracy"] == pytest.approx(224 / 300, abs=1e-12)          # 0.7467
+    assert r["confusion"] == [[75, 15, 15], [14, 80, 3], [25, 4, 69]]
+    assert r["per_state_accuracy"] == pytest.approx(
+        {"grasp": 75 / 105, "tap": 80 / 97, "touch": 69 / 98}, abs=1e-12)
     plot = tmp_path / "conv.png"
     code, out, _ = run(capsys, "evaluate", "convergence", str(synthetic_csv), "--lengths",
                        "20,100", "--repeats", "3", "--plot", str(plot), "--json")

@@ -42,6 +42,32 @@ def test_terminal_state_ends_the_process():
     np.testing.assert_allclose(solution.q[1], [1.0, 1.0])
 
 
+def corridor():
+    """far -step-> near (0.8) or far; near -step-> exit (0.9) or near; wait stays. exit is
+    terminal (its row resets to far). Every reward is negative; γ = 0.9."""
+    p = np.zeros((3, 2, 3))
+    p[:, 0] = np.eye(3)                                 # wait
+    p[0, 1] = [0.2, 0.8, 0.0]
+    p[1, 1] = [0.0, 0.1, 0.9]
+    p[2, :] = [1.0, 0.0, 0.0]                           # exit: reset (ignored: terminal)
+    return MDP(("far", "near", "exit"), ("wait", "step"), p, 0.9, ("exit",))
+
+
+def test_negative_rewards_and_a_terminal_state_by_hand():
+    # V(exit) = -3. Waiting forever costs -1 / (1 - 0.9) = -10; stepping:
+    # V(near) = -1 + 0.9 (0.9 (-3) + 0.1 V(near)) = -3.43 / 0.91,
+    # V(far) = -1 + 0.9 (0.8 V(near) + 0.2 V(far)) = (-1 + 0.72 V(near)) / 0.82.
+    reward = np.array([-1.0, -1.0, -3.0])
+    near = -3.43 / 0.91
+    far = (-1 + 0.72 * near) / 0.82
+    expected_q = np.array([[-1 + 0.9 * far, far], [-1 + 0.9 * near, near], [-3.0, -3.0]])
+    mdp = corridor()
+    for solution in (value_iteration(mdp, reward), policy_iteration(mdp, reward)):
+        np.testing.assert_allclose(solution.values, [far, near, -3.0], atol=1e-8)
+        np.testing.assert_allclose(solution.q, expected_q, atol=1e-8)
+        assert solution.policy[:2].tolist() == [1, 1]   # step, step
+
+
 def test_warm_start_and_ties():
     mdp = two_state_mdp()
     assert policy_iteration(mdp, REWARD, policy=np.array([1, 0])).policy.tolist() == [1, 0]

@@ -1,14 +1,18 @@
 """`baltazar reproduce`: stages reused when finished with the same settings and inputs, redone
-with what reads them; the headline's keys; the report page (on a stored run's results)."""
+with what reads them; the pure helpers that turn a stage's tables into its results, each on a
+small hand-made input; the headline's keys; the report page (on a stored run's results); and
+(slow) the whole chapter on a small configuration."""
 
 import json
 from pathlib import Path
 
 import pytest
 
+from baltazar_drake.affordances.discretize import FORMAT, VERSION, Discretizer
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.experiments.reproduce import (NEEDS, STAGES, ReproduceSettings, Stages,
-                                                  headline)
+from baltazar_drake.experiments.reproduce import (NEEDS, SIZES, STAGES, ReproduceSettings,
+                                                  Stages, _relative, grasp_heights, headline,
+                                                  learned_policies, reproduce, state_counts)
 from baltazar_drake.experiments.report import write_report
 
 RESULTS = Path(__file__).parent / "data" / "reproduce-results.json"
@@ -140,3 +144,222 @@ def test_report_shows_the_model_x_means_refused(stored, tmp_path):
     result = headline(results, stored["walls"], 300)
     page = write_report(tmp_path, results, result, stored["walls"]).read_text()
     assert "4: -431.3 (refused)" in page
+
+
+# --------------------------------------------------------------------------- pure helpers
+def height_discretizer(edges):
+    """A discretizer with only a Height grid on `edges` (states h0, h1, ...)."""
+    return Discretizer.from_json({"format": FORMAT, "version": VERSION, "seed": 0, "groups": [
+        {"kind": "grid", "columns": ["height"], "edges": list(edges),
+         "variable": {"name": "Height", "states": [f"h{k}" for k in range(len(edges) - 1)],
+                      "role": "parameter"}}]})
+
+
+def test_grasp_heights_are_the_centre_of_the_most_probable_bin():
+    """Uneven bins, the best bin of one size the last: the centre of bin k is the mean of
+    edges k and k + 1, for every kind of that size (the box and the small ball are small)."""
+    discretizer = height_discretizer([0.0, 0.01, 0.03, 0.06, 0.10])
+    controller = {"fig_5_8b": {"small": {"h0": 0.1, "h1": 0.2, "h2": 0.3, "h3": 0.4},
+                               "big": {"h0": 0.3, "h1": 0.5, "h2": 0.1, "h3": 0.1}}}
+    heights = grasp_heights(controller, discretizer)
+    assert heights == {("grasp", "big_ball"): pytest.approx(0.02, abs=1e-12),
+                       ("grasp", "small_ball"): pytest.approx(0.08, abs=1e-12),
+                       ("grasp", "box"): pytest.approx(0.08, abs=1e-12)}
+    # The first bin; a size the controller's balls never had (here big) gets no height.
+    controller = {"fig_5_8b": {"small": {"h0": 0.7, "h1": 0.1, "h2": 0.1, "h3": 0.1},
+                               "medium": {"h0": 0.0, "h1": 0.0, "h2": 1.0, "h3": 0.0}}}
+    assert grasp_heights(controller, discretizer) == {
+        ("grasp", "small_ball"): pytest.approx(0.005, abs=1e-12),
+        ("grasp", "box"): pytest.approx(0.005, abs=1e-12)}
+    assert grasp_heights({"fig_5_8b": {"small": {}}}, discretizer) == {}
+
+
+def test_learned_policies_are_demo1s_and_demo2s_columns():
+    imitation = {"table54": {"rows": [
+        {"state": "box|empty", "demo1": ["GrL"], "learned1": "GrL", "learned2": "TcL"},
+        {"state": "empty|small_ball", "demo1": ["TpR"], "learned1": "TpR", "learned2": "TpR"},
+        {"state": "big_ball|box", "demo1": ["TcL", "GrR"], "learned1": "GrR",
+         "learned2": "TcL"}]}}
+    assert learned_policies(imitation) == (
+        {"box|empty": "GrL", "empty|small_ball": "TpR", "big_ball|box": "GrR"},
+        {"box|empty": "TcL", "empty|small_ball": "TpR", "big_ball|box": "TcL"})
+
+
+def test_headline_takes_each_figure_from_its_stage():
+    results = {
+        "evaluate": {"loo_with_contact": {"accuracy": 0.95, "n": 30},
+                     "loo_without_contact": {"accuracy": 0.8, "n": 30}},
+        "learn": {"color_edge_probability": 0.012},
+        "imitation": {"table54": {"rows": [
+            {"state": "box|empty", "learned1": "GrL", "learned2": "TcL"},
+            {"state": "empty|box", "learned1": "GrR", "learned2": "GrR"}]}},
+        "fig516": {"error_rates": [0.0, 0.05, 0.15], "wrong_percent": [0.0, 1.25, 6.5],
+                   "wrong_percent_std": [0.0, 9.0, 9.0]},
+        "play": {"recycling_cleared": 12, "n": 15},
+        "demonstrator": {"demonstrator_recognition": {"grasp": 0.9, "tap": 1.0,
+                                                      "touch": 0.8}, "accuracy": 0.9}}
+    assert headline(results, {"explore": 250.5, "learn": 1.25, "play": 60.0}, 300) == {
+        "loo_accuracy_with_contact": 0.95,
+        "loo_accuracy_without_contact": 0.8,
+        "color_edge_probability": 0.012,
+        "table54_demo1_policy": {"box|empty": "GrL", "empty|box": "GrR"},
+        "table54_demo2_policy": {"box|empty": "TcL", "empty|box": "GrR"},
+        "fig516": {"0": 0.0, "0.05": 1.25, "0.15": 6.5},
+        "recycling_cleared": 12,
+        "demonstrator_recognition": {"grasp": 0.9, "tap": 1.0, "touch": 0.8},
+        "trials": 300,
+        "wall_seconds": 311.75}
+
+
+def test_relative_writes_the_paths_under_the_report_directory_relative_to_it(tmp_path):
+    out = tmp_path / "run"
+    value = {"html": out / "exploration.html",
+             "csv": [str(out / "demos" / "demo1.csv"), 3],
+             "others": (str(out) + "2/raw.csv", Path("/elsewhere/raw.csv"), None),
+             "text": "grasp", "nested": {"dir": out, "rate": 0.5}}
+    assert _relative(out, value) == {
+        "html": "exploration.html", "csv": [str(Path("demos") / "demo1.csv"), 3],
+        "others": [str(out) + "2/raw.csv", str(Path("/elsewhere/raw.csv")), None],
+        "text": "grasp", "nested": {"dir": ".", "rate": 0.5}}
+
+
+def test_state_counts_pair_the_discrete_rows_with_the_ok_trials():
+    """The discrete table has a row per ok trial: a failed trial in the middle of the raw
+    table is skipped, not paired with the next discrete row."""
+    import pandas as pd
+    raw = pd.DataFrame({"status": ["ok", "failed", "ok", "ok", "ok"],
+                        "true_shape": ["ball", "box", "box", "ball", "box"],
+                        "true_size_m": [0.05, 0.08, 0.05, 0.08, 0.05]})
+    discrete = pd.DataFrame({"Shape": ["s0", "s1", "s0", "s1"],
+                             "Size": ["small", "small", "big", "small"]})
+    assert state_counts(discrete, raw, "Shape", "true_shape") == {
+        "s0": {"ball": 2, "box": 0}, "s1": {"ball": 0, "box": 2}}
+    assert state_counts(discrete, raw, "Size", "true_size_m") == {
+        "big": {"0.05": 0, "0.08": 1}, "small": {"0.05": 3, "0.08": 0}}
+
+
+def test_only_the_sizes_a_run_changes_enter_the_stage_keys(tmp_path):
+    """A default run's stage keys are those it had before the sizes were settings."""
+    default = ReproduceSettings(tmp_path)
+    assert all(default.sizes(stage) == {} for stage in STAGES)
+    small = ReproduceSettings(tmp_path, controller_trials=6, games="a", demo_steps=1,
+                              birl_steps=100, fig516_trials=2, play_starts=["box|small_ball"])
+    assert small.games == ("a",) and small.play_starts == ("box|small_ball",)
+    assert {stage: small.sizes(stage) for stage in SIZES} == {
+        "controller": {"controller_trials": 6}, "evaluate": {}, "games": {"games": ["a"]},
+        "imitation": {"demo_steps": 1, "birl_steps": 100},
+        "fig516": {"fig516_trials": 2, "birl_steps": 100},
+        "play": {"play_starts": ["box|small_ball"]}}
+
+
+def test_bad_sizes(tmp_path):
+    for name in ("controller_trials", "convergence_repeats", "demo_steps", "birl_steps",
+                 "fig516_trials"):
+        with pytest.raises(BaltazarError, match=f"{name} must be >= 1"):
+            ReproduceSettings(tmp_path, **{name: 0})
+    with pytest.raises(BaltazarError, match=r"play_starts must be some of \['empty\|big_ball'"):
+        ReproduceSettings(tmp_path, play_starts=("box|ball",))
+    with pytest.raises(BaltazarError, match="play_starts"):
+        ReproduceSettings(tmp_path, play_starts=())
+    with pytest.raises(BaltazarError, match=r"games must be some of \['a', 'b', 'c', 'd'\]"):
+        ReproduceSettings(tmp_path, games=("e",))
+
+
+# --------------------------------------------------------------------------- smoke run
+# The smallest run in which every stage still writes its outputs: the fewest exploration
+# trials the settings allow, two grasps for the controller, one demonstration of each
+# action, one step of each of Demo1 and Demo2, short BIRL chains, one noisy demonstration
+# per error rate of Fig. 5.16, Fig. 5.12's first game, and the recycling game (and the
+# tap-right probe) from one start state.
+SMALL = dict(trials=30, controller_trials=2, convergence_repeats=2, games=("a",),
+             demonstrations=1, demo_steps=1, birl_steps=50, fig516_trials=1,
+             play_starts=("big_ball|small_ball",))
+# What each stage writes into the report directory (besides stages/<stage>.json).
+STAGE_FILES = {
+    "explore": ("raw.csv", "raw.csv.json", "exploration.html"),
+    "discretize": ("discrete.csv", "discretizer.json", "fig-5-7.png"),
+    "learn": ("model.json", "model.bif", "fig-5-9.png", "fig-5-9-edges.png", "fig-5-11.png"),
+    "controller": ("controller/raw.csv", "controller/raw.csv.json", "controller/model.json",
+                   "fig-5-8b.png"),
+    "evaluate": ("fig-5-10.png",), "games": (), "demonstrator": (),
+    "imitation": ("demos/demo1.csv", "demos/demo2.csv"),
+    "fig516": ("fig-5-16.png",), "play": ("recycling.html",),
+    "report": ("index.html", "results.json")}
+TASK_ACTIONS = {"TcL", "TcR", "TpL", "TpR", "GrL", "GrR"}
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    import time
+    settings = ReproduceSettings(tmp_path_factory.mktemp("reproduce") / "report", **SMALL)
+    start = time.perf_counter()
+    result = reproduce(settings, progress=False)
+    return settings.out, result, time.perf_counter() - start
+
+
+@pytest.mark.slow
+def test_a_small_run_writes_every_stages_outputs(small_run):
+    out, result, wall = small_run
+    print(f"\nsmall reproduce run: {wall:.0f} s")
+    assert set(STAGE_FILES) == set(STAGES)
+    for stage, files in STAGE_FILES.items():
+        stored = json.loads((out / "stages" / f"{stage}.json").read_text())
+        assert stored["stage"] == stage and stored["wall_sec"] >= 0
+        for name in files:
+            assert (out / name).is_file() and (out / name).stat().st_size > 0, (stage, name)
+    stages = {s: json.loads((out / "stages" / f"{s}.json").read_text())["result"]
+              for s in STAGES}
+    explore = stages["explore"]
+    assert explore["trials"] == 30 and explore["ok"] + explore["failed"] == 30
+    assert explore["ok"] >= 27
+    views = explore["recording"]["camera_views"]
+    assert len(views) == 3 and all((out / v).is_file() for v in views)    # one per action
+    assert stages["controller"]["trials"] == 2 and stages["controller"]["fig_5_8b"]
+    assert len(stages["evaluate"]["convergence"]["lengths"]) >= 2
+    assert stages["evaluate"]["convergence"]["repeats"] == 2
+    assert len(stages["games"]["network"]) == 4
+    assert [g["game"] for g in stages["games"]["simulation"]["games"]] == ["a"]
+    assert stages["demonstrator"]["n"] == 3
+    imitation = stages["imitation"]
+    assert imitation["demo1"]["n_steps"] == imitation["demo2"]["n_steps"] == 1
+    assert imitation["settings"]["birl_steps"] == 50
+    assert stages["fig516"]["trials"] == 1 and stages["fig516"]["settings"]["steps"] == 50
+    assert [g["start"] for g in stages["play"]["games"]] == ["big_ball|small_ball"]
+    assert [g["start"] for g in stages["play"]["tap_right_probe"]["games"]] == \
+        ["big_ball|small_ball"]
+    page = (out / "index.html").read_text()
+    assert "Fig. 5.16" in page and "recycling.html" in page
+
+
+@pytest.mark.slow
+def test_a_small_runs_headline_figures_are_sane(small_run):
+    import pandas as pd
+    out, result, _ = small_run
+    assert json.loads((out / "results.json").read_text()) == result
+    assert set(result) == HEADLINE_KEYS
+    # Above chance: always naming the exploration's most frequent action.
+    chance = pd.read_csv(out / "discrete.csv")["Action"].value_counts(normalize=True).max()
+    for key in ("loo_accuracy_with_contact", "loo_accuracy_without_contact"):
+        assert chance < result[key] <= 1, (key, result[key], chance)
+    assert 0 <= result["color_edge_probability"] <= 1
+    for key in ("table54_demo1_policy", "table54_demo2_policy"):
+        assert len(result[key]) == 15 and set(result[key].values()) <= TASK_ACTIONS
+    assert list(result["fig516"]) == ["0", "0.05", "0.1", "0.15", "0.2", "0.25", "0.3", "0.35",
+                                      "0.4", "0.45", "0.5"]
+    assert all(0 <= v <= 100 for v in result["fig516"].values())
+    cleared = result["recycling_cleared"]
+    assert isinstance(cleared, int) and not isinstance(cleared, bool) and 0 <= cleared <= 1
+    assert 0 <= cleared <= 15
+    recognition = result["demonstrator_recognition"]
+    assert set(recognition) == {"grasp", "tap", "touch"}
+    assert all(0 <= v <= 1 for v in recognition.values()), recognition      # none NaN
+    assert result["trials"] == 30 and result["wall_seconds"] > 0
+
+
+@pytest.mark.slow
+def test_a_small_run_again_reuses_every_stage(small_run, capsys):
+    out, result, _ = small_run
+    again = reproduce(ReproduceSettings(out, **SMALL), progress=True)
+    err = capsys.readouterr().err
+    assert [s for s in STAGES[:-1] if f"[{s}] reused" not in err] == []
+    assert again == {**result, "wall_seconds": again["wall_seconds"]}

@@ -80,6 +80,44 @@ def test_mcmc_edge_probabilities_match_the_exact_posterior():
     assert mcmc.diagnostics["max_edge_disagreement_between_chains"] < 0.1
 
 
+def roots_and_effects(n_roots, n_effects, n_rows, seed, dependence):
+    """Binary roots R and a chain of binary effects, each a noisy copy of the one before it
+    (the first copies root 0)."""
+    rng = np.random.default_rng(seed)
+    columns = [rng.integers(0, 2, n_rows) for _ in range(n_roots)]
+    parent = columns[0]
+    for _ in range(n_effects):
+        parent = np.where(rng.random(n_rows) < dependence, parent, rng.integers(0, 2, n_rows))
+        columns.append(parent)
+    roles = [Role.ACTION] * n_roots + [Role.EFFECT] * n_effects
+    return Dataset(tuple(Variable(f"V{i}", ("s0", "s1"), r) for i, r in enumerate(roles)),
+                   np.column_stack(columns))
+
+
+@pytest.mark.parametrize("n_roots, n_effects, n_rows, seed, dependence", [
+    (4, 1, 60, 0, 0.3),     # 5 structures: the empty one has 4 moves, each 1-parent one 1
+    (3, 2, 40, 1, 0.4),     # 24 structures with 2 to 8 moves, reversals among them
+])
+def test_mcmc_posterior_is_exact_where_neighbourhood_sizes_vary(n_roots, n_effects, n_rows,
+                                                                 seed, dependence):
+    """With max in-degree 1 a structure's number of legal moves varies fourfold; a sampler
+    without the Hastings factor |nbd(G)| / |nbd(G')| samples P(G | D) |nbd(G)| instead, off
+    by 0.26 and 0.16 on some edge here. The correct sampler is within 0.025 of exact (20
+    seeds), so the tolerance is 0.05."""
+    from baltazar_drake.affordances.structure import _Neighbourhood
+    data = roots_and_effects(n_roots, n_effects, n_rows, seed, dependence)
+    c = Constraints(data.codes.shape[1], frozenset(range(n_roots)), max_indegree=1)
+    exact = exact_posterior(data, c)
+    sizes = [_Neighbourhood(c).info(g)[0] for g in exact.graphs]
+    assert max(sizes) >= 4 * min(sizes)
+    mcmc = mcmc_posterior(data, c, samples=20000, burn_in=500, chains=2, seed=3)
+    error = np.abs(mcmc.edge_probabilities - exact.edge_probabilities).max()
+    assert error < 0.05, f"an edge probability is {error:.3f} off the exact posterior"
+    assert all(c.admits(g) for g in mcmc.graphs)        # no move breaks the in-degree bound
+    visits = mcmc.weights * 2 * 20000                   # 2 chains keep 20000 samples each
+    np.testing.assert_allclose(visits, np.round(visits), atol=1e-6)
+
+
 def test_chain_disagreement_flags_slow_mixing_on_the_real_trials(real_trials):
     """On the real trials the effects' orientations are nearly score-equivalent and the
     single-edge sampler mixes slowly: at the chapter's 5000 samples the chains disagree,
@@ -131,6 +169,20 @@ def test_greedy_search_reaches_a_local_optimum():
     assert c.admits(graph) and score == pytest.approx(scorer.structure(graph))
     neighbours = list(_Neighbourhood(c).neighbours(graph))
     assert neighbours and all(scorer.structure(g) <= score + 1e-9 for g in neighbours)
+
+
+def test_sampled_posterior_weights_by_frequency_and_maps_the_best_score():
+    """Sampled structures are weighted by how often they were visited; the MAP is the sampled
+    structure of highest score, even when a worse one was visited more often."""
+    from baltazar_drake.affordances.structure import _posterior_from_samples
+    data = small_problem()
+    scorer = BDeuScorer(data)
+    good, bad = (0, 0, 1, 4, 2), (0, 0, 0, 0, 0)         # R0 -> E2 -> E3, R1 -> E4; empty
+    assert scorer.structure(good) > scorer.structure(bad)
+    post = _posterior_from_samples("mcmc", [bad, good, bad], scorer, 5, {})
+    assert post.graphs == [bad, good] and post.weights.tolist() == [2 / 3, 1 / 3]
+    assert post.map_graph == good
+    assert post.edge_probabilities[0, 2] == pytest.approx(1 / 3)
 
 
 def test_model_averaging_gives_a_dag_of_probable_edges():

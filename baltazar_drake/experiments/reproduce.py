@@ -39,6 +39,7 @@ import typing
 from pathlib import Path
 
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.imitation.birl import DEFAULT_STEPS as BIRL_STEPS
 from baltazar_drake.jsonfile import read_json, write_json
 
 STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games",
@@ -54,16 +55,36 @@ TAP_RIGHT_PROBE = ("big_ball|small_ball", "small_ball|small_ball", "box|small_ba
 DEFAULT_TRIALS = 300
 CONTROLLER_TRIALS = 100            # grasps on balls, for Fig. 5.8
 DEFAULT_DEMONSTRATIONS = 10        # per action, for the recognition figures
+CONVERGENCE_REPEATS = 100          # random subsets per length, for Fig. 5.10
+FIG516_TRIALS = 100                # noisy demonstrations per error rate, for Fig. 5.16
+# The sizes a smaller run may set (a quick check: tests/test_reproduce.py's smoke run);
+# a stage's key holds those that differ from the default run's, so that a default run's
+# finished stages stay reusable.
+SIZES = {"controller": ("controller_trials",), "evaluate": ("convergence_repeats",),
+         "games": ("games",), "imitation": ("demo_steps", "birl_steps"),
+         "fig516": ("fig516_trials", "birl_steps"), "play": ("play_starts",)}
 
 
 @dataclasses.dataclass(frozen=True)
 class ReproduceSettings:
+    """`out`..`demonstrations` are `baltazar reproduce`'s; the sizes after them default to
+    the chapter's run and are made small only for a quick check of every stage."""
+
     out: Path
     trials: int = DEFAULT_TRIALS
     seed: int = 0
     workers: int = 2
     scheduler: str | None = None
     demonstrations: int = DEFAULT_DEMONSTRATIONS
+    controller_trials: int = CONTROLLER_TRIALS
+    convergence_repeats: int = CONVERGENCE_REPEATS
+    games: tuple[str, ...] | None = None        # Fig. 5.12 games simulated; None: a-d
+    demo_steps: int | None = None               # steps of each of Demo1, Demo2; None: all
+    birl_steps: int = BIRL_STEPS                # MCMC steps per BIRL chain (5.4, 5.16)
+    fig516_trials: int = FIG516_TRIALS
+    # Start states played, by the learned policy and (those of TAP_RIGHT_PROBE among them)
+    # by the tap-right probe; None: all 15 (and the whole probe).
+    play_starts: tuple[str, ...] | None = None
 
     def __post_init__(self):
         if Path(self.out).exists() and not Path(self.out).is_dir():
@@ -76,6 +97,33 @@ class ReproduceSettings:
         if int(self.demonstrations) < 1:
             raise BaltazarError(f"demonstrations must be >= 1 per action, got "
                                 f"{self.demonstrations}")
+        for name in ("controller_trials", "convergence_repeats", "birl_steps",
+                     "fig516_trials") + (("demo_steps",) if self.demo_steps is not None
+                                         else ()):
+            if int(getattr(self, name)) < 1:
+                raise BaltazarError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.games is not None:
+            from baltazar_drake.experiments.demonstration import fig_5_12_games
+            self._some_of("games", [g.name for g in fig_5_12_games()])
+        if self.play_starts is not None:
+            from baltazar_drake.experiments.recycling import start_states
+            from baltazar_drake.imitation.taskspec import load_task_spec
+            self._some_of("play_starts", start_states(load_task_spec("recycling")))
+
+    def _some_of(self, name: str, choices: list[str]) -> None:
+        """The setting `name`, a non-empty selection of `choices`, made a tuple."""
+        chosen = (getattr(self, name),) if isinstance(getattr(self, name), str) else \
+            tuple(getattr(self, name))
+        if not chosen or any(x not in choices for x in chosen):
+            raise BaltazarError(f"{name} must be some of {choices}, got {list(chosen)}")
+        object.__setattr__(self, name, chosen)
+
+    def sizes(self, stage: str) -> dict:
+        """The sizes of `stage` (SIZES) this run sets to other than the default run's."""
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        return {name: (list(value) if isinstance(value, tuple) else value)
+                for name in SIZES.get(stage, ())
+                if (value := getattr(self, name)) != defaults[name]}
 
 
 class Stages:
@@ -173,23 +221,27 @@ def _discretize(s: ReproduceSettings) -> dict:
     raw = pd.read_csv(s.out / "raw.csv")
     plot_clusters(raw, discretizer, s.out / "fig-5-7.png", "raw.csv")
     discrete = pd.read_csv(s.out / "discrete.csv")
-    ok = raw[raw["status"] == "ok"].reset_index(drop=True)
     states = {v.name: list(v.states) for v in discretizer.variables}
-
-    def crosstab(variable, column):
-        table = pd.crosstab(discrete[variable], ok[column])
-        return {str(r): {str(c): int(table.loc[r, c]) for c in table.columns}
-                for r in table.index}
-
     described = {g.variable.name: g.describe() for g in discretizer.groups}
     return {"states": states,
             "bic": {name: {"visited": d["bic"], "refused": d["bic_refused"]}
                     for name, d in described.items() if d.get("method") == "xmeans"},
-            "truth": {"Shape": crosstab("Shape", "true_shape"),
-                      "Color": crosstab("Color", "true_color"),
-                      "Size": crosstab("Size", "true_size_m")},
-            "by_action": {v: crosstab(v, "action")
+            "truth": {"Shape": state_counts(discrete, raw, "Shape", "true_shape"),
+                      "Color": state_counts(discrete, raw, "Color", "true_color"),
+                      "Size": state_counts(discrete, raw, "Size", "true_size_m")},
+            "by_action": {v: state_counts(discrete, raw, v, "action")
                           for v in ("ObjVel", "HandVel", "ObjHandVel", "Contact")}}
+
+
+def state_counts(discrete, raw, variable: str, column: str) -> dict:
+    """{state of `variable` in the discrete table: {value of `column` in the raw table: how
+    many trials}} (Fig. 5.7, Table 5.2); the discrete table's rows are the raw table's ok
+    trials, in order."""
+    import pandas as pd
+    ok = raw[raw["status"] == "ok"].reset_index(drop=True)
+    table = pd.crosstab(discrete[variable], ok[column])
+    return {str(r): {str(c): int(table.loc[r, c]) for c in table.columns}
+            for r in table.index}
 
 
 def _load_model(s: ReproduceSettings):
@@ -234,7 +286,7 @@ def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     balls = [o.resolved_name() for o in expand_objects(load_scenario(DEFAULT_SCENARIO))
              if o.shape == "ball"]
     raw = _start_table(s.out / "controller" / "raw.csv", restart)
-    summary = explore(CONTROLLER_TRIALS, s.seed, s.workers, raw, resume=True,
+    summary = explore(s.controller_trials, s.seed, s.workers, raw, resume=True,
                       scheduler=s.scheduler, progress=progress,
                       config=make_config(objects=balls, actions=("grasp",),
                                          action_lambda_ranges=()))
@@ -269,19 +321,21 @@ def _evaluate(s: ReproduceSettings, progress: bool) -> dict:
                   progress=progress)
     with_contact = leave_one_out(data, "Action", **common)
     without_contact = leave_one_out(data, "Action", hide=("Contact",), **common)
-    curve = convergence(data, seed=s.seed, **common)
+    curve = convergence(data, repeats=s.convergence_repeats, seed=s.seed, **common)
     plot_convergence(curve, s.out / "fig-5-10.png")
     return {"loo_with_contact": with_contact, "loo_without_contact": without_contact,
             "convergence": curve}
 
 
 def _games(s: ReproduceSettings, progress: bool) -> dict:
-    from baltazar_drake.experiments.demonstration import interaction_games_in_simulation
+    from baltazar_drake.experiments.demonstration import (fig_5_12_games,
+                                                          interaction_games_in_simulation)
     from baltazar_drake.imitation.games import interaction_games
     model, discretizer = _load_model(s)
+    games = [g for g in fig_5_12_games() if s.games is None or g.name in s.games]
     return {"network": interaction_games(model.network),
             "simulation": interaction_games_in_simulation(
-                model, discretizer, workers=s.workers, scheduler=s.scheduler,
+                model, discretizer, games=games, workers=s.workers, scheduler=s.scheduler,
                 progress=progress)}
 
 
@@ -312,12 +366,14 @@ def _imitation(s: ReproduceSettings, controller: dict, progress: bool) -> dict:
     model, discretizer = _load_model(s)
     return _relative(s.out, recycling_demonstrations(
         model, discretizer, s.out / "demos", seed=s.seed, workers=s.workers,
-        scheduler=s.scheduler, progress=progress, mdp=task_mdp(s, controller)))
+        scheduler=s.scheduler, limit=s.demo_steps, birl_steps=s.birl_steps,
+        progress=progress, mdp=task_mdp(s, controller)))
 
 
 def _fig516(s: ReproduceSettings, controller: dict) -> dict:
     from baltazar_drake.imitation.experiments import figure_5_16
-    return _relative(s.out, figure_5_16(task_mdp(s, controller), seed=s.seed,
+    return _relative(s.out, figure_5_16(task_mdp(s, controller), trials=s.fig516_trials,
+                                        seed=s.seed, steps=s.birl_steps,
                                         workers=s.workers, scheduler=s.scheduler,
                                         out=s.out / "fig-5-16.png"))
 
@@ -351,10 +407,12 @@ def _play(s: ReproduceSettings, imitation: dict, controller: dict, progress: boo
     heights = grasp_heights(controller, discretizer)
     common = dict(discretizer=discretizer, model=model, seed=s.seed, workers=s.workers,
                   scheduler=s.scheduler, progress=progress, heights=heights)
-    result = play_recycling(policy, record_html=s.out / "recycling.html", **common)
+    result = play_recycling(policy, starts=s.play_starts,
+                            record_html=s.out / "recycling.html", **common)
     # The chapter's caveat: a ball tapped on the right while an object lies on the left.
     probe = {**policy, **{start: "TpR" for start in TAP_RIGHT_PROBE}}
-    result["tap_right_probe"] = play_recycling(probe, starts=TAP_RIGHT_PROBE, **common)
+    probed = [x for x in TAP_RIGHT_PROBE if s.play_starts is None or x in s.play_starts]
+    result["tap_right_probe"] = play_recycling(probe, starts=probed, **common)
     return _relative(s.out, result)
 
 
@@ -406,15 +464,19 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     stages.run("explore", explore_settings, lambda: _explore(s, progress, restart))
     stages.run("discretize", common, lambda: _discretize(s))
     stages.run("learn", common, lambda: _learn(s))
-    restart = stages.restarting("controller", common)
-    controller = stages.run("controller", common, lambda: _controller(s, progress, restart))
-    stages.run("evaluate", common, lambda: _evaluate(s, progress))
-    stages.run("games", common, lambda: _games(s, progress))
+    controller_settings = {**common, **s.sizes("controller")}
+    restart = stages.restarting("controller", controller_settings)
+    controller = stages.run("controller", controller_settings,
+                            lambda: _controller(s, progress, restart))
+    stages.run("evaluate", {**common, **s.sizes("evaluate")}, lambda: _evaluate(s, progress))
+    stages.run("games", {**common, **s.sizes("games")}, lambda: _games(s, progress))
     stages.run("demonstrator", {**common, "per_action": s.demonstrations},
                lambda: _demonstrator(s, progress))
-    imitation = stages.run("imitation", common, lambda: _imitation(s, controller, progress))
-    stages.run("fig516", common, lambda: _fig516(s, controller))
-    stages.run("play", common, lambda: _play(s, imitation, controller, progress))
+    imitation = stages.run("imitation", {**common, **s.sizes("imitation")},
+                           lambda: _imitation(s, controller, progress))
+    stages.run("fig516", {**common, **s.sizes("fig516")}, lambda: _fig516(s, controller))
+    stages.run("play", {**common, **s.sizes("play")},
+               lambda: _play(s, imitation, controller, progress))
 
     def report():
         walls = {k: v for k, v in stages.walls.items() if k != "report"}

@@ -44,9 +44,10 @@ def log_likelihood(q: np.ndarray, counts: np.ndarray, eta: float) -> np.ndarray:
     return np.sum(counts * _log_softmax(eta * q), axis=(-2, -1))
 
 
-def acceptance_probability(log_lik_current: float, log_lik_proposed: float) -> float:
-    """Metropolis-Hastings with a symmetric proposal and a uniform prior: min(1, L'/L)."""
-    return float(np.exp(min(0.0, log_lik_proposed - log_lik_current)))
+def log_acceptance(log_lik_current, log_lik_proposed) -> np.ndarray:
+    """Metropolis-Hastings with a symmetric proposal and a uniform prior: log min(1, L'/L),
+    elementwise. The sampler accepts where log u < log_acceptance, u ~ U[0, 1)."""
+    return np.minimum(0.0, np.subtract(log_lik_proposed, log_lik_current))
 
 
 @dataclass(frozen=True)
@@ -185,7 +186,7 @@ def birl_batch(mdp: MDP, demos: Sequence[Demonstration], seeds: Sequence,
             new_policy[stale], q_new[stale] = policy_iteration_batch(
                 mdp, proposal[stale], policy[stale])
         ll_new = log_likelihood(q_new, counts, eta)
-        accept = inside & (log_u[:, t] < ll_new - log_lik)
+        accept = inside & (log_u[:, t] < log_acceptance(log_lik, ll_new))
         if accept.any():
             accepted += accept
             level[chain[accept], i[accept]] = target[accept]
