@@ -4,6 +4,7 @@ small hand-made input; the headline's keys; the report page (on a stored run's r
 (slow) the whole chapter on a small configuration."""
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -270,7 +271,10 @@ def test_bad_sizes(tmp_path):
 # trials the settings allow, two grasps for the controller, one demonstration of each
 # action, one step of each of Demo1 and Demo2, short BIRL chains, one noisy demonstration
 # per error rate of Fig. 5.16, Fig. 5.12's first game, and the recycling game (and the
-# tap-right probe) from one start state.
+# tap-right probe) from one start state. About 5 min on the project's 2-core machine when
+# it is otherwise idle (the 30 trials, at ~6.4 CPU s each there, and their recording take
+# 2 of them; the 3 demonstrations, the 2 demonstrated steps and the 5 games most of the
+# rest: every stage's cost is simulated time with the eyes rendering).
 SMALL = dict(trials=30, controller_trials=2, convergence_repeats=2, games=("a",),
              demonstrations=1, demo_steps=1, birl_steps=50, fig516_trials=1,
              play_starts=("big_ball|small_ball",))
@@ -290,7 +294,6 @@ TASK_ACTIONS = {"TcL", "TcR", "TpL", "TpR", "GrL", "GrR"}
 
 @pytest.fixture(scope="module")
 def small_run(tmp_path_factory):
-    import time
     settings = ReproduceSettings(tmp_path_factory.mktemp("reproduce") / "report", **SMALL)
     start = time.perf_counter()
     result = reproduce(settings, progress=False)
