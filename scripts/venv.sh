@@ -3,8 +3,9 @@
 #
 # The interpreter is $PYTHON when given (a name on PATH, a path, or a version such as 3.11,
 # looked for as below), else the newest supported Python found on the machine (3.13, 3.12,
-# then 3.11; each looked for on PATH, then among pyenv's installed versions). An existing VENV is kept when its Python is that
-# version, and made anew otherwise. Nothing is ever installed into the interpreter itself.
+# then 3.11; each looked for on PATH, then among pyenv's installed versions). Without
+# PYTHON an existing VENV of a supported Python is kept; with it, VENV is kept when its
+# Python is that version and made anew otherwise. Nothing is installed into the interpreter.
 set -euo pipefail
 venv="${1:-.venv}"
 matrix=(3.13 3.12 3.11)      # newest first: the versions the README reports as measured
@@ -26,6 +27,13 @@ find_python() {   # the newest of $supported, on PATH or among pyenv's versions
   exit 1
 }
 
+# Without PYTHON, an existing VENV of a supported Python is kept as it is.
+if [ -z "${PYTHON:-}" ] && [ -x "$venv/bin/python" ]; then
+  have="$(version_of "$venv/bin/python")"
+  if [ -n "$have" ] && [ "$(printf '%s\n' "$have" 3.11 | sort -V | head -1)" = 3.11 ]; then
+    echo "$venv/bin/python"; exit 0
+  fi
+fi
 case "${PYTHON:-}" in
   "") python="$(find_python)" ;;
   3.[0-9]*) supported=("$PYTHON"); python="$(find_python)" ;;    # PYTHON=3.11: that version
