@@ -13,6 +13,8 @@ import math
 import os
 from pathlib import Path
 
+from baltazar_drake.errors import repeated
+
 
 def _fail(message: str):
     raise argparse.ArgumentTypeError(message)
@@ -53,7 +55,7 @@ def names(text: str) -> str:
     items = [t.strip() for t in text.split(",")]
     if text.strip() and any(not t for t in items):
         _fail(f"{text!r} has an empty name: separate names by single commas")
-    duplicated = sorted({t for t in items if t and items.count(t) > 1})
+    duplicated = [t for t in repeated(items) if t]
     if duplicated:
         _fail(f"{text!r} names {', '.join(duplicated)} twice")
     return text

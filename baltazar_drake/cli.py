@@ -12,7 +12,7 @@ from typing import Callable
 from baltazar_drake.arguments import (input_file, integers, names, nonnegative_int,
                                       output_file, output_folder, positive_float, positive_int,
                                       scheduler_address)
-from baltazar_drake.errors import BaltazarError
+from baltazar_drake.errors import BaltazarError, repeated
 
 
 # --------------------------------------------------------------------------- helpers
@@ -103,8 +103,7 @@ def cmd_learn(args) -> None:
 def _parse_assignments(text: str | None, what: str) -> dict[str, str]:
     from baltazar_drake.affordances.variables import parse_pairs
     pairs = parse_pairs(text, "=", what, "VARIABLE=state")
-    names = [name for name, _ in pairs]
-    twice = sorted({n for n in names if names.count(n) > 1})
+    twice = repeated(name for name, _ in pairs)
     if twice:
         raise BaltazarError(f"{what} gives {', '.join(twice)} more than once: "
                             f"{text!r}")

@@ -8,6 +8,12 @@ class BaltazarError(ValueError):
     """
 
 
+def repeated(items) -> list:
+    """The items that appear more than once, each once, sorted (for "named twice" errors)."""
+    items = list(items)
+    return sorted({x for x in items if items.count(x) > 1})
+
+
 def shown(value, limit: int = 60) -> str:
     """A bad value as a message shows it: its repr, cut to `limit` characters (a 400-digit
     integer or a whole matrix edited into a file stays one readable line)."""

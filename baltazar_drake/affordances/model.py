@@ -22,7 +22,7 @@ from baltazar_drake.affordances.structure import (
     EXACT_MAX_FREE, Constraints, StructurePosterior, exact_posterior, graph_edges,
     graph_from_edges, mcmc_posterior)
 from baltazar_drake.affordances.variables import Dataset, Variable, parse_pairs
-from baltazar_drake.errors import BaltazarError
+from baltazar_drake.errors import BaltazarError, repeated
 from baltazar_drake.jsonfile import read_versioned, write_json
 
 FORMAT = "baltazar-affordance-model"
@@ -146,7 +146,7 @@ class AffordanceModel:
         names = [v.name for v in variables]
         idx = {n: i for i, n in enumerate(names)}
         if len(idx) < len(names):
-            raise BaltazarError(f"variables: {_repeated(names)!r} appears twice")
+            raise BaltazarError(f"variables: {repeated(names)[0]!r} appears twice")
         net = _network(variables, idx, d["cpds"], d["ess"])
         _same_edges(variables, _dag(variables, idx, d["structure"], "structure"),
                     [(p, i) for i, ps in enumerate(net.parents) for p in ps])
@@ -193,11 +193,6 @@ def learn(data: Dataset, settings: LearnSettings | None = None,
 
 
 # --------------------------------------------------------------------------- file checks
-
-def _repeated(items):
-    seen = set()
-    return next(x for x in items if x in seen or seen.add(x))
-
 
 def _number(value, what: str, low: float | None = None, high: float | None = None) -> float:
     """A finite number within [low, high] (high allowing rounding of CPD_SUM_TOLERANCE)."""
@@ -263,7 +258,7 @@ def _network(variables, idx: dict, cpds: dict, ess) -> BayesNet:
     for n in names:
         ps = [_index(idx, p, f"CPD of {n}", "parent") for p in cpds[n]["parents"]]
         if len(set(ps)) < len(ps):
-            raise BaltazarError(f"CPD of {n}: parents list {names[_repeated(ps)]} twice")
+            raise BaltazarError(f"CPD of {n}: parents list {names[repeated(ps)[0]]} twice")
         parents.append(tuple(ps))
     parents = tuple(parents)
     check_acyclic(variables, parents, "the graph of the CPD parents")

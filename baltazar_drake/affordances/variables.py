@@ -14,7 +14,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from baltazar_drake.errors import BaltazarError, shown
+from baltazar_drake.errors import BaltazarError, repeated, shown
 from baltazar_drake.files import atomic_open
 
 
@@ -281,7 +281,7 @@ def read_frame(path: str | Path):
             raise BaltazarError(f"{path}: cannot read the table ({e})") from None
         header = ["" if pd.isna(c) else str(c).strip().lstrip("\ufeff") for c in frame.iloc[0]]
         frame = frame.iloc[1:].reset_index(drop=True)
-    twice = sorted({c for c in header if header.count(c) > 1})
+    twice = repeated(header)
     if twice:
         raise BaltazarError(f"{path}: column(s) {twice} appear more than once in the header")
     if "" in header:

@@ -18,7 +18,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from baltazar_drake.affordances.variables import read_frame
-from baltazar_drake.errors import BaltazarError
+from baltazar_drake.errors import BaltazarError, repeated
 from baltazar_drake.files import atomic_open, write_text_atomically
 from baltazar_drake.jsonfile import read_json
 
@@ -43,7 +43,7 @@ class MDP:
             if not names:
                 raise BaltazarError(f"{src}: the MDP has no {kind}s")
             if len(set(names)) != len(names):
-                dup = sorted({n for n in names if list(names).count(n) > 1})
+                dup = repeated(names)
                 raise BaltazarError(f"{src}: {kind} name(s) {dup} appear more than once")
         if not (isinstance(self.gamma, (int, float)) and 0.0 <= self.gamma < 1.0):
             raise BaltazarError(f"{src}: gamma = {self.gamma!r}; the discount must be a number "
