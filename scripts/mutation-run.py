@@ -7,11 +7,15 @@
 Each mutant changes one token of one module of baltazar_drake/affordances, imitation or
 perception (a comparison flipped or made strict, + and - swapped, * and / swapped, and/or
 swapped, an integer constant off by one, a `not` dropped). A seeded sample of the sites of
-each module is mutated, one at a time, in a copy of the checkout; the module's own test
-files run against it (tests/test_<module>.py and those that import it), and the mutant is
-killed when they fail. `--tests-from REV` runs the tests as they were at a git revision
-(the same mutants, so the survival rate before and after new tests can be compared).
-Results are appended to --out as each mutant finishes, and a rerun skips those done.
+each module is mutated, one at a time, in a copy of the checkout, and the module's tests
+run against it (tests/test_<module>.py and the test files that import it); the mutant is
+killed when they fail. Only the algorithm layer's tests judge: files that import, at the
+top, `systems`, `pydrake`, `baltazar_drake.cli` or `baltazar_drake.experiments` are left
+out, as are slow-marked tests, so that a mutant costs seconds, not minutes. A simulation
+test might still catch a mutant these miss: the survival rate is an upper bound.
+`--tests-from REV` runs the tests as they were at a git revision (the same mutants, so
+the survival rate before and after new tests can be compared). Results are appended to
+--out as each mutant finishes, with the mutated line, and a rerun skips those done.
 """
 
 from __future__ import annotations
@@ -78,13 +82,18 @@ def _replace_unary(tree, target):
     return ast.unparse(Drop().visit(tree))
 
 
+APPLICATION = re.compile(r"^(from|import) (systems|pydrake|baltazar_drake\.cli|"
+                         r"baltazar_drake\.experiments)\b", re.M)
+
+
 def tests_for(module: Path, tests_dir: Path) -> list[str]:
-    """tests/test_<name>.py and every test file that imports the module."""
+    """tests/test_<name>.py and every test file that imports the module, but those of
+    the application layer."""
     dotted = ".".join(module.relative_to(ROOT).with_suffix("").parts)
-    importing = {p.name for p in tests_dir.glob("test_*.py")
-                 if re.search(rf"\b{re.escape(dotted)}\b", p.read_text())}
     own = tests_dir / f"test_{module.stem}.py"
-    return sorted(importing | ({own.name} if own.is_file() else set()))
+    return sorted(p.name for p in tests_dir.glob("test_*.py")
+                  if (p == own or re.search(rf"\b{re.escape(dotted)}\b", p.read_text()))
+                  and not APPLICATION.search(p.read_text()))
 
 
 def main() -> int:
@@ -118,7 +127,7 @@ def main() -> int:
         """True if the tests pass, False if they fail, None if they time out."""
         try:
             run = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p",
-                                  "no:cacheprovider", *tests], cwd=copy / "tests", env=env,
+                                  "no:cacheprovider", "-m", "not slow", *tests], cwd=copy / "tests", env=env,
                                  capture_output=True, timeout=args.timeout)
         except subprocess.TimeoutExpired:
             return None
@@ -147,7 +156,9 @@ def main() -> int:
                     target.write_text(source)
                     status = {True: "survived", False: "killed",
                               None: "killed (timeout)"}[result]
-                record = {"module": key[0], "site": what, "status": status, "tests": list(tests),
+                line = int(what.split(":")[0].split()[1])
+                record = {"module": key[0], "site": what, "status": status,
+                          "code": source.splitlines()[line - 1].strip(), "tests": list(tests),
                           "seconds": round(time.monotonic() - start, 1)}
                 with out.open("a") as f:
                     f.write(json.dumps(record) + "\n")
