@@ -18,17 +18,14 @@ GloveTracker   Baltazar's vision of the demonstrator's hand: among the objects i
 WatchTarget    which perceived object Baltazar watches (never the glove): the largest
                one when nothing is asked, re-acquired by image proximity when its track
                is lost, or the one asked for.
-GazeHold       the gaze stops following the target while the demonstrator's effect
-               window is open (as it does in Baltazar's own effect window), so that image
-               velocities are the object's, not the head's.
 
-MakeDemonstrationDiagram builds the whole scene: the station of the demonstration
-scenario, Baltazar's action loop (`AddActionSystems`: it watches with its arm at home and
-its head on the object, and plays the interaction games with its own primitives), its
-perception, the demonstrator, two EffectMonitors (the demonstrator's window, seen, with
-contact NaN; Baltazar's own window, with its tactile sense), a FeatureRecorder and the
-AffordanceNetwork block (recognition from the seen effects and the object's features,
-and the best choice of the games).
+MakeDemonstrationDiagram builds the whole scene on Baltazar's loop (systems.loop: it
+watches with its arm at home and its head on the object, and plays the interaction games
+with its own primitives): the demonstrator, whose effect window holds Baltazar's gaze (so
+image velocities are the object's, not the head's) and whose settle stage is when the
+object's features are recorded; a second EffectMonitor on the demonstrator's window, seen
+(contact NaN); and the AffordanceNetwork block (recognition from the seen effects and the
+object's features, and the best choice of the games).
 
 Demonstrator
 ------------
@@ -87,13 +84,15 @@ import numpy as np
 
 from pydrake.common.value import AbstractValue, Value
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.pipeline import HandMarker
+from systems.applied_forces import min_jerk, spatial_force
+from systems.loop import AddBaltazarLoop, LoopDiagram
 from systems.primitives import (ACT, ACTIONS, APPROACH, APPROACH_PRE, APPROACH_VIA, DONE,
                                 GRASP, GRASP_CLOSE, GRASP_HOLD, GRASP_LIFT, IDLE, INIT,
                                 INIT_MOVE, INIT_SETTLE, OBSERVE, RETURN, RETURN_HOME,
@@ -192,13 +191,6 @@ class Reference(typing.NamedTuple):
     G_ddot: np.ndarray
     yaw: float
     grip: float
-
-
-def _min_jerk(s: float) -> tuple[float, float, float]:
-    """Position, velocity and acceleration profiles of a min-jerk move at s in [0, 1]."""
-    s = min(max(s, 0.0), 1.0)
-    return (10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4,
-            60 * s - 180 * s**2 + 120 * s**3)
 
 
 def _wrap(angle: float) -> float:
@@ -417,7 +409,7 @@ class Demonstrator(LeafSystem):
         G0, yaw0 = np.array(x[_START], float), float(x[_START_YAW])
         for seg in segs:
             if tau < seg.duration:
-                s, ds, dds = _min_jerk(tau / seg.duration)
+                s, ds, dds = min_jerk(tau / seg.duration)
                 dG = seg.G - G0
                 dyaw = _wrap(seg.yaw - yaw0)
                 return Reference(seg.phase, seg.stage, G0 + s * dG, ds / seg.duration * dG,
@@ -486,7 +478,7 @@ class Demonstrator(LeafSystem):
         norm = float(np.linalg.norm(tau))
         if norm > p.max_torque:
             tau *= p.max_torque / norm
-        forces = [_force(hand.palm, np.zeros(3), tau, force)]
+        forces = [spatial_force(hand.palm, np.zeros(3), tau, force)]
         # Fingers: an actuator between each finger and the palm.
         for index, name in zip(hand.fingers, FINGERS):
             X_WF = poses[index]
@@ -499,21 +491,14 @@ class Demonstrator(LeafSystem):
             f = min(max(f, -p.grip_force), p.grip_force)
             com = hand.coms[index]
             p_WQ = X_WF @ com
-            forces.append(_force(index, com, np.zeros(3), f * axis))
-            forces.append(_force(hand.palm, X_WP.inverse() @ p_WQ, np.zeros(3), -f * axis))
+            forces.append(spatial_force(index, com, np.zeros(3), f * axis))
+            forces.append(spatial_force(hand.palm, X_WP.inverse() @ p_WQ, np.zeros(3),
+                                        -f * axis))
         # Gravity compensation of every body of the hand.
         for index, mass in hand.masses.items():
-            forces.append(_force(index, hand.coms[index], np.zeros(3), -mass * hand.gravity))
+            forces.append(spatial_force(index, hand.coms[index], np.zeros(3),
+                                        -mass * hand.gravity))
         output.set_value(forces)
-
-
-def _force(body_index: int, p_BoBq_B, tau_W, f_W) -> ExternallyAppliedSpatialForce:
-    from pydrake.multibody.tree import BodyIndex
-    force = ExternallyAppliedSpatialForce()
-    force.body_index = BodyIndex(int(body_index))
-    force.p_BoBq_B = np.asarray(p_BoBq_B, float)
-    force.F_Bq_W = SpatialForce(np.asarray(tau_W, float), np.asarray(f_W, float))
-    return force
 
 
 # ------------------------------------------------------------------------- watching
@@ -619,23 +604,6 @@ class WatchTarget(LeafSystem):
         discrete_state.set_value(self._xd, x)
 
 
-class GazeHold(LeafSystem):
-    """"track_target" for the servo: the primitives' value, but 0 (the gaze latched on
-    the target as it was) while "hold" is > 0.5 (the demonstrator's effect window).
-    Inputs "track_target" 1, "hold" 1 (optional: 0); output "track_target" 1. No state."""
-
-    def __init__(self):
-        LeafSystem.__init__(self)
-        self._track = self.DeclareVectorInputPort("track_target", 1)
-        self._hold = self.DeclareVectorInputPort("hold", 1)
-        self.DeclareVectorOutputPort("track_target", 1, self._calc)
-
-    def _calc(self, context, output):
-        track = float(self._track.Eval(context)[0]) if self._track.HasValue(context) else 1.0
-        hold = self._hold.HasValue(context) and float(self._hold.Eval(context)[0]) > 0.5
-        output.SetAtIndex(0, 0.0 if hold else track)
-
-
 # ------------------------------------------------------------------------- diagram
 @dataclasses.dataclass
 class DemonstrationParams:
@@ -657,9 +625,11 @@ def MakeDemonstrationDiagram(scenario, model, discretizer=None, meshcat=None,
     return DemonstrationDiagram(scenario, model, discretizer, meshcat, params)
 
 
-class DemonstrationDiagram(Diagram):
-    """The demonstration scene (module docstring). Holds its subsystems as attributes;
-    no trial state.
+class DemonstrationDiagram(LoopDiagram):
+    """The demonstration scene (module docstring): Baltazar's loop (`AddBaltazarLoop`)
+    with the demonstrator acting in it, Baltazar watching it (the glove, the watched
+    object, its gaze held in the demonstrator's window, the features recorded in the
+    demonstrator's settle stage) and the affordance block. No trial state.
 
     Inputs   "command" 3            Baltazar's primitives [action, λ, sequence]
              "demonstrator.command" 3, "demonstrator.object" 1 (BodyIndex)
@@ -679,23 +649,15 @@ class DemonstrationDiagram(Diagram):
                  params: DemonstrationParams = None):
         super().__init__()
         from systems.affordance_block import AffordanceNetworkSystem
-        from systems.playground import AddPerception, FeatureRecorder, PlaygroundParams
-        from systems.primitives import AddActionSystems
+        from systems.playground import PlaygroundParams
         from systems.scenario import EYES
         from systems.station import MakeBaltazarStation
 
         self.params = params = copy.deepcopy(params or DemonstrationParams())
         if params.playground is None:
             params.playground = PlaygroundParams()
-        pp = params.playground
         builder = DiagramBuilder()
         station = builder.AddNamedSystem("station", MakeBaltazarStation(scenario, meshcat))
-        self.station = station
-        actions = AddActionSystems(builder, station, pp.servo, pp.primitives,
-                                   pp.tactile_threshold)
-        self.actions = actions
-        self.period = period = 1.0 / pp.perception_hz
-
         demonstrator = builder.AddNamedSystem(
             "demonstrator", Demonstrator.FromStation(station, params.demonstrator))
         self.demonstrator = demonstrator
@@ -703,61 +665,40 @@ class DemonstrationDiagram(Diagram):
             builder.Connect(station.GetOutputPort(name), demonstrator.GetInputPort(name))
         builder.Connect(demonstrator.GetOutputPort("spatial_forces"),
                         station.GetInputPort("applied_spatial_force"))
-
-        perception = AddPerception(builder, station, actions, period, pp.perception)
-        self.perception = perception
+        self.loop = loop = AddBaltazarLoop(
+            builder, station, params.playground,
+            record_features=demonstrator.GetOutputPort("record_features"))
+        builder.Connect(demonstrator.GetOutputPort("window"), loop.gaze.GetInputPort("hold"))
+        perception = loop.perception
 
         glove = builder.AddNamedSystem("glove", GloveTracker())
         builder.Connect(perception.GetOutputPort("objects"), glove.GetInputPort("objects"))
-        watch = builder.AddNamedSystem("watch", WatchTarget(period))
+        watch = builder.AddNamedSystem("watch", WatchTarget(loop.period))
         builder.Connect(glove.GetOutputPort("scene_objects"), watch.GetInputPort("objects"))
         builder.Connect(watch.GetOutputPort("target_id"), perception.GetInputPort("target_id"))
         self.glove, self.watch = glove, watch
 
-        gaze = builder.AddNamedSystem("gaze_hold", GazeHold())
-        builder.Disconnect(actions.primitives.GetOutputPort("track_target"),
-                           actions.servo.GetInputPort("track_target"))
-        builder.Connect(actions.primitives.GetOutputPort("track_target"),
-                        gaze.GetInputPort("track_target"))
-        builder.Connect(demonstrator.GetOutputPort("window"), gaze.GetInputPort("hold"))
-        builder.Connect(gaze.GetOutputPort("track_target"),
-                        actions.servo.GetInputPort("track_target"))
-
         unfelt = builder.AddNamedSystem("no_contact", ConstantVectorSource([np.nan]))
-        demo_effects = builder.AddNamedSystem("demo_effects", pp.effect_monitor())
+        demo_effects = builder.AddNamedSystem("demo_effects",
+                                              params.playground.effect_monitor())
         for port, source in (
                 ("object_image_position", perception.GetOutputPort("target_image_position")),
                 ("hand_image_position", glove.GetOutputPort("hand_image_position")),
                 ("contact", unfelt.get_output_port()),
                 ("window", demonstrator.GetOutputPort("window"))):
             builder.Connect(source, demo_effects.GetInputPort(port))
-        own_effects = builder.AddNamedSystem("own_effects", pp.effect_monitor())
-        for port, source in (
-                ("object_image_position", perception.GetOutputPort("target_image_position")),
-                ("hand_image_position", perception.GetOutputPort("hand_image_position")),
-                ("contact", actions.tactile.GetOutputPort("tactile")),
-                ("window", actions.primitives.GetOutputPort("window"))):
-            builder.Connect(source, own_effects.GetInputPort(port))
-        self.demo_effects, self.own_effects = demo_effects, own_effects
-
-        features = builder.AddNamedSystem("features", FeatureRecorder(period))
-        builder.Connect(perception.GetOutputPort("objects"), features.GetInputPort("objects"))
-        builder.Connect(perception.GetOutputPort("target_image_position"),
-                        features.GetInputPort("target_image_position"))
-        builder.Connect(demonstrator.GetOutputPort("record_features"),
-                        features.GetInputPort("record_features"))
-        self.features = features
+        self.demo_effects = demo_effects
 
         block = builder.AddNamedSystem("affordances", AffordanceNetworkSystem(
             model, discretizer, observed_effects=params.observed_effects))
-        builder.Connect(features.GetOutputPort("features"),
+        builder.Connect(loop.features.GetOutputPort("features"),
                         block.GetInputPort("object_descriptors"))
         builder.Connect(demo_effects.GetOutputPort("effects"), block.GetInputPort("effects"))
         builder.Connect(glove.GetOutputPort("scene_objects"),
                         block.GetInputPort("candidates"))
         self.affordances = block
 
-        builder.ExportInput(actions.primitives.GetInputPort("command"), "command")
+        builder.ExportInput(loop.primitives.GetInputPort("command"), "command")
         builder.ExportInput(demonstrator.GetInputPort("command"), "demonstrator.command")
         builder.ExportInput(demonstrator.GetInputPort("object_index"), "demonstrator.object")
         builder.ExportInput(watch.GetInputPort("requested_id"), "requested_target")
@@ -768,9 +709,9 @@ class DemonstrationDiagram(Diagram):
                 ("target_position", perception.GetOutputPort("target_position")),
                 ("hand_image_position", glove.GetOutputPort("hand_image_position")),
                 ("demo_effects", demo_effects.GetOutputPort("effects")),
-                ("own_effects", own_effects.GetOutputPort("effects")),
-                ("features", features.GetOutputPort("features")),
-                ("feature_frames", features.GetOutputPort("feature_frames")),
+                ("own_effects", loop.effects.GetOutputPort("effects")),
+                ("features", loop.features.GetOutputPort("features")),
+                ("feature_frames", loop.features.GetOutputPort("feature_frames")),
                 ("action_posterior", block.GetOutputPort("action_posterior")),
                 ("recognised_action", block.GetOutputPort("recognised_action")),
                 ("best_choice", block.GetOutputPort("best_choice"))):
@@ -778,25 +719,18 @@ class DemonstrationDiagram(Diagram):
         for name in ("phase", "window", "done", "record_features", "reference"):
             builder.ExportOutput(demonstrator.GetOutputPort(name), f"demonstrator.{name}")
         for name in ("phase", "done", "window"):
-            builder.ExportOutput(actions.primitives.GetOutputPort(name), name)
+            builder.ExportOutput(loop.primitives.GetOutputPort(name), name)
         for eye in EYES:
             builder.ExportOutput(station.GetOutputPort(f"{eye}.rgb"), f"{eye}.rgb")
         builder.BuildInto(self)
         self.set_name("baltazar_demonstration")
 
     # ------------------------------------------------------------------ helpers
-    def port_value(self, context, name: str):
-        """An output port in the (root) context (a copy for vectors)."""
-        value = self.GetOutputPort(name).Eval(context)
-        return value.copy() if isinstance(value, np.ndarray) else value
-
     def set_up(self, context, placements: typing.Mapping[str, tuple]) -> None:
         """In a fresh (root) context: every object parked but those of `placements`
         (name -> (where, yaw_deg); where: xy in the table-top frame, or the name of one of
-        the scenario's slots), put at rest on the table; the parked objects' perception
-        roles are removed in this context (they are out of view anyway; each costs a
-        render-engine update per step)."""
-        from pydrake.geometry import Role
+        the scenario's slots), put at rest on the table, the parked ones hidden from the
+        eyes in this context (`station.hide_objects_from_eyes`)."""
         station = self.station
         station.park_all_objects(context)
         for name, (where, yaw) in placements.items():
@@ -804,16 +738,7 @@ class DemonstrationDiagram(Diagram):
                 station.place_object_in_slot(context, name, where, yaw)
             else:
                 station.place_object_on_table(context, name, where, yaw)
-        plant, scene_graph = station.plant, station.scene_graph
-        sg_context = scene_graph.GetMyMutableContextFromRoot(context)
-        inspector = scene_graph.model_inspector()
-        for other in station.object_names():
-            if other in placements:
-                continue
-            frame = plant.GetBodyFrameIdOrThrow(station.object_body(other).index())
-            for gid in inspector.GetGeometries(frame, Role.kPerception):
-                scene_graph.RemoveRole(sg_context, plant.get_source_id(), gid,
-                                       Role.kPerception)
+        station.hide_objects_from_eyes(context, keep=tuple(placements))
 
     def hand_pose(self, context) -> RigidTransform:
         """The demonstrator's palm pose (ground truth, for tests and checks)."""

@@ -8,10 +8,11 @@ hand on one of the big balls), the agent takes note of that ball; once the touch
 surface) it picks the ball up and carries it away: up by `lift`, across the table's far
 edge to `away_x`, down to `floor_clearance` above the floor, where it lets go of it at
 rest. It starts while the robot's arm is still on its way home, so that the robot, which
-looks again once its action is done, sees the ball leave. The carrying is physical: a PD on the ball's centre
-along a min-jerk path plus gravity compensation, applied as an externally applied spatial
-force (the station's "applied_spatial_force" input), so the ball moves through the simulated
-world like any other object and can still bump into things. Why this and not parking the
+looks again once its action is done, sees the ball leave. The carrying is physical: a PD
+on the ball's centre along a min-jerk path plus gravity compensation, applied as an
+externally applied spatial force (the station's "applied_spatial_force" input), so the
+ball moves through the simulated world like any other object and can still bump into
+things. Why this and not parking the
 ball (teleporting it below the floor): the robot's eyes see the ball go, as they would see a
 person take it, and nothing in the scene jumps between two physics steps.
 
@@ -53,7 +54,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from baltazar_drake.errors import BaltazarError
-from systems.demonstrator import _force, _min_jerk
+from systems.applied_forces import min_jerk, spatial_force
 from systems.primitives import ACT, TOUCH
 
 WAITING, NOTED, CARRYING = 0, 1, 2
@@ -234,7 +235,7 @@ class BigBallRemover(LeafSystem):
         ball = self._balls[int(x[_BALL])]
         for goal, duration in self.waypoints(start, ball.radius):
             if tau < duration:
-                s, ds, dds = _min_jerk(tau / duration)
+                s, ds, dds = min_jerk(tau / duration)
                 d = goal - start
                 return start + s * d, ds / duration * d, dds / duration ** 2 * d
             tau -= duration
@@ -257,4 +258,4 @@ class BigBallRemover(LeafSystem):
         if norm > p.max_acceleration:
             a *= p.max_acceleration / norm
         f = ball.mass * (a + a_d - self._gravity)
-        output.set_value([_force(index, np.zeros(3), np.zeros(3), f)])
+        output.set_value([spatial_force(index, np.zeros(3), np.zeros(3), f)])

@@ -428,9 +428,10 @@ def AddActionSystems(builder, station, servo_params=None, primitive_params=None,
     "hand.position", "arm.state", "contact_results" and "<eye>.X_WC" ports.
 
     Left for the caller: the primitives' "command" input and the servo's
-    "target_position" input (perception's "target_position", or a ground-truth
-    source); EffectMonitor / ObjectPerception take "window", "record_features",
-    "tactile" and the HandTracker's outputs from the returned systems.
+    "target_position" and "track_target" inputs (systems.loop wires them through the
+    gaze: perception's target and the primitives' "track_target"; a test may give a
+    ground-truth target); EffectMonitor / ObjectPerception take "window",
+    "record_features", "tactile" and the HandTracker's outputs from the returned systems.
     """
     primitives = builder.AddNamedSystem(
         "primitives", ActionPrimitives.FromStation(station, primitive_params))
@@ -439,8 +440,7 @@ def AddActionSystems(builder, station, servo_params=None, primitive_params=None,
     tactile = builder.AddNamedSystem("tactile", TactileSensor.FromStation(
         station, tactile_threshold))
     hand = builder.AddNamedSystem("hand_tracker", HandTracker.FromStation(station))
-    for name in ("servo_mode", "hand_target_offset", "hand_speed", "arm_posture",
-                 "track_target"):
+    for name in ("servo_mode", "hand_target_offset", "hand_speed", "arm_posture"):
         builder.Connect(primitives.GetOutputPort(name), servo.GetInputPort(name))
     for name in ("hand_error", "posture_error"):
         builder.Connect(servo.GetOutputPort(name), primitives.GetInputPort(name))

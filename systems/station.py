@@ -427,6 +427,22 @@ class BaltazarStation(Diagram):
         for name in self._objects:
             self.park_object(context, name)
 
+    def hide_objects_from_eyes(self, context, keep=()) -> None:
+        """Removes the perception role of every object but `keep` in this (root)
+        context's SceneGraph: parked objects are out of the eyes' view anyway, but each
+        perception geometry costs a render-engine pose update at every physics step.
+        The model keeps the roles: a new context has them all again."""
+        plant, scene_graph = self.plant, self.scene_graph
+        sg_context = scene_graph.GetMyMutableContextFromRoot(context)
+        inspector = scene_graph.model_inspector()
+        for name in self._objects:
+            if name in keep:
+                continue
+            frame = plant.GetBodyFrameIdOrThrow(self.object_body(name).index())
+            for gid in inspector.GetGeometries(frame, Role.kPerception):
+                scene_graph.RemoveRole(sg_context, plant.get_source_id(), gid,
+                                       Role.kPerception)
+
     def objects_above_floor(self, context) -> typing.List[str]:
         """Objects not parked (above the floor's surface), e.g. to check a trial."""
         return [n for n in self._objects if self.object_pose(context, n).translation()[2]

@@ -89,6 +89,8 @@ class Loop:
             builder.ExportInput(truth.GetInputPort("body_index"), "object")
             target = truth.GetOutputPort("target_position")
         builder.Connect(target, self.systems.servo.GetInputPort("target_position"))
+        builder.Connect(self.systems.primitives.GetOutputPort("track_target"),
+                        self.systems.servo.GetInputPort("track_target"))
         builder.ExportInput(self.systems.primitives.GetInputPort("command"), "command")
         self.diagram = builder.Build()
         self.last_timing = None     # (wall s, simulated s) of the last trial

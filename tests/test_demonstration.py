@@ -115,8 +115,12 @@ def test_ports_and_wiring(diagram):
     assert wires[("demo_effects", "window")] == ("demonstrator", "window")
     assert wires[("affordances", "effects")] == ("demo_effects", "effects")
     assert wires[("perception", "target_id")] == ("watch", "target_id")
-    assert wires[("servo", "track_target")] == ("gaze_hold", "track_target")
-    assert wires[("own_effects", "contact")] == ("tactile", "tactile")
+    # Baltazar's gaze holds still in the demonstrator's window; its features are recorded
+    # in the demonstrator's settle stage; its own effects are its loop's.
+    assert wires[("gaze", "hold")] == ("demonstrator", "window")
+    assert wires[("servo", "track_target")] == ("gaze", "track_target")
+    assert wires[("features", "record_features")] == ("demonstrator", "record_features")
+    assert wires[("effects", "contact")] == ("tactile", "tactile")
 
 
 def test_tap_sends_a_small_ball_off_fast(runs):

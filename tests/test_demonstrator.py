@@ -1,6 +1,6 @@
 """The demonstrator's systems alone (systems/demonstrator.py), inputs fixed with FixValue:
 the Demonstrator's script (phases, windows, references) and forces, the GloveTracker,
-the WatchTarget and the GazeHold; and the hand model's glove colour."""
+the WatchTarget; and the hand model's glove colour."""
 
 import colorsys
 import math
@@ -15,7 +15,7 @@ from pydrake.multibody.math import SpatialVelocity
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.pipeline import HandMarker, PerceivedObject
 from systems.demonstrator import (GLOVE, GLOVE_HUE_DEG, GRIP_POINT_H, TIP_BELOW_GRIP,
-                                  DemonstratorParams, Demonstrator, GazeHold, GloveTracker,
+                                  DemonstratorParams, Demonstrator, GloveTracker,
                                   WatchTarget, hand_yaw_for)
 from systems.objects import COLOR_HUES_DEG, object_extent
 from systems.primitives import (ACT, APPROACH, DONE, GRASP, IDLE, INIT, OBSERVE, RETURN,
@@ -354,18 +354,6 @@ def test_watch_target_picks_keeps_reacquires_and_obeys():
     assert out(watch, context, "target_id")[0] == 9
     watch.ExecuteForcedEvents(context)
     assert out(watch, context, "target_id")[0] == 9
-
-
-def test_gaze_hold():
-    gaze = GazeHold()
-    context = gaze.CreateDefaultContext()
-    gaze.GetInputPort("track_target").FixValue(context, [1.0])
-    assert out(gaze, context, "track_target")[0] == 1.0
-    gaze.GetInputPort("hold").FixValue(context, [1.0])
-    assert out(gaze, context, "track_target")[0] == 0.0
-    gaze.GetInputPort("hold").FixValue(context, [0.0])
-    gaze.GetInputPort("track_target").FixValue(context, [0.0])
-    assert out(gaze, context, "track_target")[0] == 0.0
 
 
 def test_params_are_plain():

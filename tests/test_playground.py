@@ -13,8 +13,8 @@ from pydrake.systems.framework import PortDataType
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.pipeline import HandMarker, PerceivedObject
-from systems.playground import (FeatureRecorder, MakePlaygroundDiagram, PlaygroundParams,
-                                target_object)
+from systems.features import FeatureRecorder, target_object
+from systems.playground import MakePlaygroundDiagram, PlaygroundParams
 from systems.scenario import DEFAULT_SCENARIO, HAND_HUE_DEG, load_scenario
 
 OUTPUTS = {"objects": None, "target_position": 3, "effects": 4,
@@ -45,15 +45,19 @@ def test_ports(playground):
 def test_systems_and_the_loop(playground):
     names = {playground.GetSystems()[i].get_name()
              for i in range(len(playground.GetSystems()))}
-    assert {"station", "perception", "effects", "features", "primitives", "servo",
+    assert {"station", "perception", "gaze", "effects", "features", "primitives", "servo",
             "tactile", "hand_tracker"} <= names
     wires = {(dst.get_name(), playground.GetSubsystemByName(dst.get_name())
               .get_input_port(i).get_name()): (src.get_name(), playground
                                                 .GetSubsystemByName(src.get_name())
                                                 .get_output_port(j).get_name())
              for (dst, i), (src, j) in playground.connection_map().items()}
-    # The servo closes the loop on the stereo estimate, not on ground truth.
-    assert wires[("servo", "target_position")] == ("perception", "target_position")
+    # The servo closes the loop on the stereo estimate, not on ground truth, through the
+    # gaze (which passes it on here: no workspace, no hold).
+    assert wires[("servo", "target_position")] == ("gaze", "target_position")
+    assert wires[("gaze", "target_position")] == ("perception", "target_position")
+    assert wires[("servo", "track_target")] == ("gaze", "track_target")
+    assert wires[("gaze", "track_target")] == ("primitives", "track_target")
     assert wires[("effects", "window")] == ("primitives", "window")
     assert wires[("effects", "object_image_position")] == ("perception",
                                                            "target_image_position")
@@ -65,7 +69,7 @@ def test_systems_and_the_loop(playground):
     # The hand is the one the eyes see (the palm's colour), as a demonstrator's glove is.
     assert wires[("effects", "hand_image_position")] == ("perception", "hand_image_position")
     assert playground.params.perception.hand == HandMarker(HAND_HUE_DEG)
-    assert playground.perception.period_sec == pytest.approx(
+    assert playground.loop.perception.period_sec == pytest.approx(
         1.0 / playground.params.perception_hz)
 
 

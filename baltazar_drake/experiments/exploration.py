@@ -223,8 +223,8 @@ def run_trial(playground, spec: TrialSpec, timeout: float = DEFAULT_TIMEOUT,
         return fail(f"error: {type(e).__name__}: {message}",
                     context.get_time() - start_time)
     t = context.get_time() - start_time
-    frames = int(playground.perception.perception_state(
-        playground.perception.GetMyContextFromRoot(context)).frames)
+    frames = int(playground.loop.perception.perception_state(
+        playground.loop.perception.GetMyContextFromRoot(context)).frames)
     if watch["stop"] is None:
         return fail("timeout", t, frames)
     if watch["stop"] != "done":

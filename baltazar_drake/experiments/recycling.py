@@ -15,13 +15,13 @@ A game, on one diagram with a fresh context:
      slot ("stalled") or has issued `max_steps` actions ("max_steps"); then `linger_sec`
      more (a tapped ball lands, the agent puts its ball down); `timeout` s of simulated
      time at most;
-  3. the referee (ground truth, not Baltazar's perception) samples every object every
-     `SAMPLE_SEC`: where it is (`RecyclingGame.object_place`: table, air, bin, floor,
-     lost, or "agent" while the external agent carries it). An object is where it belongs when
-     a box ends in the bin; a small ball reached the floor (and never the bin) and ends
-     off the table (on the floor, or lost off its edge afterwards); a big ball was carried
-     off by the agent and ends off the table. The game is `cleared` when every object is
-     where it belongs (so the table ends clear).
+  3. the referee (systems.referee: ground truth, not Baltazar's perception) samples
+     every object every `SAMPLE_SEC`: where it is (`Referee.object_place`: table, air,
+     bin, floor, lost, or "agent" while the external agent carries it). An object is
+     where it belongs when a box ends in the bin; a small ball reached the floor (and
+     never the bin) and ends off the table (on the floor, or lost off its edge
+     afterwards); a big ball was carried off by the agent and ends off the table. The
+     game is `cleared` when every object is where it belongs (so the table ends clear).
 Per game: cleared, the status, the trace of (perceived state, true state, action, next
 perceived state) per decision, each object's places, steps, wall and simulated time.
 
@@ -216,7 +216,7 @@ def stage(spec, kinds: typing.Mapping, start: str, rng: np.random.Generator,
 def belongs(kind: str, places: typing.Sequence[str]) -> bool:
     """Whether an object of `kind` that went through `places` (its last is where it ends)
     is where the recycling game wants it."""
-    from systems.recycling import BIN, FLOOR, LOST
+    from systems.referee import BIN, FLOOR, LOST
     final = places[-1]
     if kind == "box":
         return final == BIN
@@ -235,8 +235,10 @@ def play_game(game, start: str, seed: int = 0, timeout: float = DEFAULT_TIMEOUT,
     from pydrake.systems.framework import EventStatus
     from systems.external_agent import CARRYING, WAITING
     from systems.policy_block import ACTING, MAX_STEPS, OBSERVING
+    from systems.referee import Referee
     wall = time.perf_counter()
     spec = game.spec
+    referee = Referee(game.station, spec, game.kinds, game.params.radius)
     region = game.station.scenario.table_region.center
     yaws = {s: game.facing_yaw_range(s, DEFAULT_YAW_RANGE, region) for s in spec.slots}
     placements = stage(spec, game.kinds, start, np.random.default_rng(seed), yaws)
@@ -255,12 +257,12 @@ def play_game(game, start: str, seed: int = 0, timeout: float = DEFAULT_TIMEOUT,
         carrying = int(game.port_value(root, "agent.mode")[0]) == CARRYING
         for name in placements:
             where = AGENT if carrying and agent_ball == body[name] else \
-                game.object_place(root, name)
+                referee.object_place(root, name)
             if not places[name] or places[name][-1] != where:
                 places[name].append(where)
         decisions = game.policy.policy_state(policy_context).history
         while len(true_states) < len(decisions):
-            true_states.append(game.true_state(root, placements))
+            true_states.append(referee.true_state(root, placements))
         status = game.policy.policy_state(policy_context).status
         if watch["end"] is None and status not in (OBSERVING, ACTING):
             watch["end"] = t + linger_sec
@@ -289,7 +291,7 @@ def play_game(game, start: str, seed: int = 0, timeout: float = DEFAULT_TIMEOUT,
         error = f"error: {type(e).__name__}: {' '.join(str(e).split())[:200]}"
     state = game.policy.policy_state(policy_context)
     for name, info in result["objects"].items():
-        info["places"] = places[name] or [game.object_place(context, name)]
+        info["places"] = places[name] or [referee.object_place(context, name)]
         info["belongs"] = belongs(info["kind"], info["places"])
     trace = []
     history = state.history
