@@ -5,42 +5,22 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from test_discretize import HUE_PEAKS, SHAPE_MEANS, make_trials
+from test_discretize import make_trials
+from test_state_coder import descriptors, perceived
 
 from baltazar_drake.affordances.discretize import Discretizer
 from baltazar_drake.affordances.inference import InferenceEngine
 from baltazar_drake.affordances.model import LearnSettings, learn
 from baltazar_drake.affordances.queries import choose_action_object, predict_effects
+from baltazar_drake.affordances.state_coder import StateCoder
 from baltazar_drake.affordances.synthetic import (TRUE_ROOTS, playground_network,
                                                   playground_trials)
-from baltazar_drake.affordances.variables import HUE_BINS, SHAPE_COLUMNS
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
-from baltazar_drake.perception.pipeline import PerceivedObject
-from systems.affordance_block import NO_CHOICE, AffordanceNetworkSystem, StateCoder
+from systems.affordance_block import NO_CHOICE, AffordanceNetworkSystem
 from systems.primitives import ACTIONS, GRASP, STOP, TAP
 
 NAN = float("nan")
-
-
-def descriptors(shape, size_m, colour):
-    """Noise-free descriptors of an object, in make_trials' units (pixel-count histogram)."""
-    hist = np.full(HUE_BINS, 1.0)
-    peak = HUE_PEAKS[colour]
-    hist[peak] += 350
-    hist[peak - 1] += 75
-    hist[peak + 1] += 75
-    out = {f"hue_{i}": float(h) for i, h in enumerate(hist)}
-    out.update(dict(zip(SHAPE_COLUMNS, SHAPE_MEANS[shape])))
-    out["size"] = 1000 * size_m
-    return out
-
-
-def perceived(track_id, values, p_W=(0.4, 0.0, 0.74)):
-    return PerceivedObject(track_id, values, np.asarray(p_W, float), np.zeros(2), np.zeros(2),
-                           np.zeros(2), 100, (0, 0, 10, 10), 0.0, False)
-
-
 SMALL_BALL = descriptors("ball", 0.040, "yellow")
 BIG_BOX = descriptors("box", 0.110, "blue")
 MEDIUM_BALL = descriptors("ball", 0.070, "green1")

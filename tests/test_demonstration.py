@@ -22,6 +22,7 @@ from pydrake.systems.analysis import Simulator
 from baltazar_drake.affordances.discretize import Discretizer
 from baltazar_drake.affordances.model import LearnSettings, learn
 from baltazar_drake.affordances.synthetic import TRUE_ROOTS, playground_trials
+from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.experiments import demonstration as dm
 from systems.demonstrator import GRIP_POINT_H, TIP_BELOW_GRIP
@@ -171,7 +172,7 @@ def test_what_baltazar_recognises(diagram, runs):
         assert diagram.port_value(context, "feature_frames")[0] >= 2
         posterior = diagram.port_value(context, "action_posterior")
         assert posterior.shape == (3,) and posterior.sum() == pytest.approx(1.0)
-        assert set(block.action_states) == set(dm.ACTION_NAMES)
+        assert set(block.action_states) == set(ACTION_NAMES)
     # Object velocities apart by their magnitude: the tapped ball flies, the grasped box is
     # lifted, the touched object stays.
     speed = {a: diagram.port_value(context, "demo_effects")[0] for a, (_, context) in
@@ -183,8 +184,8 @@ def test_demonstrator_recognition_end_to_end(model, config):
     result = dm.demonstrator_recognition(model, None, 1, seed=3, workers=1, config=config,
                                          progress=False)
     assert result["n"] == 3
-    assert set(result["demonstrator_recognition"]) == set(dm.ACTION_NAMES)
-    assert set(result["confusion"]) == set(dm.ACTION_NAMES)
+    assert set(result["demonstrator_recognition"]) == set(ACTION_NAMES)
+    assert set(result["confusion"]) == set(ACTION_NAMES)
     assert sum(sum(row.values()) for row in result["confusion"].values()) == result["n_ok"]
     for row in result["demonstrations"]:
         assert row["status"] == "ok", row["status"]
@@ -219,7 +220,7 @@ def test_best_height(diagram):
     # HandVel depends on the action only: every height is as good, the default is used.
     block = diagram.affordances
     assert dm._best_height(block, "grasp", features, {"HandVel": "fast"}) == \
-        dm.DEFAULT_HEIGHTS["grasp"]
+        dm.GAME_HEIGHTS["grasp"]
     # In the known network a grasp holds (long contact) when λ is in GOOD_HEIGHTS.
     known = AffordanceNetworkSystem(playground_network(),
                                     diagram.affordances.coder.discretizer)

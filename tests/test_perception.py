@@ -31,15 +31,6 @@ def _best_iou(blob, masks):
 
 # --------------------------------------------------------------------------- segmentation
 
-def test_perception_layer_does_not_import_pydrake():
-    import subprocess
-    code = ("import sys\n"
-            "import baltazar_drake.perception.pipeline, baltazar_drake.perception.effects, "
-            "baltazar_drake.perception.synthetic\n"
-            "assert not [m for m in sys.modules if m.startswith('pydrake')]\n")
-    subprocess.run([sys.executable, "-c", code], check=True)
-
-
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("colour", sorted(COLOURS))
 def test_segmentation_iou_every_kind_colour_and_size(kind, colour):

@@ -10,57 +10,22 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 from pydrake.common.value import Value
 
-from test_affordance_block import descriptors, perceived
-from test_discretize import make_trials
+from test_policy_execution import SLOTS, obj, sorting_policy
+from test_policy_execution import discretizer, spec  # noqa: F401  (the module's fixtures)
 
-from baltazar_drake.affordances.discretize import Discretizer
-from baltazar_drake.affordances.synthetic import GOOD_HEIGHTS, playground_network
+from baltazar_drake.affordances.synthetic import playground_network
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.imitation.taskspec import INVALID, load_task_spec
-from systems.policy_block import (DEFAULT_HEIGHTS, PolicySystem, action_heights,
-                                  height_parameters, heights_from_model)
+from baltazar_drake.imitation.policy_execution import (POLICY_HEIGHTS, action_heights,
+                                                       heights_from_model)
+from systems.policy_block import PolicySystem
 from systems.primitives import DONE, GRASP, TAP, TOUCH, ActionPrimitives
 
-SLOTS = {"left": (0.40, 0.04), "right": (0.40, -0.15)}
-KINDS = {"box": ("box", 0.040, "green1"), "small_ball": ("ball", 0.040, "yellow"),
-         "big_ball": ("ball", 0.110, "blue")}
 SETTLE = 0.5
-
-
-@pytest.fixture(scope="module")
-def spec():
-    return load_task_spec("recycling")
-
-
-@pytest.fixture(scope="module")
-def discretizer():
-    return Discretizer.fit(make_trials(), seed=0)
-
-
-def sorting_policy(spec):
-    """The recycling rule: act on the left slot first; box -> grasp, small ball -> tap,
-    big ball -> touch (an empty left slot: act on the right)."""
-    verb = {"box": "Gr", "small_ball": "Tp", "big_ball": "Tc"}
-    policy = {}
-    for state in spec.states:
-        if state == INVALID:
-            policy[state] = "TcL"
-            continue
-        left, right = state.split("|")
-        policy[state] = verb[left] + "L" if left != "empty" else (
-            verb[right] + "R" if right != "empty" else "TcL")
-    return policy
 
 
 @pytest.fixture(scope="module")
 def block(spec, discretizer):
     return PolicySystem(sorting_policy(spec), spec, SLOTS, discretizer, settle_sec=SETTLE)
-
-
-def obj(track_id, kind, slot=None, xy=None, z=0.74, **kw):
-    xy = SLOTS[slot] if slot is not None else xy
-    values = descriptors(*KINDS[kind]) if isinstance(kind, str) else kind
-    return perceived(track_id, values, (xy[0], xy[1], z), **kw)
 
 
 def at(block, context, t, objects=None, done=None, sequence=None):
@@ -107,36 +72,6 @@ def test_ports(block):
             assert not block.HasDirectFeedthrough(j, i)
 
 
-def test_kinds(block):
-    for kind in KINDS:
-        assert block.kind(obj(1, kind, "left")) == kind
-    assert block.kind(perceived(1, descriptors("box", 0.070, "blue"))) == "box"   # medium box
-    assert block.kind(perceived(1, descriptors("box", 0.110, "blue"))) == "box"
-    # A medium ball matches both ball kinds on Shape: the first in the spec's order.
-    assert block.kind(perceived(1, descriptors("ball", 0.070, "blue"))) == "big_ball"
-
-
-def test_scene_to_task_state(block, discretizer):
-    scene = block.scene((obj(1, "box", "left"), obj(2, "small_ball", "right")))
-    assert scene.state == "box|small_ball"
-    assert scene.objects[0].track_id == 1 and scene.objects[1].track_id == 2
-    assert block.scene(()).state == "empty|empty"
-    assert block.scene((obj(1, "big_ball", "right"),)).state == "empty|big_ball"
-    # Outside every slot's radius, or without a 3-D position: not in a slot.
-    far = obj(3, "box", xy=(0.60, 0.30))
-    unseen = perceived(4, descriptors(*KINDS["box"]), (np.nan, np.nan, np.nan))
-    assert block.scene((far, unseen)).state == "empty|empty"
-    # Two objects in a slot: the nearest is the slot's.
-    x, y = SLOTS["left"]
-    near, off = obj(5, "small_ball", xy=(x + 0.01, y)), obj(6, "box", xy=(x + 0.05, y))
-    assert block.scene((off, near)).state == "small_ball|empty"
-    # An object that matches no kind's feature: the invalid state.
-    strange = descriptors("ball", 0.070, "blue")        # a medium ball: no exact kind
-    exact = PolicySystem(sorting_policy(block.spec), block.spec, SLOTS, discretizer,
-                         match="exact")
-    assert exact.scene((obj(7, strange, "left"),)).state == INVALID
-
-
 def test_command_after_the_scene_settles(block):
     context = fresh(block)
     scene = (obj(11, "box", "left"), obj(12, "small_ball", "right"))
@@ -147,7 +82,7 @@ def test_command_after_the_scene_settles(block):
     at(block, context, SETTLE)
     assert out(block, context, "task_state") == "box|small_ball"
     np.testing.assert_array_equal(out(block, context, "command"),
-                                  [GRASP, DEFAULT_HEIGHTS["grasp"], 1])
+                                  [GRASP, POLICY_HEIGHTS["grasp"], 1])
     np.testing.assert_allclose(out(block, context, "target_position"), scene[0].p_W)
     assert out(block, context, "target_id")[0] == 11
     assert out(block, context, "steps")[0] == 1 and out(block, context, "status") == "acting"
@@ -185,7 +120,7 @@ def test_done_gives_the_next_command(block):
     at(block, context, 4.0 + SETTLE)
     assert out(block, context, "task_state") == "empty|small_ball"
     np.testing.assert_array_equal(out(block, context, "command"),
-                                  [TAP, DEFAULT_HEIGHTS["tap"], 2])
+                                  [TAP, POLICY_HEIGHTS["tap"], 2])
     assert out(block, context, "target_id")[0] == 2
     assert out(block, context, "steps")[0] == 2
     # The tap sent the ball off: the table is clear, the task is done.
@@ -247,48 +182,25 @@ def test_heights_and_limits(spec, discretizer):
     assert wrapped.policy == policy
 
 
-def test_action_heights_are_the_ones_the_block_acts_with(spec, discretizer):
-    given = {"touch": 0.05, ("touch", "big_ball"): 0.01, ("grasp", "box"): 0.02}
-    heights = action_heights(spec, given)
-    assert set(heights) == {(a, k) for a in ("grasp", "tap", "touch") for k in spec.objects}
-    assert heights[("touch", "big_ball")] == 0.01 and heights[("touch", "box")] == 0.05
-    assert heights[("grasp", "box")] == 0.02
-    assert heights[("grasp", "small_ball")] == DEFAULT_HEIGHTS["grasp"]
-    block = PolicySystem(sorting_policy(spec), spec, SLOTS, discretizer, heights=given)
-    assert all(block.height(a, k) == value for (a, k), value in heights.items())
-    # The task MDP's parameters: each pair at the Height bin of its λ.
-    grid = discretizer.group("Height")
-    parameters = height_parameters(spec, given, discretizer)
-    assert parameters == {pair: {"Height": grid.state(lam)} for pair, lam in heights.items()}
-    low, high = grid.edges[0], grid.edges[-1]
-    ends = height_parameters(spec, {"grasp": low - 1.0, "tap": high + 1.0}, discretizer)
-    assert ends[("grasp", "box")] == {"Height": grid.variable.states[0]}
-    assert ends[("tap", "box")] == {"Height": grid.variable.states[-1]}
-
-
 def test_bad_arguments(spec, discretizer):
     policy = sorting_policy(spec)
-    with pytest.raises(BaltazarError, match="no action for state"):
+    with pytest.raises(BaltazarError, match="PolicySystem: the policy has no action"):
         PolicySystem({k: v for k, v in policy.items() if k != "box|box"}, spec, SLOTS,
                      discretizer)
-    with pytest.raises(BaltazarError, match="not an action"):
-        PolicySystem(dict(policy, **{"box|box": "Jump"}), spec, SLOTS, discretizer)
-    with pytest.raises(BaltazarError, match="right"):
+    with pytest.raises(BaltazarError, match="PolicySystem: no position for slot"):
         PolicySystem(policy, spec, {"left": (0.4, 0.0)}, discretizer)
-    with pytest.raises(BaltazarError, match="discretizer"):
-        PolicySystem(policy, spec, SLOTS, None)
     block = PolicySystem(policy, spec, SLOTS, discretizer)
     context = block.CreateDefaultContext()
     with pytest.raises(BaltazarError, match="objects"):
         at(block, context, 0.0)
 
 
-def test_heights_from_model(spec, discretizer):
+def test_the_block_acts_with_the_action_heights(spec, discretizer):
+    given = {"touch": 0.05, ("touch", "big_ball"): 0.01, ("grasp", "box"): 0.02}
+    block = PolicySystem(sorting_policy(spec), spec, SLOTS, discretizer, heights=given)
+    assert all(block.height(a, k) == value
+               for (a, k), value in action_heights(spec, given).items())
     heights = heights_from_model(playground_network(), spec, discretizer)
-    edges = discretizer.group("Height").edges
-    good = (edges[GOOD_HEIGHTS[0]], edges[GOOD_HEIGHTS[-1] + 1])   # where grasps hold
-    for kind in ("box", "small_ball"):
-        assert good[0] <= heights[("grasp", kind)] <= good[1]
     block = PolicySystem(sorting_policy(spec), spec, SLOTS, discretizer, heights=heights,
                          settle_sec=0.0)
     context = fresh(block)

@@ -51,7 +51,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -415,14 +415,19 @@ def _strings(frame, column: str, positions, source: str) -> np.ndarray:
     return values
 
 
-def _normalised_rows(values: np.ndarray, column: str, positions, source: str) -> np.ndarray:
+def _check_histograms(values: np.ndarray, column: str, positions, source: str) -> None:
+    """Refuse a histogram row whose bins do not sum to a positive total."""
     sums = values.sum(1)
     bad = np.flatnonzero(sums <= 0)
     if len(bad):
         raise BaltazarError(f"{_where(source, column, positions[bad[0]])}: the histogram "
                             f"{column.rsplit('_', 1)[0]}_* sums to {sums[bad[0]]:g}; it "
                             "needs a positive total")
-    return values / sums[:, None]
+
+
+def _normalised_rows(values: np.ndarray, column: str, positions, source: str) -> np.ndarray:
+    _check_histograms(values, column, positions, source)
+    return values / values.sum(1)[:, None]
 
 
 # --------------------------------------------------------------------------- fitted groups
@@ -440,6 +445,11 @@ class _Group:
 
     def describe(self) -> dict:
         return {"role": self.variable.role.value, "columns": list(self.columns)}
+
+    def code(self, row) -> int:
+        """The state index of one row of raw numbers (one per column, all finite), as
+        `encode` gives it, without a table: for coding one perceived object at a time."""
+        raise BaltazarError(f"{self.variable.name} is not coded from numbers; give its state")
 
 
 @dataclass(frozen=True, eq=False)
@@ -506,9 +516,12 @@ class _Grid(_Group):
         return np.searchsorted(self.edges[1:-1], np.asarray(values, float),
                                side="right").astype(np.int64)
 
+    def code(self, row) -> int:
+        return int(self.codes(row[:1])[0])
+
     def state(self, value: float) -> str:
         """The state (bin) of one value, e.g. the λ an action is performed with."""
-        return self.variable.states[int(self.codes([value])[0])]
+        return self.variable.states[self.code([value])]
 
     def to_json(self) -> dict:
         return {**self._base_json("grid"), "edges": self.edges.tolist()}
@@ -589,13 +602,23 @@ class _Clusters(_Group):
     def encode(self, frame, positions, source: str) -> np.ndarray:
         values = _numeric(frame, self.columns, positions, source)
         if self.normalize_rows:
-            values = _normalised_rows(values, self.columns[0], positions, source)
+            _check_histograms(values, self.columns[0], positions, source)
+        return self.codes(values)
+
+    def codes(self, values: np.ndarray) -> np.ndarray:
+        """The state index of each row of raw values (n, M): finite, a histogram's rows
+        summing to more than 0."""
+        if self.normalize_rows:
+            values = values / values.sum(1)[:, None]
         if self.log_unit is not None:
             values = _log_magnitude(values, self.log_unit)
         z = (values - self.offset) / self.scale
         weighted = self.centres @ self.precision                 # (k, M)
         distances = (weighted * self.centres).sum(1) - 2 * z @ weighted.T
         return self.cluster_codes[distances.argmin(1)]
+
+    def code(self, row) -> int:
+        return int(self.codes(np.asarray(row, float)[None, :])[0])
 
     def boundaries(self) -> np.ndarray:
         """Cut points between consecutive clusters of a 1-D group, in raw units."""
@@ -921,6 +944,16 @@ class Discretizer:
     @classmethod
     def load(cls, path: str | Path) -> "Discretizer":
         return cls.from_json(read_json(path, "discretizer"), str(path))
+
+
+def as_discretizer(discretizer) -> Discretizer | None:
+    """A Discretizer from a Discretizer, its JSON dict, or None."""
+    if discretizer is None or isinstance(discretizer, Discretizer):
+        return discretizer
+    if isinstance(discretizer, Mapping):
+        return Discretizer.from_json(discretizer, "the model's discretizer")
+    raise BaltazarError(f"a discretizer is a Discretizer or its JSON dict, not "
+                        f"{type(discretizer).__name__}")
 
 
 def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,

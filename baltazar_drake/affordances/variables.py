@@ -188,12 +188,13 @@ class CatalogueEntry:
     log_scale: bool = False             # cluster |x| on a log scale (see discretize)
 
 
+ACTION_NAMES = ("grasp", "tap", "touch")     # Baltazar's actions (§5.5.1), the Action states
 HUE_BINS = 16
 SHAPE_COLUMNS = ("convexity", "eccentricity", "compactness", "roundness", "squareness")
 HEIGHT_GRID = 10
 
 CATALOGUE: tuple[CatalogueEntry, ...] = (
-    CatalogueEntry("Action", Role.ACTION, ("action",), ("grasp", "tap", "touch"), ("A",)),
+    CatalogueEntry("Action", Role.ACTION, ("action",), ACTION_NAMES, ("A",)),
     CatalogueEntry("Height", Role.PARAMETER, ("height",),
                    tuple(f"h{i}" for i in range(HEIGHT_GRID)), ("H",)),
     CatalogueEntry("Color", Role.FEATURE, tuple(f"hue_{i}" for i in range(HUE_BINS)), (), ("C",)),

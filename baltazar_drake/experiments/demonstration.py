@@ -59,6 +59,7 @@ from pathlib import Path
 
 import numpy as np
 
+from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.executor import parallel_map
 from baltazar_drake.experiments.exploration import (
@@ -67,12 +68,12 @@ from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import trial_seed
 
-ACTION_NAMES = ("grasp", "tap", "touch")
 DEFAULT_TIMEOUT = 20.0                 # s of simulated time per demonstration
 # Where demonstrations are placed (table-top frame): x, y centre, half extents, yaw.
 DEMO_REGION = {"center": (-0.13, -0.10), "half_extents": (0.05, 0.04), "yaw_deg": 45.0}
 GOAL_EFFECTS = ("ObjVel", "ObjHandVel")
-DEFAULT_HEIGHTS = {"grasp": 0.03, "tap": 0.01, "touch": 0.04}   # when there is no Height
+# λ (m) of Baltazar's own action in a Fig. 5.12 game when the network prefers no height for it.
+GAME_HEIGHTS = {"grasp": 0.03, "tap": 0.01, "touch": 0.04}
 GAME_SLOTS = {1: ("middle",), 2: ("right", "left"), 3: ("right", "middle", "left")}
 MIDDLE_SLOT = (-0.13, -0.155)
 
@@ -336,18 +337,18 @@ def _slot_xy(station, slot: str):
 def _best_height(block, action: str, features: dict, goal: dict) -> float:
     """The λ (centre of a Height bin) that makes the goal most likely for this action and
     object, from the network (the chapter's controller optimisation); a default per
-    action (`DEFAULT_HEIGHTS`) when the network or the discretizer has no Height, or when
+    action (`GAME_HEIGHTS`) when the network or the discretizer has no Height, or when
     the goal does not depend on it (every bin equally good)."""
     engine = block.engine
     net = engine.net
     group = block.coder.groups.get("Height")
     if "Height" not in net.names or group is None or not hasattr(group, "edges"):
-        return DEFAULT_HEIGHTS[action]
+        return GAME_HEIGHTS[action]
     states = net.variables[net.index("Height")].states
     p = np.array([engine.query(list(goal), {"Action": action, **features, "Height": h})
                   .prob(*goal.values()) for h in states])
     if not np.ptp(p) > 1e-9 * max(float(p.max()), 1e-300):
-        return DEFAULT_HEIGHTS[action]
+        return GAME_HEIGHTS[action]
     best = int(np.argmax(p))
     edges = np.asarray(group.edges, float)
     return float(0.5 * (edges[best] + edges[best + 1]))

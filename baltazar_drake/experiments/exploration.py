@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.executor import parallel_map, worker_cached
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
@@ -57,7 +58,6 @@ from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import (TRIAL_COLUMNS, TrialTableWriter, failed_row, pending,
                                    sidecar_path, trial_seed)
 
-ACTION_NAMES = ("grasp", "tap", "touch")
 DEFAULT_LAMBDA_RANGE = (0.0, 0.08)     # m
 # Per-action λ ranges over DEFAULT_LAMBDA_RANGE. A grasp explores the heights at which the
 # hand can close on an object of the set (up to its largest graspable half-size, 3.75 cm,

@@ -82,7 +82,7 @@ def optimal_policy(mdp, spec) -> dict[str, str]:
 def load_policy(path, spec) -> dict[str, str]:
     """A policy file: the JSON `baltazar imitate --json` prints (its "policy") or a plain
     {state: action} mapping, checked against the task."""
-    from systems.policy_block import check_policy
+    from baltazar_drake.imitation.policy_execution import check_policy
     path = Path(path)
     data = read_json(path, "policy")
     if isinstance(data, dict) and "policy" in data and not isinstance(data["policy"], dict):
@@ -136,8 +136,8 @@ def make_config(policy, discretizer=None, model=None, spec="recycling", scenario
     optimisation of Fig. 5.8b) says them; else PolicySystem's defaults."""
     from baltazar_drake.experiments.recycling_demos import kind_objects
     from baltazar_drake.imitation.taskspec import load_task_spec
-    from systems.affordance_block import as_discretizer
-    from systems.policy_block import check_policy, heights_from_model
+    from baltazar_drake.affordances.discretize import as_discretizer
+    from baltazar_drake.imitation.policy_execution import check_policy, heights_from_model
     from systems.recycling import RecyclingParams
     from systems.scenario import (RECYCLING_SCENARIO, expand_objects, load_scenario,
                                   scenario_to_yaml)
@@ -370,7 +370,7 @@ def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers:
         stage(spec, config.kinds, start, np.random.default_rng(0))     # checks the name
     if mdp is None and model is not None:
         from baltazar_drake.imitation.taskspec import build_task_mdp
-        from systems.policy_block import height_parameters
+        from baltazar_drake.imitation.policy_execution import height_parameters
         mdp = build_task_mdp(spec, model.network,
                              height_parameters(spec, dict(config.heights), config.discretizer))
     workers = max(1, int(workers or 1))

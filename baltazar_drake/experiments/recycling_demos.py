@@ -13,8 +13,8 @@ the demonstration scene of `systems.demonstrator` with the recycling objects
    the spec's slot order, each at a yaw drawn from the exploration's range (the yaws
    Baltazar learned its shape categories at).
 2. Baltazar looks (`look_sec`, arm away, head on the scene) and names the state from its
-   own perception: the perceived objects through `systems.policy_block.SceneReader`, the
-   PolicySystem's mapping (slots, discretized Shape and Size, the spec's kinds).
+   own perception: the perceived objects through `imitation.policy_execution.SceneReader`,
+   the PolicySystem's mapping (slots, discretized Shape and Size, the spec's kinds).
 3. The demonstrator shows the object of the intended action (the one in the action's slot:
    Baltazar is told which object to attend to, as the chapter's robot attends to the
    demonstrated object; it is the perceived object in that slot, so a slot Baltazar sees
@@ -144,7 +144,7 @@ def worker_reader(diagram, config: DemonstrationConfig):
     """This worker's SceneReader: the recycling spec's kinds on the block's discretizer,
     the station's slots."""
     from baltazar_drake.imitation.taskspec import load_task_spec
-    from systems.policy_block import SceneReader
+    from baltazar_drake.imitation.policy_execution import SceneReader
 
     def build():
         spec = load_task_spec("recycling")

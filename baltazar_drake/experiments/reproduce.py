@@ -354,7 +354,7 @@ def task_mdp(s: ReproduceSettings, controller: dict):
     PolicySystem's. A network where Height has an edge then models the grasp the robot
     makes, not one averaged over the heights the exploration drew."""
     from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
-    from systems.policy_block import height_parameters
+    from baltazar_drake.imitation.policy_execution import height_parameters
     model, discretizer = _load_model(s)
     spec = load_task_spec("recycling")
     return build_task_mdp(spec, model.network, height_parameters(
