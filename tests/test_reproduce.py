@@ -12,8 +12,9 @@ import pytest
 from baltazar_drake.affordances.discretize import FORMAT, VERSION, Discretizer
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.experiments.reproduce import (NEEDS, SIZES, STAGES, ReproduceSettings,
-                                                  Stages, _relative, grasp_heights, headline,
-                                                  learned_policies, reproduce, state_counts)
+                                                  Stages, _learn, _relative, grasp_heights,
+                                                  headline, learned_policies, reproduce,
+                                                  state_counts)
 from baltazar_drake.experiments.report import write_report
 
 RESULTS = Path(__file__).parent / "data" / "reproduce-results.json"
@@ -237,6 +238,30 @@ def test_state_counts_pair_the_discrete_rows_with_the_ok_trials():
         "s0": {"ball": 2, "box": 0}, "s1": {"ball": 0, "box": 2}}
     assert state_counts(discrete, raw, "Size", "true_size_m") == {
         "big": {"0.05": 0, "0.08": 1}, "small": {"0.05": 3, "0.08": 0}}
+
+
+def test_the_learn_stage_learns_from_what_the_discretize_stage_wrote(tmp_path):
+    """No raw table in the report directory: the learn stage reads discrete.csv and
+    discretizer.json, leaves them as they are, and writes the model learned from them."""
+    from test_discretize import as_written, make_trials
+    from baltazar_drake.affordances.discretize import discretize_file
+    from baltazar_drake.affordances.exploration_model import learn_exploration_model
+    from baltazar_drake.affordances.model import AffordanceModel
+    out = tmp_path / "report"
+    raw = tmp_path / "raw.csv"
+    as_written(make_trials(200, seed=2)).to_csv(raw, index=False)
+    discretize_file(raw, out / "discrete.csv", out / "discretizer.json")
+    written = {n: ((out / n).read_bytes(), (out / n).stat().st_mtime_ns)
+               for n in ("discrete.csv", "discretizer.json")}
+    result = _learn(ReproduceSettings(out, trials=30))
+    assert {n: ((out / n).read_bytes(), (out / n).stat().st_mtime_ns) for n in written} == \
+        written
+    model = AffordanceModel.load(out / "model.json")
+    assert model.to_json() == learn_exploration_model(out / "discrete.csv",
+                                                      out / "discretizer.json").to_json()
+    assert model.discretizer == Discretizer.load(out / "discretizer.json").to_json()
+    assert model.settings.roots == ("Action", "Height", "Color", "Shape", "Size")
+    assert result["structure"] == model.structure_edges()
 
 
 def test_only_the_sizes_a_run_changes_enter_the_stage_keys(tmp_path):

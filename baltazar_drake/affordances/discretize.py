@@ -947,12 +947,14 @@ class Discretizer:
 
 
 def as_discretizer(discretizer) -> Discretizer | None:
-    """A Discretizer from a Discretizer, its JSON dict, or None."""
+    """A Discretizer from a Discretizer, its JSON dict or file, or None."""
     if discretizer is None or isinstance(discretizer, Discretizer):
         return discretizer
     if isinstance(discretizer, Mapping):
         return Discretizer.from_json(discretizer, "the model's discretizer")
-    raise BaltazarError(f"a discretizer is a Discretizer or its JSON dict, not "
+    if isinstance(discretizer, (str, Path)):
+        return Discretizer.load(discretizer)
+    raise BaltazarError(f"a discretizer is a Discretizer, its JSON dict or its file, not "
                         f"{type(discretizer).__name__}")
 
 

@@ -9,7 +9,7 @@ appends trials as they finish and resumes where a killed run stopped.
   explore        Baltazar's exploration in simulation (Fig. 5.6): raw.csv, a Meshcat
                  recording of one trial per action (exploration.html) and eye views
   discretize     X-means categories (Fig. 5.7, Table 5.2): discrete.csv, discretizer.json
-  learn          the affordance network (Fig. 5.9, Fig. 5.11): model.json
+  learn          the affordance network (Fig. 5.9, Fig. 5.11) from discrete.csv: model.json
   controller     controller optimisation (§5.5.1.1, Fig. 5.8): grasps on balls at random
                  heights over the whole λ range (the exploration's grasps keep to the
                  heights that can hold), their network, P(Height | long contact, Size)
@@ -252,12 +252,12 @@ def _load_model(s: ReproduceSettings):
 
 
 def _learn(s: ReproduceSettings) -> dict:
+    from baltazar_drake.affordances.exploration_model import learn_exploration_model
     from baltazar_drake.affordances.inference import InferenceEngine
-    from baltazar_drake.experiments.demonstration import learn_exploration_model
     from baltazar_drake.experiments.figures import (conditional_table, plot_cpds,
                                                     plot_edge_probabilities, plot_structures)
-    model, _ = learn_exploration_model(s.out / "raw.csv", s.out,
-                                       s.out / "discretizer.json", seed=s.seed)
+    model = learn_exploration_model(s.out / "discrete.csv", s.out / "discretizer.json", s.seed)
+    model.save(s.out / "model.json")
     model.export(s.out / "model.bif")
     plot_structures(model, s.out / "fig-5-9.png")
     plot_edge_probabilities(model, s.out / "fig-5-9-edges.png")
@@ -276,9 +276,9 @@ def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     """§5.5.1.1: the action (grasp) and the shape (ball) fixed, the height λ free; the
     network learned from those trials says which heights give a long contact per size."""
     from baltazar_drake.affordances.discretize import Discretizer, read_raw_table
+    from baltazar_drake.affordances.exploration_model import with_catalogue_roots
     from baltazar_drake.affordances.inference import InferenceEngine
-    from baltazar_drake.affordances.model import LearnSettings, learn
-    from baltazar_drake.affordances.variables import default_roots
+    from baltazar_drake.affordances.model import learn
     from baltazar_drake.experiments.exploration import explore, make_config
     from baltazar_drake.experiments.figures import (conditional_table,
                                                     plot_controller_optimisation)
@@ -292,10 +292,9 @@ def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
                                          action_lambda_ranges=()))
     discretizer = Discretizer.load(s.out / "discretizer.json")
     data = discretizer.transform(read_raw_table(raw), str(raw))
-    data = data.select([n for n in data.names if n not in ("Action", "Shape")])
-    data = data.with_roles(default_roots(data.names))
-    roots = tuple(v.name for v in data.variables if v.role.interventional)
-    model = learn(data, LearnSettings(seed=s.seed, roots=roots), discretizer.to_json())
+    data, settings = with_catalogue_roots(
+        data.select([n for n in data.names if n not in ("Action", "Shape")]), s.seed)
+    model = learn(data, settings, discretizer.to_json())
     model.save(s.out / "controller" / "model.json")
     # A size none of these balls had (Size big: only the big boxes look that big) would
     # show the Dirichlet prior alone; it is left out.
@@ -313,7 +312,7 @@ def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
 
 def _evaluate(s: ReproduceSettings, progress: bool) -> dict:
     from baltazar_drake.affordances.evaluation import convergence, leave_one_out
-    from baltazar_drake.experiments.demonstration import exploration_dataset
+    from baltazar_drake.affordances.exploration_model import exploration_dataset
     from baltazar_drake.experiments.figures import plot_convergence
     data, settings = exploration_dataset(s.out / "discrete.csv",
                                          s.out / "discretizer.json", s.seed)
