@@ -30,9 +30,13 @@ def plot_convergence(result: dict, path: str | Path) -> None:
     plt.close(fig)
 
 
+# Fig. 5.9's node names: about 16 px tall at 120 dpi, the size of the report's text.
+NODE_FONTSIZE = 10
+
+
 def _draw_network(ax, names, edges, roots, title, edge_probabilities=None):
     """Roots on the top row, effects below in a zigzag (so edges among them stay visible);
-    arrows for edges, wider for more probable ones."""
+    arrows for edges, wider for more probable ones, clipped at the node boxes they join."""
     pos = {}
     top = [n for n in names if n in roots]
     lower = [n for n in names if n not in roots]
@@ -40,43 +44,51 @@ def _draw_network(ax, names, edges, roots, title, edge_probabilities=None):
         pos[n] = ((k + 1) / (len(top) + 1), 1.0)
     for k, n in enumerate(lower):
         pos[n] = ((k + 1) / (len(lower) + 1), 0.1 - 0.45 * (k % 2))
+    boxes = {n: ax.text(x, y, n, ha="center", va="center", fontsize=NODE_FONTSIZE,
+                        bbox=dict(boxstyle="round", fc="#dfe8f5" if n in roots else "#f5e6d3",
+                                  ec="0.4")).get_bbox_patch()
+             for n, (x, y) in pos.items()}
     for a, b in edges:
         (x0, y0), (x1, y1) = pos[a], pos[b]
         p = 1.0 if edge_probabilities is None else edge_probabilities.get((a, b), 1.0)
         bend = 0.25 if y0 == y1 else 0.12   # curved, so collinear edges stay apart
         ax.annotate("", xy=(x1, y1), xytext=(x0, y0),
-                    arrowprops=dict(arrowstyle="-|>", lw=0.6 + 2 * p, shrinkA=14, shrinkB=14,
+                    arrowprops=dict(arrowstyle="-|>", lw=0.6 + 2 * p, patchA=boxes[a],
+                                    patchB=boxes[b], shrinkA=1, shrinkB=1,
                                     connectionstyle=f"arc3,rad={bend}", color="0.25"))
-    for n, (x, y) in pos.items():
-        ax.text(x, y, n, ha="center", va="center", fontsize=7,
-                bbox=dict(boxstyle="round", fc="#dfe8f5" if n in roots else "#f5e6d3",
-                          ec="0.4"))
     ax.set_xlim(0, 1)
     ax.set_ylim(-0.55, 1.2)
     ax.axis("off")
-    ax.set_title(title, fontsize=8)
+    ax.set_title(title, fontsize=NODE_FONTSIZE)
 
 
-def plot_structures(model, path: str | Path, k: int = 3) -> None:
-    """Fig. 5.9: the k most probable structures, and the posterior over sampled structures."""
+def plot_structures(model, path: str | Path, k: int = 3):
+    """Fig. 5.9: the k most probable structures, and the posterior over sampled structures,
+    two panels a row so that the report's page width shows the node names at their size.
+    Returns the (saved) figure."""
     plt = _pyplot()
     tops = model.top_structures(k)
-    fig, axes = plt.subplots(1, len(tops) + 1, figsize=(4 * (len(tops) + 1), 3.4))
+    rows = (len(tops) + 2) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(9, 3.6 * rows), dpi=120, squeeze=False)
+    axes = axes.ravel()
     roots = set(model.settings.roots or ())
     for ax, s, label in zip(axes, tops, "abcdefgh"):
         _draw_network(ax, model.names, [tuple(e) for e in s["edges"]], roots,
                       f"({label}) P = {s['posterior']:.3f}")
     weights = model.posterior.weights
-    ax = axes[-1]
+    ax = axes[len(tops)]
     ax.bar(np.arange(len(weights)), weights, color="0.3", width=1.0)
     ax.set_xlabel("structure (by posterior)")
     ax.set_ylabel("posterior probability")
     ax.set_title(f"({'abcdefgh'[len(tops)]}) posterior over sampled structures "
-                 f"({model.posterior.method})", fontsize=8)
+                 f"({model.posterior.method})", fontsize=NODE_FONTSIZE)
     ax.set_xlim(-0.5, min(len(weights), 60) - 0.5)
+    for ax in axes[len(tops) + 1:]:
+        ax.axis("off")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path)
     plt.close(fig)
+    return fig
 
 
 def plot_edge_probabilities(model, path: str | Path) -> None:
