@@ -9,8 +9,8 @@ from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.synthetic import playground_network
 from baltazar_drake.imitation.experiments import (OPTIMAL_ACTIONS, TABLE_5_4, figure_5_16,
                                                   format_figure_5_16, format_table_5_4,
-                                                  noisy_demonstration, table_5_4,
-                                                  wrong_action_share)
+                                                  noisy_demonstration, plot_figure_5_16,
+                                                  table_5_4, wrong_action_share)
 from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
 from test_taskspec import PUBLISHED_EDGES
 
@@ -100,3 +100,15 @@ def test_reduced_figure_5_16(real_mdp, tmp_path):
     assert wrong[1] <= 2.0 < wrong[2]
     assert out.is_file() and out.stat().st_size > 0
     assert "error %" in format_figure_5_16(result)
+
+
+def test_figure_5_16_error_bars_stay_within_0_and_100(tmp_path):
+    """A share of wrong actions lies in [0, 100]: mean ± std is cut there, as where the
+    spread over trials exceeds the mean (the default run's 13.4 ± 19.6% at 50% error)."""
+    result = {"error_rates": [0.0, 0.25, 0.5], "wrong_percent": [1.0, 50.0, 95.0],
+              "wrong_percent_std": [3.0, 10.0, 10.0], "wrong_percent_map": [0.0, 40.0, 90.0],
+              "trials": 5}
+    fig = plot_figure_5_16(result, tmp_path / "fig-5-16.png")
+    (bars,) = fig.axes[0].containers[0].lines[2]
+    assert [(low, high) for (_, low), (_, high) in bars.get_segments()] == \
+        [(0.0, 4.0), (40.0, 60.0), (85.0, 100.0)]

@@ -215,15 +215,24 @@ def figure_5_16(mdp: MDP, error_rates: Sequence[float] = ERROR_RATES, trials: in
     return result
 
 
-def plot_figure_5_16(result: dict, path: str | Path) -> None:
-    """The curve as a PNG (a bare matplotlib Figure renders with Agg, no pyplot state)."""
+def _percent_error_bars(mean, std) -> np.ndarray:
+    """`errorbar`'s yerr (2 x n: below, above) for mean ± std cut to [0, 100]: a share of
+    wrong actions is never negative, so a spread larger than the mean stops at 0%."""
+    mean, std = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
+    return np.array([np.minimum(std, mean), np.minimum(std, 100 - mean)])
+
+
+def plot_figure_5_16(result: dict, path: str | Path):
+    """The curve as a PNG (a bare matplotlib Figure renders with Agg, no pyplot state), the
+    standard deviation over trials as error bars within [0, 100]. Returns the figure."""
     from matplotlib.figure import Figure
 
     rates = 100 * np.asarray(result["error_rates"])
     fig = Figure(figsize=(5, 3.5))
     ax = fig.subplots()
-    ax.errorbar(rates, result["wrong_percent"], yerr=result["wrong_percent_std"], marker="o",
-                capsize=3, label="posterior-mean reward")
+    ax.errorbar(rates, result["wrong_percent"],
+                yerr=_percent_error_bars(result["wrong_percent"], result["wrong_percent_std"]),
+                marker="o", capsize=3, label="posterior-mean reward")
     ax.plot(rates, result["wrong_percent_map"], marker="s", linestyle="--", label="MAP reward")
     ax.set_xlabel("action recognition error (%)")
     ax.set_ylabel("wrong actions in learned policy (%)")
@@ -232,6 +241,7 @@ def plot_figure_5_16(result: dict, path: str | Path) -> None:
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    return fig
 
 
 def format_figure_5_16(result: dict) -> str:
