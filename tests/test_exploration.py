@@ -1,29 +1,34 @@
 """Exploration trials and runs (baltazar_drake/experiments/exploration.py): one trial of
 each action on the closed loop, a failed trial, and short runs: 1 worker = 2 workers =
-a Dask cluster, and an interrupted run resumed.
+a Dask cluster, and an interrupted run resumed; the eye views' labels, on drawn images.
 
 Trials run on one diagram per process, reused with fresh contexts (the in-process runs
 share the module's worker diagram)."""
 
+import colorsys
 import csv
 import json
 import math
 import shutil
+from itertools import combinations
 
 import numpy as np
 import pytest
+from matplotlib.transforms import Bbox
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.experiments import exploration
 from baltazar_drake.experiments.exploration import (TrialSpec, draw_trial, explore,
                                                     make_config, run_trial)
 from baltazar_drake.perception.descriptors import HUE_COLUMNS
+from baltazar_drake.perception.pipeline import HandMarker, PerceptionParams
 from baltazar_drake.trials import TRIAL_COLUMNS, sidecar_path, trial_seed
 from systems.objects import COLOR_HUES_DEG, object_extent
 from systems.primitives import OBSERVE, RETURN
 
 SEED = 4            # trials 0, 1, 2 of run seed 4: a tap, a grasp and a touch
 CENTRE = (-0.13, -0.16)
+HAND_HUE = 280.0    # the hand's colour in the drawn eye views
 
 
 @pytest.fixture(scope="module")
@@ -220,3 +225,47 @@ def test_a_dask_cluster_gives_the_same_rows(serial_table, tmp_path):
         cluster.close()
     assert summary["workers"] == "dask"
     assert dask_out.read_text().splitlines() == out.read_text().splitlines()[:3]
+
+
+# ------------------------------------------------------------------------- eye views
+def _eye_view(*blobs):
+    """A 240 x 320 grey table with the (rows, columns, RGB) rectangles `blobs` on it."""
+    image = np.full((240, 320, 3), 200, np.uint8)
+    for rows, cols, rgb in blobs:
+        image[rows, cols] = rgb
+    return image
+
+
+def test_eye_view_labels_fit_their_panel_and_do_not_overlap(tmp_path):
+    """An object in the top right corner, and the hand beside another object: every
+    blob's label lies inside its panel, on no other label and no blob's bounding box."""
+    violet = colorsys.hsv_to_rgb(HAND_HUE / 360, 1.0, 1.0)
+    image = _eye_view((slice(2, 40), slice(282, 318), (30, 60, 220)),
+                      (slice(60, 90), slice(150, 180), tuple(int(255 * c) for c in violet)),
+                      (slice(60, 90), slice(190, 220), (230, 210, 20)))
+    frames = {name: {"t": 0.5, "images": {"left_eye": image, "right_eye": image}}
+              for name in ("features", "act")}
+    perception = PerceptionParams(hand=HandMarker(HAND_HUE))
+    fig = exploration.save_camera_views(perception, frames, _spec(0, "box_blue_small", "tap",
+                                                                  0.03), tmp_path / "v.png")
+    assert (tmp_path / "v.png").is_file()
+    renderer = fig.canvas.get_renderer()
+    panels = [ax for ax in fig.axes if ax.images]
+    assert len(panels) == 4
+    for ax in panels:
+        panel = ax.get_window_extent(renderer)
+        texts = {t.get_text(): t for t in ax.texts}
+        assert len(texts) == 3 and "Baltazar's hand" in texts
+        boxes = {label: Bbox.union([t.get_window_extent(renderer),
+                                    t.get_bbox_patch().get_window_extent(renderer)])
+                 for label, t in texts.items()}
+        outside = [label for label, b in boxes.items()
+                   if not (panel.x0 - 0.5 <= b.x0 and b.x1 <= panel.x1 + 0.5
+                           and panel.y0 - 0.5 <= b.y0 and b.y1 <= panel.y1 + 0.5)]
+        assert not outside
+        overlapping = [(a, b) for a, b in combinations(boxes, 2)
+                       if boxes[a].overlaps(boxes[b])]
+        assert not overlapping
+        blobs = [p.get_window_extent(renderer) for p in ax.patches]
+        assert len(blobs) == 3
+        assert not [a for a in boxes if any(boxes[a].overlaps(b) for b in blobs)]

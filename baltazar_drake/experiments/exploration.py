@@ -547,7 +547,8 @@ def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_pa
                          "start_sec": offset, "end_sec": offset + result.sim_time})
         rows.append(result.row)
         png = html_path.with_name(f"{html_path.stem}-{spec.trial}-{spec.action}.png")
-        figures.append(str(save_camera_views(playground, grabber.frames, spec, png)))
+        save_camera_views(playground.params.perception, grabber.frames, spec, png)
+        figures.append(str(png))
         offset = math.ceil(offset + result.sim_time) + 1.0   # a second between trials
     recording.set_start_time(0.0)
     meshcat.StopRecording()
@@ -607,26 +608,29 @@ class CameraGrabber:
                     "objects": self.playground.port_value(context, "objects")}
 
 
-def save_camera_views(playground, frames: dict, spec: TrialSpec, path) -> Path:
+def save_camera_views(perception, frames: dict, spec: TrialSpec, path):
     """A figure of the eyes' views with the segmentation of `perception.segmentation`
-    (the perception's own parameters) overlaid: each blob's contour, centroid and
-    bounding box, and its shape descriptors and size (or that it is Baltazar's hand)."""
+    (`perception`: the PerceptionParams the trial ran with) overlaid: each blob's contour,
+    centroid and bounding box, and a label with its shape descriptors and size (or that it
+    is Baltazar's hand), placed by `_place_labels` inside the panel, off the blobs and
+    the other labels. Returns the (saved) figure."""
     import matplotlib
-    matplotlib.use("Agg")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from baltazar_drake.perception.descriptors import blob_descriptors
     from baltazar_drake.perception.segmentation import segment
-    params = playground.params.perception
     names = [n for n, _, _ in CameraGrabber.MOMENTS if n in frames]
-    fig = Figure(figsize=(9, 2.9 * max(1, len(names))), layout="constrained")
+    fig = Figure(figsize=(9, 2.9 * max(1, len(names))), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)                # measured and saved with Agg
     axes = np.atleast_2d(fig.subplots(max(1, len(names)), 2, squeeze=False))
+    labels = []
     for row, name in enumerate(names):
         frame = frames[name]
         for col, eye in enumerate(("left_eye", "right_eye")):
             ax = axes[row, col]
             image = frame["images"][eye]
             ax.imshow(image)
-            blobs = segment(image, params.segmentation, params.coarse)
+            blobs = segment(image, perception.segmentation, perception.coarse)
             for blob in blobs:
                 contour = blob.contour
                 ax.plot(contour[:, 0], contour[:, 1], ".", color="red", markersize=1.2)
@@ -635,20 +639,54 @@ def save_camera_views(playground, frames: dict, spec: TrialSpec, path) -> Path:
                     (c0 - 0.5, r0 - 0.5), c1 - c0, r1 - r0, fill=False, color="cyan",
                     linewidth=0.8))
                 ax.plot(*blob.centroid, "+", color="white", markersize=8)
-                if params.hand is not None and params.hand.marks(blob):
-                    label, colour = "Baltazar's hand (its palm's colour)", "violet"
+                if perception.hand is not None and perception.hand.marks(blob):
+                    label, colour = "Baltazar's hand", "violet"
                 else:
                     d = blob_descriptors(blob)
-                    label, colour = (f"round {d['roundness']:.2f} compact "
-                                     f"{d['compactness']:.2f} size {d['size']:.0f}px"), "yellow"
-                ax.text(c0, max(r0 - 4, 8), label, color=colour, fontsize=6.5,
-                        backgroundcolor=(0, 0, 0, 0.4))
+                    label, colour = (f"round {d['roundness']:.2f} · compact "
+                                     f"{d['compactness']:.2f} · {d['size']:.0f} px"), "yellow"
+                labels.append((ax, blob.bbox, ax.text(
+                    c0, r0, label, color=colour, fontsize=7, ha="left", va="bottom",
+                    in_layout=False,
+                    bbox=dict(boxstyle="square,pad=0.2", fc=(0, 0, 0, 0.5), ec="none"))))
             ax.set_title(f"{eye} at {name} (t = {frame['t']:.2f} s): {len(blobs)} blob(s)",
                          fontsize=8)
             ax.set_axis_off()
     fig.suptitle(f"trial {spec.trial}: {spec.action}(λ = {spec.height:.3f} m) on "
                  f"{spec.object}", fontsize=10)
+    fig.draw_without_rendering()        # the layout, which the labels are placed in
+    fig.set_layout_engine("none")
+    _place_labels(labels, fig.canvas.get_renderer())
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path
+    fig.savefig(path)
+    return fig
+
+
+def _place_labels(labels, renderer, gap: float = 2.0) -> None:
+    """Moves each (axes, blob bbox (row0, col0, row1, col1), text) label, in order, to the
+    first place inside its panel that covers no blob and no label placed before it: just
+    above its blob, just below, else the nearest free height of the panel, at the blob's
+    left edge pulled inside the panel. Measured in the figure's pixels (the text with its
+    background box); `gap` is in pixels."""
+    from matplotlib.transforms import Bbox
+    blobs = [Bbox(ax.transData.transform([(c0 - 0.5, r1 - 0.5), (c1 - 0.5, r0 - 0.5)]))
+             for ax, (r0, c0, r1, c1), _ in labels]
+    taken = list(blobs)
+    for (ax, _, text), blob in zip(labels, blobs):
+        panel = ax.get_window_extent(renderer)
+        text.update_bbox_position_size(renderer)
+        box = text.get_bbox_patch().get_window_extent(renderer)
+        w, h = box.width, box.height
+        x = min(max(blob.x0, panel.x0), panel.x1 - w)
+        heights = np.arange(panel.y0, panel.y1 - h + 1e-9, h / 4)
+        preferred = [blob.y1 + gap, blob.y0 - gap - h]
+        candidates = [y for y in preferred if panel.y0 <= y <= panel.y1 - h] + sorted(
+            heights, key=lambda y: abs(y - preferred[0])) or preferred
+        y = next((y for y in candidates
+                  if not any(Bbox.from_bounds(x, y, w, h).overlaps(b) for b in taken)),
+                 candidates[0])
+        taken.append(Bbox.from_bounds(x, y, w, h))
+        anchor = text.get_transform().transform(text.get_position())
+        text.set_position(ax.transData.inverted().transform(
+            anchor + (x - box.x0, y - box.y0)))
