@@ -5,6 +5,7 @@ small hand-made input; the headline's keys; the report page (on a stored run's r
 
 import json
 import time
+from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
@@ -136,6 +137,37 @@ def test_report_page_shows_every_experiment(stored, tmp_path):
     assert f"{result['recycling_cleared']} of 15" in page
     bic = stored["results"]["discretize"]["bic"]["ObjHandVel"]["visited"]
     assert " · ".join(f"{k}: {v:.1f}" for k, v in bic.items()) in page   # why three classes
+
+
+class _Images(HTMLParser):
+    """Each <img>'s src, with the href of the link it is in (None outside a link)."""
+
+    def __init__(self):
+        super().__init__()
+        self.href, self.images = None, {}
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "a":
+            self.href = attrs.get("href")
+        elif tag == "img":
+            self.images[attrs["src"]] = self.href
+
+    def handle_endtag(self, tag):
+        if tag == "a":
+            self.href = None
+
+
+def test_report_links_each_image_to_its_full_size(stored, tmp_path):
+    """The eye views are thumbnails, three to a row: each opens its image at full size."""
+    views = stored["results"]["explore"]["recording"]["camera_views"]
+    for name in views + ["fig-5-9.png"]:
+        (tmp_path / name).write_bytes(b"")          # the report shows the images it finds
+    result = headline(stored["results"], stored["walls"], 300)
+    parser = _Images()
+    parser.feed(write_report(tmp_path, stored["results"], result, stored["walls"]).read_text())
+    assert set(parser.images) == set(views) | {"fig-5-9.png"}
+    assert all(href == src for src, href in parser.images.items()), parser.images
 
 
 def test_report_shows_the_model_x_means_refused(stored, tmp_path):

@@ -86,10 +86,12 @@ def _chapter(text: str) -> str:
 
 
 def _figure(out: Path, name: str, caption: str) -> str:
+    """The image `name` (beside index.html) with its caption, a link to it at full size
+    (the page shows it scaled down to its column)."""
     if not (out / name).is_file():
         return f"<p><i>{_e(caption)}: {_e(name)} was not made.</i></p>"
-    return f'<figure><img src="{_e(name)}" alt="{_e(caption)}"><figcaption>{_e(caption)}' \
-           f"</figcaption></figure>"
+    return f'<figure><a href="{_e(name)}"><img src="{_e(name)}" alt="{_e(caption)}"></a>' \
+           f"<figcaption>{_e(caption)}</figcaption></figure>"
 
 
 def _percent(x) -> str:
