@@ -142,6 +142,11 @@ class Visualization:
     publish_period: float = 1.0 / 32
     show_proximity: bool = False
     show_contacts: bool = True
+    # Contact arrows at the hand's scale: Drake's default, 10 N per metre, draws a grasp's
+    # tens of newtons metres long, across the scene.
+    contact_newtons_per_meter: float = 400.0
+    contact_newton_meters_per_meter: float = 10.0
+    contact_force_threshold: float = 1.0      # N: smaller forces are not drawn
     delete_on_initialization_event: bool = True
 
 
@@ -328,6 +333,11 @@ def check_scenario(scenario: Scenario) -> None:
                  f"{sorted(scenario.slots)}")
         if spec.table_xy and len(spec.table_xy) != 2:
             fail(f"object {spec.name!r}: table_xy needs [x, y]")
+    for name in ("contact_newtons_per_meter", "contact_newton_meters_per_meter",
+                 "contact_force_threshold"):
+        value = getattr(scenario.visualization, name)
+        if not (value > 0 and math.isfinite(value)):
+            fail(f"visualization.{name} must be finite and > 0, got {value}")
     for eye in EYES:
         if eye not in scenario.cameras:
             fail(f"cameras must include {eye!r} (have {sorted(scenario.cameras)})")

@@ -93,14 +93,16 @@ from pydrake.multibody.math import SpatialVelocity
 from baltazar_drake.errors import BaltazarError
 from systems import objects as catalogue
 from systems.scenario import (JOINT_GROUPS, PACKAGE_XML, ROBOT_JOINTS,
-                              TACTILE_SKIN, ObjectSpec, Scenario, expand_objects,
-                              check_scenario)
+                              TACTILE_SKIN, ObjectSpec, Scenario, Visualization,
+                              expand_objects, check_scenario)
 from systems.sensors import ROBOT_BASE, make_robot_plant
 
 PARK_X = -2.5         # m: behind the robot, outside the eyes' view frustums
 PARK_DEPTH = 1.0      # m below the floor's surface
 PARK_SPACING = 0.25   # m between parked objects
 PARK_COLUMNS = 16
+CAMERA_FROM_TABLE = np.array([0.75, -0.95, 0.60])          # m, Meshcat's camera
+CAMERA_TARGET_FROM_TABLE = np.array([-0.15, -0.12, 0.05])  # m, the point it looks at
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,9 +140,26 @@ def StartMeshcat(host: str = "localhost") -> Meshcat:
     return Meshcat(params)
 
 
+def SetMeshcatCamera(meshcat: Meshcat, X_WT: RigidTransform) -> None:
+    """Meshcat's camera for the live view and the recordings alike: from in front of the
+    table on the arm's side, looking back at the robot and the region where objects are
+    placed (offsets in world axes from the table top's centre, X_WT)."""
+    p_T = X_WT.translation()
+    meshcat.SetCameraPose(p_T + CAMERA_FROM_TABLE, p_T + CAMERA_TARGET_FROM_TABLE)
+
+
+def contact_visualizer_params(vis: Visualization) -> ContactVisualizerParams:
+    """The contact arrows of the scenario's `visualization`."""
+    return ContactVisualizerParams(
+        publish_period=vis.publish_period, newtons_per_meter=vis.contact_newtons_per_meter,
+        newton_meters_per_meter=vis.contact_newton_meters_per_meter,
+        force_threshold=vis.contact_force_threshold)
+
+
 def MakeBaltazarStation(scenario: Scenario, meshcat=None) -> "BaltazarStation":
     """Builds the station Diagram for `scenario`; adds a MeshcatVisualizer (and contact
-    visualisation) when `meshcat` is given."""
+    visualisation) and sets Meshcat's camera (`SetMeshcatCamera`) when `meshcat` is
+    given."""
     return BaltazarStation(scenario, meshcat)
 
 
@@ -322,8 +341,8 @@ class BaltazarStation(Diagram):
                                                    visible_by_default=False))
             if vis.show_contacts:
                 ContactVisualizer.AddToBuilder(builder, plant, meshcat,
-                                               ContactVisualizerParams(
-                                                   publish_period=vis.publish_period))
+                                               contact_visualizer_params(vis))
+            SetMeshcatCamera(meshcat, self._X_WT)
         builder.BuildInto(self)
         self.set_name("baltazar_station")
 

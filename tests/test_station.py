@@ -4,7 +4,10 @@ One station is built for the module and reused with fresh contexts, as explorati
 workers do.
 """
 
+import base64
 import colorsys
+import re
+import struct
 import time
 
 import numpy as np
@@ -20,9 +23,9 @@ from baltazar_drake.errors import BaltazarError
 from systems import objects as catalogue
 from systems.scenario import (ARM_JOINTS, DEFAULT_SCENARIO, EYES, HAND_JOINTS,
                               HEAD_JOINTS, RECYCLING_SCENARIO, ROBOT_DESCRIPTION,
-                              ROBOT_JOINTS, TACTILE_PADS, TACTILE_SKIN, Scenario, expand_objects,
-                              load_scenario, scenario_to_yaml)
-from systems.station import MakeBaltazarStation
+                              ROBOT_JOINTS, TACTILE_PADS, TACTILE_SKIN, Scenario, Visualization,
+                              expand_objects, load_scenario, scenario_to_yaml)
+from systems.station import MakeBaltazarStation, contact_visualizer_params
 
 TABLE_TOP_Z = 0.70
 
@@ -346,6 +349,66 @@ def test_meshcat_is_optional():
     assert meshcat.HasPath("/drake/visualizer")
 
 
+def meshcat_vector(html: str, *markers: bytes) -> np.ndarray:
+    """The 3-vector value of the one Meshcat command in `html` (Meshcat.StaticHtml: each
+    command a base64 msgpack blob) that holds every one of `markers`."""
+    found = []
+    for blob in re.findall(r'base64,([A-Za-z0-9+/=]+)"', html):
+        raw = base64.b64decode(blob)
+        if all(m in raw for m in markers):
+            at = raw.rindex(b"\xa5value\x93") + 7        # fixarray of 3 float64 (0xcb)
+            found.append(struct.unpack(">xdxdxd", raw[at:at + 27]))
+    assert len(found) == 1, (markers, found)
+    return np.array(found[0])
+
+
+def meshcat_camera(html: str):
+    """Meshcat's camera (position, target) in Drake's world frame (three.js is y-up)."""
+    position = meshcat_vector(html, b"/Cameras/default/rotated/<object>", b"position")
+    target = meshcat_vector(html, b"set_target")
+    to_world = lambda v: np.array([v[0], -v[2], v[1]])
+    return to_world(position), to_world(target)
+
+
+def test_meshcat_opens_on_the_table_and_draws_contact_forces_at_the_hands_scale():
+    """The camera looks at the table region from 1.4 m; the big ball's weight (1.3 N) is
+    drawn 400 N per metre (3 mm; Drake's default would draw a grasp's 60 N 6 m long) and
+    the small box's (0.6 N) not at all (below the 1 N threshold)."""
+    from pydrake.geometry import Meshcat
+    meshcat = Meshcat()
+    scenario = load_scenario(RECYCLING_SCENARIO)
+    station = MakeBaltazarStation(scenario, meshcat=meshcat)
+    camera, target = meshcat_camera(meshcat.StaticHtml())
+    p_region = station.X_WT() @ np.r_[scenario.table_region.center, 0.0]
+    assert np.linalg.norm(target - p_region) < 0.1
+    assert 1.2 < np.linalg.norm(camera - target) < 1.6 and camera[2] > target[2] + 0.4
+
+    context = fresh(station)
+    station.park_all_objects(context)
+    station.place_object_in_slot(context, "big_ball_1", "left")
+    station.place_object_in_slot(context, "box_1", "right")
+    Simulator(station, context).AdvanceTo(0.3)
+    html = meshcat.StaticHtml()
+    weight = 9.81 * station.object_body("big_ball_1").default_mass()
+    arrow = meshcat_vector(html, b"point/top+big_ball_1.body/cylinder", b"scale")[2]
+    assert arrow == pytest.approx(weight / 400.0, rel=0.05)
+    box = b"hydroelastic/top+box_1.body"
+    assert re.search(rb"\xa7visible\xa5value\xc2", next(
+        raw for raw in map(base64.b64decode, re.findall(r'base64,([A-Za-z0-9+/=]+)"', html))
+        if box in raw and b"visible" in raw))
+
+
+def test_contact_arrows_come_from_the_scenario():
+    vis = load_scenario(data="visualization: {contact_newtons_per_meter: 50.0, "
+                        "contact_force_threshold: 0.2}").visualization
+    params = contact_visualizer_params(vis)
+    assert (params.newtons_per_meter, params.force_threshold) == (50.0, 0.2)
+    assert params.newton_meters_per_meter == Visualization().contact_newton_meters_per_meter
+    assert params.publish_period == vis.publish_period
+    defaults = contact_visualizer_params(Scenario().visualization)
+    assert (defaults.newtons_per_meter, defaults.force_threshold) == (400.0, 1.0)
+
+
 # ---------------------------------------------------------------- scenario
 def test_scenario_round_trips_from_yaml(scenario):
     text = scenario_to_yaml(scenario)
@@ -381,6 +444,7 @@ def test_recycling_scenario_has_two_slots_with_objects():
     ("robot: {initial_arm: [0, 0]}", "initial_arm needs 6 values"),
     ("plant_config: {time_step: 0}", "time_step must be > 0"),
     ("cameras: {left_eye: {}}", "cameras must include 'right_eye'"),
+    ("visualization: {contact_newtons_per_meter: 0}", "contact_newtons_per_meter must be"),
     ("objcts: []", "objcts"),
 ])
 def test_bad_scenarios_are_rejected_with_a_message(data, message):

@@ -526,10 +526,6 @@ def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_pa
     specs = recorded_trials(run_seed, trials, playground.station, config, per_action)
     html_path = Path(html_path)
     html_path.parent.mkdir(parents=True, exist_ok=True)
-    p_T = playground.station.X_WT().translation()
-    # From in front of the table, on the arm's side, looking back at the robot and the
-    # table region where objects are placed.
-    meshcat.SetCameraPose(p_T + np.array([0.75, -0.95, 0.60]), p_T + [-0.15, -0.12, 0.05])
     fps = 1.0 / playground.station.scenario.visualization.publish_period
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     recording = meshcat.get_mutable_recording()

@@ -417,8 +417,6 @@ def record_games(config: RecyclingConfig, games: typing.Sequence[tuple], html_pa
     from systems.station import StartMeshcat
     meshcat = meshcat if meshcat is not None else StartMeshcat()
     game = build_game(config, meshcat)
-    p_T = game.station.X_WT().translation()
-    meshcat.SetCameraPose(p_T + np.array([0.75, -0.95, 0.60]), p_T + [-0.15, -0.12, 0.05])
     fps = 1.0 / game.station.scenario.visualization.publish_period
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     recording = meshcat.get_mutable_recording()
