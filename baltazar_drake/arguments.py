@@ -61,6 +61,24 @@ def names(text: str) -> str:
     return text
 
 
+def names_among(valid, what: str):
+    """A comma-separated list of names (`names`, at least one), each one of `valid()`: read
+    when the option is parsed, so that building the parser loads nothing. Returns the
+    names."""
+    def parse(text: str) -> list[str]:
+        names(text)
+        items = [t.strip() for t in text.split(",") if t.strip()]
+        if not items:
+            _fail(f"give at least one {what}")
+        allowed = list(valid())
+        unknown = [t for t in items if t not in allowed]
+        if unknown:
+            _fail(f"{', '.join(unknown)}: not a {what}; the {what}s are {', '.join(allowed)}")
+        return items
+    parse.__name__ = what
+    return parse
+
+
 def integers(text: str) -> str:
     """A comma-separated list of whole numbers >= 1 (e.g. `10,20,50`)."""
     names(text)

@@ -6,12 +6,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Callable
 
-from baltazar_drake.arguments import (input_file, integers, names, nonnegative_int,
-                                      output_file, output_folder, positive_float, positive_int,
-                                      scheduler_address)
+from baltazar_drake.arguments import (input_file, integers, names, names_among,
+                                      nonnegative_int, output_file, output_folder,
+                                      positive_float, positive_int, scheduler_address)
 from baltazar_drake.errors import BaltazarError, repeated
 
 
@@ -169,7 +170,16 @@ def cmd_evaluate(args) -> None:
 def cmd_discretize(args) -> None:
     from baltazar_drake.affordances.discretize import discretize_file
     r = discretize_file(args.raw, args.out, args.model, seed=args.seed)
-    _emit(args, r, lambda r: json.dumps(r, indent=1))
+
+    def text(r):
+        lines = [f"{r['ok_rows']} of the {r['rows']} trials of {r['raw']} discretized "
+                 f"(seed {r['seed']}):"]
+        lines += [f"  {name:<11} {v['method']:<12} " + ", ".join(
+            f"{state} {n}" for state, n in v["counts"].items())
+            for name, v in r["variables"].items()]
+        lines += [f"discrete table written to {r['out']}, discretizer to {r['model']}"]
+        return "\n".join(lines)
+    _emit(args, r, text)
 
 
 def _network(path):
@@ -242,18 +252,40 @@ def cmd_imitate_demos(args) -> None:
 
 
 def _meshcat(args):
+    """The live Meshcat of --meshcat (None without), its URL said on stderr with how long
+    it stays up."""
     if not args.meshcat:
         return None
     from systems.station import StartMeshcat
-    return StartMeshcat(args.meshcat_host)
+    meshcat = StartMeshcat(args.meshcat_host)
+    lasts = ("after the run too, until Ctrl-C" if args.keep_open else
+             "while the run lasts (--keep-open keeps it up after)")
+    print(f"baltazar {args.command}: watch live at {meshcat.web_url()}, up {lasts}",
+          file=sys.stderr, flush=True)
+    return meshcat
+
+
+def _keep_open(args, meshcat) -> None:
+    """--keep-open: the Meshcat server stays up after the run, until Ctrl-C."""
+    if meshcat is None or not args.keep_open:
+        return
+    print(f"baltazar {args.command}: done; Meshcat stays up at {meshcat.web_url()}: press "
+          "Ctrl-C to stop it", file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        print(f"baltazar {args.command}: Meshcat stopped", file=sys.stderr)
 
 
 def cmd_explore(args) -> None:
-    from baltazar_drake.experiments.exploration import explore
+    from baltazar_drake.experiments.exploration import explore, format_summary
+    meshcat = _meshcat(args)
     r = explore(args.trials, args.seed, args.workers, args.out, resume=args.resume,
-                meshcat=_meshcat(args), scheduler=args.scheduler,
+                meshcat=meshcat, scheduler=args.scheduler,
                 scenario_path=args.scenario, record_html=args.record)
-    _emit(args, r, lambda r: json.dumps(r, indent=1, default=str))
+    _emit(args, r, format_summary)
+    _keep_open(args, meshcat)
 
 
 def cmd_play(args) -> None:
@@ -271,10 +303,19 @@ def cmd_play(args) -> None:
         raise BaltazarError("Baltazar names the objects with the discretizer of its "
                             "exploration: give --discretizer D.json, or --model MODEL.json "
                             "that carries one")
+    meshcat = _meshcat(args)
     result = play_recycling(policy, discretizer, model, seed=args.seed, workers=args.workers,
-                            record_html=args.record, meshcat=_meshcat(args),
+                            starts=args.starts, record_html=args.record, meshcat=meshcat,
                             config=make_config(policy, discretizer, model))
     _emit(args, result, _format_play)
+    _keep_open(args, meshcat)
+
+
+def _recycling_starts() -> list[str]:
+    """The recycling game's start states, the names --starts takes."""
+    from baltazar_drake.experiments.recycling import start_states
+    from baltazar_drake.imitation.taskspec import load_task_spec
+    return start_states(load_task_spec("recycling"))
 
 
 def _format_play(summary: dict) -> str:
@@ -301,8 +342,6 @@ def _format_play(summary: dict) -> str:
                  f"{summary['wall_time_sec']:.0f} s wall ({summary['workers']} workers, "
                  f"{summary['sim_time_sec']:.0f} s simulated)")
     lines += [f"note: {n}" for n in summary.get("notes", [])]
-    if summary.get("meshcat"):
-        lines.append(f"Meshcat: {summary['meshcat']}")
     if summary.get("recording"):
         lines.append(f"recording: {summary['recording']['html']}")
     return "\n".join(lines)
@@ -365,10 +404,14 @@ def _add_scheduler(p) -> None:
                    "name only a scheduler you trust")
 
 
-def _add_meshcat(p) -> None:
+def _add_meshcat(p, what: str) -> None:
     p.add_argument("--meshcat", action="store_true", help="watch live in Meshcat")
     p.add_argument("--meshcat-host", default="localhost", help="the interface Meshcat listens "
                    "on: localhost (the default) or, to open it to other machines, 0.0.0.0")
+    p.add_argument("--keep-open", action="store_true", help="with --meshcat: keep the "
+                   "Meshcat server up after the run, until Ctrl-C")
+    p.add_argument("--record", type=output_file, help=f"save a Meshcat recording of a few "
+                   f"{what}, simulated again (HTML); on the --meshcat server when given")
 
 
 def _add_common(p) -> None:
@@ -389,9 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, type=output_file,
                    help="raw trial table (CSV), appended as trials end")
     p.add_argument("--resume", action="store_true", help="continue an interrupted --out")
-    _add_meshcat(p)
-    p.add_argument("--record", type=output_file,
-                   help="save a Meshcat recording of a few trials (HTML)")
+    _add_meshcat(p, "trials")
     p.add_argument("--scenario", type=input_file,
                    help="scenario YAML (default: models/scenarios/playground.yaml)")
     _add_scheduler(p)
@@ -410,9 +451,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the discretizer JSON of the exploration (when the "
                    "model carries none, or without --model)")
     p.add_argument("--workers", type=positive_int, default=2)
-    _add_meshcat(p)
-    p.add_argument("--record", type=output_file,
-                   help="save a Meshcat recording of a few games (HTML)")
+    p.add_argument("--starts", type=names_among(_recycling_starts, "start state"),
+                   help="play only from these start states, e.g. box|small_ball,empty|box "
+                   "(default: all 15 with an object)")
+    _add_meshcat(p, "games")
     _add_common(p)
     p.set_defaults(func=cmd_play)
 
@@ -567,6 +609,8 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as e:     # --help, or a usage error already printed in one line
         return e.code
     try:
+        if getattr(args, "keep_open", False) and not args.meshcat:
+            raise BaltazarError("--keep-open keeps the --meshcat server up: give --meshcat too")
         if getattr(args, "scheduler", None):
             from baltazar_drake.executor import check_scheduler
             check_scheduler(args.scheduler)

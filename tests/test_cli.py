@@ -1,11 +1,18 @@
+import contextlib
+import csv
+import io
 import json
+import re
 import subprocess
 import sys
+import time
+import urllib.request
 
+import numpy as np
 import pytest
 
 from baltazar_drake.affordances.synthetic import playground_trials
-from baltazar_drake.cli import main
+from baltazar_drake.cli import build_parser, main
 
 
 def run(capsys, *argv):
@@ -144,12 +151,141 @@ def test_imitate_bad_demonstration(capsys, tmp_path, real_trials_path):
     assert code == 2 and "row 2: unknown action 'Jump'" in err
 
 
-def test_explore_writes_the_trial_table(capsys, tmp_path):
+@pytest.fixture(scope="module")
+def explored(tmp_path_factory):
+    """A trial table of one trial, made by `baltazar explore --json`, and its output."""
+    out = tmp_path_factory.mktemp("explore") / "raw.csv"
+    capture = io.StringIO()
+    with contextlib.redirect_stdout(capture):
+        code = main(["explore", "--trials", "1", "--workers", "1", "--out", str(out),
+                     "--json"])
+    assert code == 0
+    return out, json.loads(capture.getvalue())
+
+
+def test_explore_writes_the_trial_table(capsys, explored):
     from baltazar_drake.trials import TRIAL_COLUMNS
-    out = tmp_path / "raw.csv"
-    code, text, _ = run(capsys, "explore", "--trials", "1", "--workers", "1", "--out",
-                        str(out), "--json")
-    assert code == 0 and json.loads(text)["rows"] == 1
+    out, summary = explored
+    assert summary["rows"] == 1
     assert out.read_text().splitlines()[0].split(",") == list(TRIAL_COLUMNS)
     code, _, err = run(capsys, "explore", "--trials", "1", "--out", str(out))
     assert code == 2 and "pass --resume" in err
+
+
+def test_explore_prints_its_summary_as_text_without_json(capsys, explored):
+    out, _ = explored
+    code, text, _ = run(capsys, "explore", "--trials", "1", "--workers", "1", "--out",
+                        str(out), "--resume")
+    assert code == 0 and not text.lstrip().startswith("{")
+    assert text.startswith(f"1 trials in {out} (0 run now, 1 kept from before")
+    assert f"provenance: {out}.json" in text
+
+
+def test_discretize_prints_its_summary_as_text_without_json(capsys, tmp_path):
+    from test_discretize import as_written, make_trials
+    raw = tmp_path / "raw.csv"
+    as_written(make_trials(200, seed=2)).to_csv(raw, index=False)
+    code, text, _ = run(capsys, "discretize", str(raw), "--out", str(tmp_path / "d.csv"),
+                        "--model", str(tmp_path / "d.json"))
+    lines = text.splitlines()
+    assert code == 0 and lines[0] == f"192 of the 200 trials of {raw} discretized (seed 0):"
+    assert lines[1].split() == ["Action", "categorical", "grasp", "53,", "tap", "60,",
+                                "touch", "79"]
+    assert lines[-1] == (f"discrete table written to {tmp_path / 'd.csv'}, discretizer to "
+                         f"{tmp_path / 'd.json'}")
+
+
+# ---------------------------------------------------------------- Meshcat and play
+def test_keep_open_is_parsed_and_needs_meshcat(capsys, tmp_path):
+    parser = build_parser()
+    for argv in (["explore", "--out", str(tmp_path / "raw.csv")],
+                 ["play", "--policy", __file__]):
+        assert parser.parse_args(argv + ["--meshcat", "--keep-open"]).keep_open
+        assert not parser.parse_args(argv).keep_open
+        code, _, err = run(capsys, *argv, "--keep-open")
+        assert code == 2 and err == (f"baltazar {argv[0]}: error: --keep-open keeps the "
+                                     "--meshcat server up: give --meshcat too\n")
+
+
+def test_keep_open_serves_meshcat_after_the_run_until_ctrl_c(capsys, explored,
+                                                            monkeypatch):
+    """`explore --meshcat --keep-open`: the summary is printed, then the server still
+    answers at the URL said on stderr until Ctrl-C (KeyboardInterrupt), and the command
+    ends normally."""
+    out, _ = explored
+    served = []
+
+    def sleep(seconds):
+        url = re.search(r"stays up at (http://\S+): press Ctrl-C", capsys.readouterr().err)
+        served.append(urllib.request.urlopen(url.group(1), timeout=10).status)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(time, "sleep", sleep)
+    code = main(["explore", "--trials", "1", "--workers", "1", "--out", str(out), "--resume",
+                 "--meshcat", "--keep-open"])
+    assert code == 0 and served == [200]
+    assert "Meshcat stopped" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_record_says_what_it_simulates_and_reuses_the_live_meshcat(capsys, explored,
+                                                                  monkeypatch, tmp_path):
+    """`explore --meshcat --record`: one Meshcat server, the live one; stderr names the
+    trial simulated again and the recording's file; the recording opens on the live view's
+    camera."""
+    import systems.station
+    from test_station import meshcat_camera
+    out, _ = explored
+    started = []
+    start = systems.station.StartMeshcat
+    monkeypatch.setattr(systems.station, "StartMeshcat",
+                        lambda *a: started.append(start(*a)) or started[-1])
+    html = tmp_path / "rec.html"
+    code, text, err = run(capsys, "explore", "--trials", "1", "--workers", "1", "--out",
+                          str(out), "--resume", "--meshcat", "--record", str(html))
+    action = next(csv.DictReader(out.open()))["action"]
+    assert code == 0 and len(started) == 1
+    assert f"baltazar explore: simulating trials 0 ({action}) again to record them in " \
+        f"{html}\n" in err
+    assert f"recording: {html} (1 trials)" in text
+    live = meshcat_camera(started[0].StaticHtml())
+    assert np.allclose(meshcat_camera(html.read_text()), live)
+
+
+def _fake_games(items):
+    """parallel_map's stand-in for play_recycling's games: each cleared at once."""
+    return [{"start": start, "seed": seed, "cleared": True, "steps": 0, "status": "done",
+             "sim_time": 0.0, "wall_time": 0.0, "trace": [], "end_state": "empty|empty",
+             "objects": {}} for start, seed, _ in items]
+
+
+def test_play_starts_limits_the_games_and_refuses_a_bad_name(capsys, tmp_path, monkeypatch):
+    from test_discretize import make_trials
+    from baltazar_drake.affordances.discretize import Discretizer
+    from baltazar_drake.affordances.synthetic import playground_network
+    from baltazar_drake.experiments import recycling
+    from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
+    from baltazar_drake.trials import trial_seed
+    spec = load_task_spec("recycling")
+    policy, disc = tmp_path / "policy.json", tmp_path / "disc.json"
+    policy.write_text(json.dumps(recycling.optimal_policy(
+        build_task_mdp(spec, playground_network()), spec)))
+    Discretizer.fit(make_trials(), seed=0).save(disc)
+    monkeypatch.setattr(recycling, "parallel_map", lambda job, items, **kw: _fake_games(items))
+    argv = ["play", "--policy", str(policy), "--discretizer", str(disc), "--seed", "4"]
+
+    code, out, _ = run(capsys, *argv, "--starts", "box|small_ball,empty|box", "--json")
+    games = json.loads(out)["games"]
+    assert code == 0 and [g["start"] for g in games] == ["box|small_ball", "empty|box"]
+    starts = recycling.start_states(spec)       # each game keeps its seed of the full run
+    assert [g["seed"] for g in games] == [trial_seed(4, starts.index(g["start"]))
+                                          for g in games]
+    code, out, _ = run(capsys, *argv, "--starts", "empty|box")
+    assert code == 0 and "cleared 1 of 1 start states" in out
+    code, out, _ = run(capsys, *argv, "--json")
+    assert [g["start"] for g in json.loads(out)["games"]] == starts
+
+    code, _, err = run(capsys, *argv, "--starts", "box|small_ball,box|ball")
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "argument --starts: box|ball: not a start state; the start states are " \
+        "empty|big_ball, empty|small_ball" in err

@@ -379,7 +379,8 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
                  then run in this process (one worker: one simulation to show)
     record_html  also replay the first trial of each action into a Meshcat recording
                  saved as a self-contained HTML page (Meshcat.StaticHtml), with PNGs of
-                 the eyes' views and their segmentation beside it
+                 the eyes' views and their segmentation beside it (on `meshcat` when
+                 given, so that no second server starts)
     config       advanced: an ExplorationConfig (default: make_config(scenario_path))
     progress     a progress bar on stderr
     Returns the summary printed by `--json` (`format_summary` gives its text).
@@ -430,10 +431,9 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
     summary.update(out=str(out), sidecar=str(sidecar_path(out)), seed=seed,
                    trials=trials, resumed=skipped, ran=len(todo),
                    workers=workers if not scheduler else "dask", notes=notes)
-    if meshcat is not None:
-        summary["meshcat"] = meshcat.web_url()
     if record_html:
-        summary["recording"] = record_trials(config, seed, trials, record_html, table=out)
+        summary["recording"] = record_trials(config, seed, trials, record_html, meshcat,
+                                             table=out)
     return summary
 
 
@@ -452,8 +452,6 @@ def format_summary(summary: dict) -> str:
                      f"trials/min), median {summary['median_trial_wall_sec']:.2f} s per "
                      f"trial, {summary['realtime_rate']:.2f}x realtime per worker")
     lines += [f"  note: {n}" for n in summary.get("notes", [])]
-    if summary.get("meshcat"):
-        lines.append(f"  Meshcat: {summary['meshcat']}")
     if summary.get("recording"):
         rec = summary["recording"]
         lines.append(f"  recording: {rec['html']} ({len(rec['segments'])} trials); camera "
@@ -519,11 +517,15 @@ def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_pa
 
     The replays are the same trials as in the table (same seed, same diagram
     structure, each from t = 0; the Meshcat only publishes), so their rows are the
-    table's rows: they are compared when `table` (its path) is given."""
+    table's rows: they are compared when `table` (its path) is given. Says on stderr which
+    trials it simulates again and where the recording goes."""
     from systems.station import StartMeshcat
     meshcat = meshcat if meshcat is not None else StartMeshcat()
     playground = _build_playground(config, meshcat)
     specs = recorded_trials(run_seed, trials, playground.station, config, per_action)
+    print("baltazar explore: simulating trials " + ", ".join(
+        f"{s.trial} ({s.action})" for s in specs) + f" again to record them in {html_path}",
+        file=sys.stderr, flush=True)
     html_path = Path(html_path)
     html_path.parent.mkdir(parents=True, exist_ok=True)
     fps = 1.0 / playground.station.scenario.visualization.publish_period

@@ -47,6 +47,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import sys
 import time
 import typing
 from pathlib import Path
@@ -360,9 +361,9 @@ def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers:
     MDP the departures are measured against (its actions at the game's λ,
     `height_parameters`); `heights` ((action, kind) -> λ) overrides the model's λ.
     `meshcat`: a pydrake Meshcat (or True: a new one) to watch live, the games then run in
-    this process; `record_html`: also replay RECORDED_STARTS into a Meshcat
-    StaticHtml page. Returns the per-game results and `recycling_cleared` (how many
-    were cleared)."""
+    this process; `record_html`: also replay RECORDED_STARTS (or the first start) into a
+    Meshcat StaticHtml page, on `meshcat` when given. Returns the per-game results and
+    `recycling_cleared` (how many were cleared)."""
     config = config or make_config(policy, discretizer, model, heights=heights)
     spec = config.spec()
     starts = list(starts) if starts is not None else start_states(spec)
@@ -399,12 +400,10 @@ def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers:
         "departures": sum(len(g["departures"]) for g in games),
         "heights": {("/".join(k) if isinstance(k, tuple) else k): v
                     for k, v in config.heights}, "notes": notes}
-    if meshcat is not None:
-        summary["meshcat"] = meshcat.web_url()
     if record_html:
         chosen = [(s, game_seed) for s, game_seed, _ in items
                   if s in RECORDED_STARTS] or [items[0][:2]]
-        summary["recording"] = record_games(config, chosen, record_html)
+        summary["recording"] = record_games(config, chosen, record_html, meshcat)
     return summary
 
 
@@ -413,8 +412,11 @@ def record_games(config: RecyclingConfig, games: typing.Sequence[tuple], html_pa
     """Replays games (start, seed) one after the other on a diagram with a Meshcat and saves
     the recording as a self-contained HTML page (`Meshcat.StaticHtml`). Each game runs from
     t = 0 as in the table (the same results); its frames go `offset` later on the
-    recording's timeline."""
+    recording's timeline. Says on stderr which games it plays again and where the recording
+    goes."""
     from systems.station import StartMeshcat
+    print("baltazar play: playing the games from " + ", ".join(start for start, _ in games)
+          + f" again to record them in {html_path}", file=sys.stderr, flush=True)
     meshcat = meshcat if meshcat is not None else StartMeshcat()
     game = build_game(config, meshcat)
     fps = 1.0 / game.station.scenario.visualization.publish_period
