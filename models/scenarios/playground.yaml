@@ -84,12 +84,8 @@ cameras:
     X_PB:
       base_frame: baltazar::right_eye_camera
 
-# Meshcat (only when the station is given one). Contact arrows: 400 N per metre draws a
-# grasp's squeeze a hand long; forces under 1 N (a small object's weight) are not drawn.
+# Meshcat (only when the station is given one).
 visualization:
   publish_period: 0.03125
   show_proximity: false
   show_contacts: true
-  contact_newtons_per_meter: 400.0
-  contact_newton_meters_per_meter: 10.0
-  contact_force_threshold: 1.0
