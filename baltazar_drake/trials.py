@@ -107,6 +107,19 @@ def trial_seed(run_seed: int, trial: int) -> int:
     return int(np.random.SeedSequence([run_seed, trial]).generate_state(1)[0])
 
 
+def trial_scenario(scenario_yaml: str) -> str:
+    """A scenario's YAML text without its top-level `visualization` section: what decides a
+    trial (Meshcat only publishes), so a table explored before a viewing setting changed
+    still resumes."""
+    kept, skipping = [], False
+    for line in scenario_yaml.splitlines(keepends=True):
+        if line[:1] not in (" ", "\t", "\n", "-", ""):
+            skipping = line.startswith("visualization:")
+        if not skipping:
+            kept.append(line)
+    return "".join(kept)
+
+
 def sidecar_path(path: str | Path) -> Path:
     path = Path(path)
     return path.with_name(path.name + ".json")
@@ -166,7 +179,12 @@ class TrialTableWriter:
             previous = read_json(sidecar, "trial table provenance") if sidecar.is_file() else {}
             for key in ("seed", "scenario", "objects", "actions", "lambda_range_m",
                         "action_lambda_ranges_m"):
-                if key in previous and previous[key] != self.provenance.get(key):
+                if key == "scenario" and "scenario_yaml" in previous:
+                    same = (trial_scenario(previous["scenario_yaml"])
+                            == trial_scenario(self.provenance.get("scenario_yaml", "")))
+                else:
+                    same = key not in previous or previous[key] == self.provenance.get(key)
+                if not same:
                     raise BaltazarError(
                         f"{self.path}: cannot resume: the table was made with {key} "
                         f"{previous[key]!r}, this run has {self.provenance.get(key)!r}")

@@ -74,13 +74,14 @@ import numpy as np
 
 from pydrake.systems.framework import LeafSystem
 
+from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
 from systems.scenario import ARM_JOINTS, EYES, HAND_JOINTS, RobotConfig
 from systems.sensors import HandTracker, TactileSensor
 from systems.servo import HOLD, POSTURE, SERVO, VisualServoController
 
 STOP, GRASP, TAP, TOUCH = 0, 1, 2, 3
-ACTIONS = {"stop": STOP, "grasp": GRASP, "tap": TAP, "touch": TOUCH}
+ACTIONS = {"stop": STOP, **dict(zip(ACTION_NAMES, (GRASP, TAP, TOUCH)))}
 IDLE, INIT, APPROACH, ACT, RETURN, OBSERVE, DONE = range(7)
 PHASES = {"idle": IDLE, "init": INIT, "approach": APPROACH, "act": ACT,
           "return": RETURN, "observe": OBSERVE, "done": DONE}

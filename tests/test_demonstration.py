@@ -25,6 +25,7 @@ from baltazar_drake.affordances.synthetic import TRUE_ROOTS, playground_trials
 from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.experiments import demonstration as dm
+from baltazar_drake.experiments.workers import worker_scene
 from systems.demonstrator import GRIP_POINT_H, TIP_BELOW_GRIP
 from systems.objects import object_extent
 from systems.primitives import ACT, ACTIONS, DONE
@@ -51,8 +52,7 @@ def config(model):
 
 @pytest.fixture(scope="module")
 def diagram(config):
-    dm.init_worker(config)
-    return dm.worker_diagram(config)
+    return worker_scene(config)
 
 
 def run(diagram, action, name, lam, yaw=20.0, step=0.05, until=15.0):

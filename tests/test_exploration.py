@@ -20,6 +20,7 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.experiments import exploration
 from baltazar_drake.experiments.exploration import (TrialSpec, draw_trial, explore,
                                                     make_config, run_trial)
+from baltazar_drake.experiments.workers import worker_scene
 from baltazar_drake.perception.descriptors import HUE_COLUMNS
 from baltazar_drake.perception.pipeline import HandMarker, PerceptionParams
 from baltazar_drake.trials import TRIAL_COLUMNS, sidecar_path, trial_seed
@@ -38,7 +39,7 @@ def config():
 
 @pytest.fixture(scope="module")
 def playground(config):
-    return exploration.worker_playground(config)      # the module's worker diagram (as workers=1)
+    return worker_scene(config)      # the module's worker diagram (as workers=1)
 
 
 def _spec(trial, name, action, height, xy=CENTRE, yaw=15.0):

@@ -10,6 +10,7 @@ import pytest
 
 from baltazar_drake.affordances.model import AffordanceModel
 from baltazar_drake.experiments import demonstration as dm
+from baltazar_drake.experiments.workers import worker_scene
 
 pytestmark = pytest.mark.slow          # whole-diagram tests
 MODEL = Path(__file__).parent / "data" / "simulated-model.json"
@@ -18,8 +19,7 @@ MODEL = Path(__file__).parent / "data" / "simulated-model.json"
 @pytest.fixture(scope="module")
 def diagram():
     config = dm.make_config(AffordanceModel.load(MODEL))
-    dm.init_worker(config)
-    return dm.worker_diagram(config)
+    return worker_scene(config)
 
 
 def _played(diagram, name):

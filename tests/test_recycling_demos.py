@@ -18,6 +18,7 @@ from baltazar_drake.cli import main
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.experiments import demonstration as dm
 from baltazar_drake.experiments import recycling_demos as rd
+from baltazar_drake.experiments.workers import worker_scene
 from baltazar_drake.imitation.experiments import demo1, demo2
 from baltazar_drake.imitation.mdp import load_demonstration
 from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
@@ -43,8 +44,7 @@ def config(model):  # noqa: F811
 
 @pytest.fixture(scope="module")
 def diagram(config):
-    dm.init_worker(config)
-    return dm.worker_diagram(config)
+    return worker_scene(config)
 
 
 @pytest.fixture(scope="module")

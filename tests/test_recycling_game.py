@@ -129,7 +129,7 @@ def test_box_game_ends_cleared(spec, policy):
     """box|empty: Baltazar sees the box, grasps it, carries it over the bin and lets go;
     then it sees the table clear."""
     config = rc.make_config(policy, Discretizer.fit(make_trials(), seed=0))
-    game = rc.build_game(config)
+    game = config.build()
     mdp = build_task_mdp(spec, playground_network())
     result = rc.annotate(rc.play_game(game, "box|empty", seed=3, timeout=30.0), mdp, spec)
     assert result["cleared"] and result["status"] == "done"

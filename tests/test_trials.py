@@ -8,7 +8,7 @@ import pytest
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.trials import (
-    TRIAL_COLUMNS, TrialTableWriter, failed_row, sidecar_path, trial_seed)
+    TRIAL_COLUMNS, TrialTableWriter, failed_row, sidecar_path, trial_scenario, trial_seed)
 
 
 def row(trial, status="ok"):
@@ -59,6 +59,34 @@ def test_resume_refuses_other_lambda_ranges(tmp_path):
         TrialTableWriter(path, {"seed": 7, "action_lambda_ranges_m": {}}, resume=True)
     with TrialTableWriter(path, made, resume=True) as w:
         assert w.done == {0}
+
+
+SCENARIO = ("plant_config:\n  time_step: 0.004\ndirectives:\n- add_directives:\n"
+            "    file: package://baltazar/playground/playground.dmd.yaml\n"
+            "visualization:\n  publish_period: 0.03125\n  show_contacts: true\n"
+            "table_frame: table::top\n")
+
+
+def test_the_trial_scenario_is_the_scenario_without_its_viewing_settings():
+    assert trial_scenario(SCENARIO) == (
+        "plant_config:\n  time_step: 0.004\ndirectives:\n- add_directives:\n"
+        "    file: package://baltazar/playground/playground.dmd.yaml\n"
+        "table_frame: table::top\n")
+
+
+def test_resume_ignores_viewing_settings_but_not_the_scene(tmp_path):
+    path = tmp_path / "raw.csv"
+    with TrialTableWriter(path, {"seed": 7, "scenario": "a", "scenario_yaml": SCENARIO}) as w:
+        w.append(row(0))
+    viewed = SCENARIO.replace("show_contacts: true\n",
+                              "show_contacts: true\n  contact_force_threshold: 1.0\n")
+    with TrialTableWriter(path, {"seed": 7, "scenario": "b", "scenario_yaml": viewed},
+                          resume=True) as w:
+        assert w.done == {0}
+    stepped = SCENARIO.replace("0.004", "0.002")
+    with pytest.raises(BaltazarError, match="cannot resume: the table was made with scenario"):
+        TrialTableWriter(path, {"seed": 7, "scenario": "c", "scenario_yaml": stepped},
+                         resume=True)
 
 
 def test_failed_trial_row_keeps_reason_and_truth(tmp_path):

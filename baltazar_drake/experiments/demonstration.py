@@ -62,8 +62,8 @@ import numpy as np
 from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.executor import parallel_map
-from baltazar_drake.experiments.exploration import (
-    DEFAULT_LAMBDA_RANGE, TrialSpec, rendering_worker)
+from baltazar_drake.experiments.exploration import DEFAULT_LAMBDA_RANGE, TrialSpec
+from baltazar_drake.experiments.workers import init_worker, worker_scene
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import trial_seed
@@ -102,6 +102,13 @@ class DemonstrationConfig:
                 + json.dumps(self.discretizer, sort_keys=True, default=str))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def build(self, meshcat=None):
+        """The demonstration scene this configuration runs on."""
+        from systems.demonstrator import MakeDemonstrationDiagram
+        from systems.scenario import load_scenario
+        return MakeDemonstrationDiagram(load_scenario(data=self.scenario_yaml), self.model,
+                                        self.discretizer, meshcat, self.params)
+
 
 def make_config(model, discretizer=None, scenario_path=None, params=None,
                 lambda_range=DEFAULT_LAMBDA_RANGE, timeout: float = DEFAULT_TIMEOUT,
@@ -128,27 +135,6 @@ def make_config(model, discretizer=None, scenario_path=None, params=None,
                                  params if params is not None else DemonstrationParams(),
                                  (low, high), float(timeout), tuple(objects))
     return dataclasses.replace(config, digest=config.key())
-
-
-# ------------------------------------------------------------------------- workers
-_STATE_KEY = "demonstration.diagram"
-
-
-def build_diagram(config: DemonstrationConfig, meshcat=None):
-    from systems.demonstrator import MakeDemonstrationDiagram
-    from systems.scenario import load_scenario
-    return MakeDemonstrationDiagram(load_scenario(data=config.scenario_yaml), config.model,
-                                    config.discretizer, meshcat, config.params)
-
-
-def init_worker(config: DemonstrationConfig) -> None:
-    """Executor initializer: this worker's ONE diagram, kept in worker_state()."""
-    worker_diagram(config)
-
-
-def worker_diagram(config: DemonstrationConfig):
-    """This worker's ONE demonstration diagram for `config` (`exploration.rendering_worker`)."""
-    return rendering_worker(_STATE_KEY, config, build_diagram)
 
 
 # ------------------------------------------------------------------------- one demonstration
@@ -243,7 +229,7 @@ def run_demonstration(diagram, spec: TrialSpec, timeout: float = DEFAULT_TIMEOUT
 def demonstration_job(item) -> dict:
     """Executor job: item = (TrialSpec, config)."""
     spec, config = item
-    return run_demonstration(worker_diagram(config), spec, config.timeout)
+    return run_demonstration(worker_scene(config), spec, config.timeout)
 
 
 # ------------------------------------------------------------------------- recognition
@@ -439,7 +425,7 @@ def play_game(diagram, game: GameSpec, goal_effects=GOAL_EFFECTS,
 
 def game_job(item) -> dict:
     game, goal_effects, config = item
-    diagram = worker_diagram(config)
+    diagram = worker_scene(config)
     try:
         return play_game(diagram, game, goal_effects, config.timeout)
     except Exception as e:

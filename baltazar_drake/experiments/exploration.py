@@ -52,11 +52,12 @@ import numpy as np
 
 from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
-from baltazar_drake.executor import parallel_map, worker_cached
+from baltazar_drake.executor import parallel_map
+from baltazar_drake.experiments.workers import init_worker, worker_scene
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import (TRIAL_COLUMNS, TrialTableWriter, failed_row, pending,
-                                   sidecar_path, trial_seed)
+                                   sidecar_path, trial_scenario, trial_seed)
 
 DEFAULT_LAMBDA_RANGE = (0.0, 0.08)     # m
 # Per-action λ ranges over DEFAULT_LAMBDA_RANGE. A grasp explores the heights at which the
@@ -112,6 +113,13 @@ class ExplorationConfig:
         """Identifies the diagram a worker must hold for this configuration."""
         text = self.scenario_yaml + repr(self.params)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def build(self, meshcat=None):
+        """The playground this configuration runs on."""
+        from systems.playground import MakePlaygroundDiagram
+        from systems.scenario import load_scenario
+        return MakePlaygroundDiagram(load_scenario(data=self.scenario_yaml), meshcat,
+                                     self.params)
 
 
 # ------------------------------------------------------------------------- one trial
@@ -242,58 +250,11 @@ def run_trial(playground, spec: TrialSpec, timeout: float = DEFAULT_TIMEOUT,
 
 
 # ------------------------------------------------------------------------- workers
-_STATE_KEY = "exploration.playground"
-
-
-def _build_playground(config: ExplorationConfig, meshcat=None):
-    from systems.playground import MakePlaygroundDiagram
-    from systems.scenario import load_scenario
-    scenario = load_scenario(data=config.scenario_yaml)
-    return MakePlaygroundDiagram(scenario, meshcat, config.params)
-
-
-def configure_render_threads() -> None:
-    """Software rendering (Mesa llvmpipe) renders these small images fastest on the
-    calling thread; its own thread pool only competes with the other workers. In a
-    worker process (not the caller's, when workers=1), BLAS thread pools are limited to
-    one thread for the same reason (their idle threads spin)."""
-    import multiprocessing
-    import os
-    os.environ.setdefault("LP_NUM_THREADS", "0")
-    if multiprocessing.parent_process() is not None:
-        try:
-            from threadpoolctl import threadpool_limits
-            threadpool_limits(1)
-        except ImportError:
-            pass
-
-
-def init_worker(config: ExplorationConfig, meshcat=None) -> None:
-    """Executor initializer: builds this worker's diagram (returns nothing: a Dask worker
-    sends the initializer's result back)."""
-    worker_playground(config, meshcat)
-
-
-def rendering_worker(state_key: str, config, build, meshcat=None):
-    """This worker's ONE rendering diagram `build(config, meshcat)`, kept in worker_state()
-    under `state_key` for `config.key()` (and the Meshcat it publishes to) and built on
-    first use (e.g. on a Dask worker that joined after the start), with the renderer's
-    threads set for a worker."""
-    configure_render_threads()
-    return worker_cached(state_key, config.key(), lambda: build(config, meshcat),
-                         variant=None if meshcat is None else id(meshcat))
-
-
-def worker_playground(config: ExplorationConfig, meshcat=None):
-    """This worker's ONE playground for `config` (`rendering_worker`)."""
-    return rendering_worker(_STATE_KEY, config, _build_playground, meshcat)
-
-
 def explore_trial(item) -> dict:
     """One trial on this worker's diagram: item = (trial, run_seed, config). Returns a
     dict with the row and timings (picklable)."""
     trial, run_seed, config = item
-    playground = worker_playground(config)
+    playground = worker_scene(config)
     spec = config.draw(playground.station, run_seed, trial)
     result = run_trial(playground, spec, config.timeout)
     return {"row": result.row, "sim_time": result.sim_time, "wall_time": result.wall_time,
@@ -349,7 +310,7 @@ def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
         except metadata.PackageNotFoundError:
             return "unknown"
 
-    digest = hashlib.sha256(config.scenario_yaml.encode()).hexdigest()[:16]
+    digest = hashlib.sha256(trial_scenario(config.scenario_yaml).encode()).hexdigest()[:16]
     params = config.params
     return {
         "kind": "baltazar-drake/exploration", "seed": int(seed), "trials": int(trials),
@@ -521,7 +482,7 @@ def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_pa
     trials it simulates again and where the recording goes."""
     from systems.station import StartMeshcat
     meshcat = meshcat if meshcat is not None else StartMeshcat()
-    playground = _build_playground(config, meshcat)
+    playground = config.build(meshcat)
     specs = recorded_trials(run_seed, trials, playground.station, config, per_action)
     print("baltazar explore: simulating trials " + ", ".join(
         f"{s.trial} ({s.action})" for s in specs) + f" again to record them in {html_path}",

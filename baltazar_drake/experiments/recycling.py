@@ -57,7 +57,8 @@ import numpy as np
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.jsonfile import read_json
 from baltazar_drake.executor import parallel_map
-from baltazar_drake.experiments.exploration import DEFAULT_YAW_RANGE, rendering_worker
+from baltazar_drake.experiments.exploration import DEFAULT_YAW_RANGE
+from baltazar_drake.experiments.workers import init_worker, worker_scene
 from baltazar_drake.imitation.taskspec import EMPTY, INVALID, SLOT_SEPARATOR
 from baltazar_drake.trials import trial_seed
 
@@ -67,7 +68,6 @@ SAMPLE_SEC = 0.05          # s between the referee's looks
 SURPRISE = 0.05            # a transition the model gives less than this is a departure
 AGENT = "agent"            # the place of a ball the external agent carries
 RECORDED_STARTS = ("box|small_ball", "big_ball|small_ball")   # Fig. 5.15, and a touch
-_STATE_KEY = "recycling.game"
 
 
 # ------------------------------------------------------------------------- policies
@@ -126,6 +126,14 @@ class RecyclingConfig:
         from baltazar_drake.imitation.taskspec import load_task_spec
         return load_task_spec(self.spec_source)
 
+    def build(self, meshcat=None):
+        """The game diagram this configuration plays on."""
+        from systems.recycling import MakeRecyclingDiagram
+        from systems.scenario import load_scenario
+        return MakeRecyclingDiagram(load_scenario(data=self.scenario_yaml), self.policy,
+                                    self.spec(), self.discretizer, self.kinds, meshcat,
+                                    self.params, dict(self.heights))
+
 
 def make_config(policy, discretizer=None, model=None, spec="recycling", scenario_path=None,
                 params=None, timeout: float = DEFAULT_TIMEOUT,
@@ -171,25 +179,6 @@ def make_config(policy, discretizer=None, model=None, spec="recycling", scenario
                              params if params is not None else RecyclingParams(),
                              float(timeout), float(linger_sec))
     return dataclasses.replace(config, digest=config.key())
-
-
-def build_game(config: RecyclingConfig, meshcat=None):
-    from systems.recycling import MakeRecyclingDiagram
-    from systems.scenario import load_scenario
-    return MakeRecyclingDiagram(load_scenario(data=config.scenario_yaml), config.policy,
-                                config.spec(), config.discretizer, config.kinds, meshcat,
-                                config.params, dict(config.heights))
-
-
-def init_worker(config: RecyclingConfig, meshcat=None) -> None:
-    """Executor initializer: builds this worker's diagram (returns nothing: a Dask worker
-    sends the initializer's result back)."""
-    worker_game(config, meshcat)
-
-
-def worker_game(config: RecyclingConfig, meshcat=None):
-    """This worker's ONE game diagram for `config` (`exploration.rendering_worker`)."""
-    return rendering_worker(_STATE_KEY, config, build_game, meshcat)
 
 
 # ------------------------------------------------------------------------- one game
@@ -349,7 +338,7 @@ def annotate(result: dict, mdp, spec) -> dict:
 def game_job(item) -> dict:
     """Executor job: item = (start, seed, config)."""
     start, seed, config = item
-    return play_game(worker_game(config), start, seed, config.timeout, config.linger_sec)
+    return play_game(worker_scene(config), start, seed, config.timeout, config.linger_sec)
 
 
 # ------------------------------------------------------------------------- all games
@@ -420,7 +409,7 @@ def record_games(config: RecyclingConfig, games: typing.Sequence[tuple], html_pa
     print("baltazar play: playing the games from " + ", ".join(start for start, _ in games)
           + f" again to record them in {html_path}", file=sys.stderr, flush=True)
     meshcat = meshcat if meshcat is not None else StartMeshcat()
-    game = build_game(config, meshcat)
+    game = config.build(meshcat)
     fps = 1.0 / game.station.scenario.visualization.publish_period
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     recording = meshcat.get_mutable_recording()

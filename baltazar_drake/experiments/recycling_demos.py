@@ -26,8 +26,8 @@ the demonstration scene of `systems.demonstrator` with the recycling objects
    (grasp on left -> GrL).
 
 Every random choice of step k (over both demonstrations, Demo1 first) comes from
-`trial_seed(seed, k)` (`draw_steps`); steps run through `executor.parallel_map` with one diagram per
-worker (`demonstration.worker_diagram`), so the result does not depend on the workers.
+`trial_seed(seed, k)` (`draw_steps`); steps run through `executor.parallel_map` with one
+diagram per worker (`workers.worker_scene`), so the result does not depend on the workers.
 
 The recognised pairs (perceived state, recognised task action) of the steps that gave one
 are written as each demonstration's CSV (`state,action`, the MDP's names), and BIRL learns
@@ -53,9 +53,9 @@ import numpy as np
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.executor import parallel_map, worker_cached
 from baltazar_drake.experiments.demonstration import (
-    DemonstrationConfig, init_worker, make_config, summarize_recognition,
-    watch_demonstration, worker_diagram)
+    DemonstrationConfig, make_config, summarize_recognition, watch_demonstration)
 from baltazar_drake.experiments.exploration import DEFAULT_YAW_RANGE
+from baltazar_drake.experiments.workers import init_worker, worker_scene
 from baltazar_drake.imitation.birl import DEFAULT_CHAINS, DEFAULT_ETA, DEFAULT_STEPS
 from baltazar_drake.trials import trial_seed
 
@@ -203,7 +203,7 @@ def run_step(diagram, reader, step: DemoStep, timeout: float,
 def step_job(item) -> dict:
     """Executor job: item = (DemoStep, config, look_sec)."""
     step, config, look_sec = item
-    diagram = worker_diagram(config)
+    diagram = worker_scene(config)
     return run_step(diagram, worker_reader(diagram, config), step, config.timeout, look_sec)
 
 
@@ -245,7 +245,7 @@ def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 
     labels = table_5_4(mdp, eta, birl_steps, chains, seed)
     # Build this process's diagram and reader first: bad inputs (a discretizer without the
     # kinds' variables, ...) fail here, in one line, before any worker starts.
-    diagram = worker_diagram(config)
+    diagram = worker_scene(config)
     worker_reader(diagram, config)
     steps = draw_steps(spec, mdp, diagram.station.objects, seed, config.lambda_range, limit)
     out = Path(out_dir) if out_dir is not None else None
