@@ -9,8 +9,8 @@ then the grasp of the small box with both eyes rendered at 15 Hz (VTK, software 
 with ObjectPerception triangulating the target from the two eyes in the loop (as
 exploration runs). Prints per trial the simulated and wall time and the realtime rate
 (simulated seconds per wall second; one process: on a shared machine the rate falls with
-the load). These were the report of test_actions.py's `test_report_timings`, which
-asserted nothing: the speed depends on the machine, the tests check what the actions do.
+the load). The speed depends on the machine, so it is measured here; the tests check
+what the actions do.
 """
 
 from __future__ import annotations

@@ -1,54 +1,9 @@
 """AffordanceNetworkSystem: a learned affordance network in the loop (§5.2.2, §5.5.2).
 
-The block holds a learned network (an `AffordanceModel` or a bare `BayesNet`) and the
-discretizer that made its states (the model's own, or one given), and answers the three
-uses of affordances of Fig. 5.1 on what the robot perceives: recognise an action from its
-effects, predict the effects of an action on an object, and choose the object and action
-most likely to give wanted effects (one-step emulation, Table 5.3).
-
-Values an object or a goal is described by ("values" below) are raw columns with numbers
-or variables with states, coded by `affordances.state_coder.StateCoder`. A `PerceivedObject`
-stands for its `descriptors`; a vector in `DESCRIPTOR_NAMES` order for those columns.
-
-Input ports (every one optional: unconnected is "not given")
-- "object_features" (abstract): the perceived object: a `PerceivedObject`, values, or the
-  perception's tuple of `PerceivedObject`s (then the one whose track id is "target_id", or
-  the only one); an empty tuple (the default) is no object.
-- "object_descriptors" (vector, len(DESCRIPTOR_NAMES) = 22): the object's descriptors in
-  `DESCRIPTOR_NAMES` order (e.g. the playground's FeatureRecorder "features"); read only when
-  "object_features" is unconnected or holds no object; NaN entries are unobserved.
-- "target_id" (1): the track id that picks the object out of a tuple (negative: none).
-- "effects" (4): raw [obj_vel, hand_vel, obj_hand_vel, contact] (`EFFECT_NAMES`, as from the
-  EffectMonitor); a NaN entry is not observed (e.g. contact when watching someone else).
-- "commanded_action" (1): a primitives action id (`systems.primitives.ACTIONS`: 1 grasp,
-  2 tap, 3 touch); 0 (stop), NaN or an id the network does not know: no action (the
-  prediction is then marginal over the actions).
-- "commanded_height" (1): λ (m) of the commanded action; used as evidence on the network's
-  parameter variable (Height) when both it and the discretizer have one; NaN: not given.
-- "goal_effects" (abstract): the wanted outcome, values over effect variables (the desired
-  effects), optionally with feature variables too (constraints the chosen object must meet,
-  e.g. the demonstrated Shape, Fig. 5.12d). Empty (the default): no choice.
-- "candidates" (abstract): a sequence of candidate objects (each a `PerceivedObject` or
-  values). Empty: no choice.
-
-Output ports (computed on demand from the inputs; no state)
-- "action_posterior" (vector over the network's Action states, `action_states` order):
-  P(Action | observed effects, object features). Effects that are NaN (or not in
-  `observed_effects`) are left out of the evidence, not guessed.
-- "recognised_action" (1): the primitives id of the most probable action.
-- "effect_prediction" (abstract dict): effect variable name -> `Distribution` over its
-  states, P(E | commanded action, object features [, Height]), exactly
-  `queries.predict_effects`.
-- "best_choice" (abstract): the `queries.ChoiceResult` of `choose_action_object` (best
-  candidate index, best action, the P(goal | action, object) table), or `NO_CHOICE` (an empty
-  tuple) when there is no goal, no candidate, or no candidate meets the goal's feature
-  constraints. Abstract values never hold None: newer Drakes' `Value[object]` refuses it.
-
-Evidence whose probability is zero in the network is an error (BaltazarError), as in
-`InferenceEngine.query`; networks learned with a BDeu prior have none.
-
-Nothing is kept on `self` but the constructor's parameters and the `InferenceEngine`, built
-once here; its cache of compiled query kinds is memoisation, never state.
+The block holds a learned network and the discretizer that made its states, and answers
+the three uses of affordances of Fig. 5.1 on what the robot perceives: recognise an action
+from its effects, predict the effects of an action on an object, and choose the object and
+action most likely to give wanted effects (one-step emulation, Table 5.3).
 """
 
 from __future__ import annotations
@@ -76,7 +31,30 @@ NO_CHOICE = ()     # "best_choice" when there is nothing to choose (falsy, unlik
 
 
 class AffordanceNetworkSystem(LeafSystem):
-    """Recognise, predict and choose on a learned affordance network (module docstring)."""
+    """Recognise, predict and choose on a learned affordance network. No state: outputs
+    are computed on demand from the inputs (the InferenceEngine's cache is memoisation).
+
+    Objects and goals are "values": raw columns with numbers or variables with states
+    (coded by `StateCoder`); a `PerceivedObject` stands for its descriptors.
+    Inputs (all optional: unconnected is "not given")
+      "object_features"    (abstract) a PerceivedObject, values, or perception's tuple
+                           (then the one "target_id" names, or the only one)
+      "object_descriptors" 22  DESCRIPTOR_NAMES order (FeatureRecorder's "features"),
+                           read when "object_features" gives no object; NaN unobserved
+      "target_id" 1        the track id that picks the object out of a tuple
+      "effects" 4          raw EFFECT_NAMES (the EffectMonitor's); NaN unobserved
+      "commanded_action" 1 a primitives action id; stop, NaN or unknown: no action
+      "commanded_height" 1 λ (m), evidence on Height when the network has it
+      "goal_effects"       (abstract) values of wanted effects, and optionally features
+                           the chosen object must have (Fig. 5.12d); empty: no choice
+      "candidates"         (abstract) a sequence of candidate objects; empty: no choice
+    Outputs
+      "action_posterior"   P(Action | observed effects, features), `action_states` order
+      "recognised_action" 1  the primitives id of the most probable action
+      "effect_prediction"  (abstract) effect -> Distribution, `queries.predict_effects`
+      "best_choice"        (abstract) `queries.ChoiceResult`, or `NO_CHOICE` (an empty
+                           tuple: newer Drakes' Value[object] refuses None)
+    Evidence of probability zero in the network is a BaltazarError."""
 
     def __init__(self, model: AffordanceModel | BayesNet, discretizer=None, *,
                  action_variable: str = "Action", features: Sequence[str] | None = None,

@@ -1,76 +1,14 @@
 """The demonstrator (§5.3.3, §5.5.2): a second agent who grasps, taps and touches the
 objects while Baltazar watches, and the systems with which Baltazar watches it.
 
-The demonstrator is a hand across the table, facing Baltazar (models/demonstrator/hand.sdf:
-a free-floating palm and two fingers on prismatic joints, dark grey with a magenta glove
-band). It is "the human": it knows the objects' true poses and sizes, and it moves
-kinematically-with-contact, i.e. a scripted trajectory tracked by a PD on the palm's pose
-and on each finger's opening plus gravity compensation, all applied as externally applied
-spatial forces (the station's "applied_spatial_force" input). Its hand then pushes, lifts
-and presses the objects through ordinary contact.
+The demonstrator is a hand across the table (models/demonstrator/hand.sdf, with a magenta
+glove band). It is "the human": it knows the objects' true poses and follows a script,
+tracked with applied spatial forces, so that its hand moves the objects through contact.
 
-Systems (each one concern; all state in the Context):
-
-Demonstrator   the scripted grasp / tap / touch and the forces that carry them out.
-GloveTracker   Baltazar's vision of the demonstrator's hand: among the objects its
-               perception segmented, the blobs of the glove's hue are the hand (its
-               image position); the others are the scene's objects.
-WatchTarget    which perceived object Baltazar watches (never the glove): the largest
-               one when nothing is asked, re-acquired by image proximity when its track
-               is lost, or the one asked for.
-
-MakeDemonstrationDiagram builds the whole scene on Baltazar's loop (systems.loop: it
-watches with its arm at home and its head on the object, and plays the interaction games
-with its own primitives): the demonstrator, whose effect window holds Baltazar's gaze (so
-image velocities are the object's, not the head's) and whose settle stage is when the
-object's features are recorded; a second EffectMonitor on the demonstrator's window, seen
-(contact NaN); and the AffordanceNetwork block (recognition from the seen effects and the
-object's features, and the best choice of the games).
-
-Demonstrator
-------------
-Command "command" [action, λ, sequence] as the robot's ActionPrimitives (STOP 0, GRASP 1,
-TAP 2, TOUCH 3; a new sequence starts a command, NaN is none), and "object_index" (1): the
-BodyIndex of the object to act on. λ is the height of the grip point (between the
-fingertips, `GRIP_POINT_H`) above the object's centre at the pre-action pose, as the robot's
-λ is its hand point's.
-
-Phases (the robot's codes, `systems.primitives.PHASES`; a pure function of the time since
-the command and of what was latched at its start: the hand's pose and the object's pose):
-  INIT      back to the rest ("home") pose, then a settle stage with the hand still and
-            away, in which "record_features" is 1 (Baltazar records the object).
-  APPROACH  to a via point above the pre-action pose, then to it (the hand turned to the
-            box's faces for a grasp).
-            For a grasp, the open hand then descends around the object (still APPROACH:
-            the robot's own grasp starts its Act with the hand already there, so the
-            window holds the lift and not a descent that the lift would cancel).
-  ACT       grasp: close, lift `lift_height`, hold;
-            tap:   a fast lateral swipe through the object along the world's +y (away
-                   from Baltazar's hand, which waits at the table's -y side), at a human
-                   bell-shaped (min-jerk) speed, faster at its peak than the robot's
-                   servoed constant-speed swipe;
-            touch: fingers closed, descend slowly onto the top, rest, lift off the way
-                   it came (back to the pre pose in the descent's time), as Baltazar's
-                   own touch ends where it began: a lift cut short by the end of the
-                   window would read as hand motion the touch did not have.
-  RETURN    open the hand (a held object drops), raise it, back home.
-  OBSERVE   still at home.
-  DONE      "done" is 1 until the next command.
-Outputs "window" (1 in ACT, as the robot's), "record_features", "done",
-"phase", "stage", "sequence", "reference" [grip point (3), yaw, finger offset] and
-"spatial_forces" (abstract list of ExternallyAppliedSpatialForce).
-
-Forces: on the palm, F = sat(Kp e + Kd ė, F_max) + M a_d (e: desired minus measured palm
-origin, M: the hand's mass, a_d the scripted acceleration), τ = Kr θ - Kω ω (θ: the
-rotation vector from the measured to the desired orientation); on each finger,
-f = sat(kf (d_d - d) - kd ḋ, F_grip) along its axis with the opposite force on the palm
-(an actuator between them); and -m g at the centre of mass of every body of the hand. The
-forces are explicit in the plant's step (an input, not part of the contact solve), so
-the gains are chosen well inside the explicit stability limits at the 2 ms step
-(Kp dt²/M ≈ 0.006, Kd dt/M ≈ 0.16).
-
-The glove's hue is GLOVE_HUE_DEG; a blob is the glove when `GLOVE` (a HandMarker: half
-its hue histogram within 25 degrees of that hue) marks it.
+Demonstrator    the scripted grasp / tap / touch and the forces that carry it out.
+GloveTracker    Baltazar's vision of the demonstrator's hand (the blobs of the glove's hue).
+WatchTarget     which perceived object Baltazar watches (never the glove).
+MakeDemonstrationDiagram  the scene on Baltazar's loop, with the affordance block.
 """
 
 from __future__ import annotations
@@ -247,8 +185,33 @@ def hand_model(plant, instance_name: str = DEMONSTRATOR_INSTANCE) -> HandModel:
 
 
 class Demonstrator(LeafSystem):
-    """The demonstrator's scripted grasp / tap / touch, tracked with applied forces (see
-    the module docstring)."""
+    """The demonstrator's scripted grasp / tap / touch, tracked with applied forces.
+
+    Inputs   "command" 3       [action, λ, sequence] as ActionPrimitives' (a new
+                               sequence starts a command; NaN is none)
+             "object_index" 1  BodyIndex of the object to act on
+             "body_poses", "body_spatial_velocities"  (abstract) the station's
+    Outputs  "phase" 1, "stage" 1  the robot's codes (`systems.primitives.PHASES`)
+             "window" 1        1 in ACT, as the robot's
+             "record_features" 1  1 in INIT's settle stage (hand still and away)
+             "done" 1          1 after OBSERVE, until the next command
+             "sequence" 1      the sequence of the latched command
+             "reference" 5     [grip point (3), yaw, finger offset]
+             "spatial_forces"  (abstract) list of ExternallyAppliedSpatialForce
+    State: the latched command, the object's pose and size and the hand's pose at its
+    start; the reference is a pure function of them and of the time since.
+
+    λ is the height of the grip point (`GRIP_POINT_H`, between the fingertips) above the
+    object's centre at the pre-action pose, as the robot's λ is its hand point's. A
+    grasp's descent around the object is still APPROACH, so that the window holds the
+    lift; a tap swipes along +y (away from Baltazar's waiting hand) at a min-jerk speed;
+    a touch rests on the top and lifts back to the pre pose, as Baltazar's own does.
+
+    Forces: a saturated PD with feed-forward on the palm, a PD on its orientation, a
+    saturated PD actuator between each finger and the palm, and gravity compensation.
+    They are explicit in the plant's step, so the gains stay well inside the explicit
+    stability limits at the 2 ms step.
+    """
 
     def __init__(self, hand: HandModel, objects: typing.Mapping[int, tuple],
                  table_z: float, params: DemonstratorParams = None):
@@ -626,7 +589,7 @@ def MakeDemonstrationDiagram(scenario, model, discretizer=None, meshcat=None,
 
 
 class DemonstrationDiagram(LoopDiagram):
-    """The demonstration scene (module docstring): Baltazar's loop (`AddBaltazarLoop`)
+    """The demonstration scene: Baltazar's loop (`AddBaltazarLoop`)
     with the demonstrator acting in it, Baltazar watching it (the glove, the watched
     object, its gaze held in the demonstrator's window, the features recorded in the
     demonstrator's settle stage) and the affordance block. No trial state.

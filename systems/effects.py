@@ -1,29 +1,9 @@
 """EffectMonitor: records what happens during an action window and summarises it (§5.4.3).
 
-Input ports (all vectors)
-- "object_image_position" (2): the target object's image position (px), NaN when not
-  seen; e.g. ObjectPerception's "target_image_position".
-- "hand_image_position" (2): the hand's image position (px), NaN when not seen; e.g.
-  ObjectPerception's "hand_image_position" (the robot's hand as its eyes see it) or a
-  GloveTracker's (a demonstrator's).
-- "contact" (1): the tactile signal, 1 when the hand touches the object, 0 otherwise
-  (values in between are used as they are; see `contact_threshold`).
-- "window" (1): > 0.5 while the action window is open.
-
-Output port
-- "effects" (4): [obj_vel, hand_vel, obj_hand_vel, contact] of the last (or the current)
-  window, the trial table's effect columns, as defined in `perception.effects`:
-  image velocities in px/s (inclinations of lines fitted to image positions) and the
-  contact duration in s. NaN where undefined (no window yet, or too few samples).
-
-State: one abstract state holding an `EffectRecord` (the samples of the current or last
-window). A periodic unrestricted update every `contact_period_sec` samples the contact, and
-the image positions at every `period_sec` (the cameras' frames; a whole multiple of the
-contact period): touch is sampled at its own, faster rate, so that a brief contact (a ball
-struck by a tap, a few tens of ms) is measured rather than caught or missed by a frame.
-When the window opens (closed at the previous sample) the record restarts; while it is
-open each sample is appended; while it is closed the record is kept, so "effects"
-describes the last window until the next one opens. A forced update samples everything.
+The object's and the hand's image positions and the tactile signal are sampled while the
+window is open, and summarised as the trial table's effect columns (`perception.effects`).
+Touch is sampled at its own, faster rate, so that a brief contact (a ball struck by a
+tap) is measured rather than caught or missed by a frame.
 """
 
 from __future__ import annotations
@@ -71,7 +51,23 @@ def whole_steps(period_sec: float, step_sec: float) -> int | None:
 
 
 class EffectMonitor(LeafSystem):
-    """Records object, hand and contact signals over the action window; outputs effects."""
+    """Records object, hand and contact signals over the action window; outputs effects.
+
+    Inputs   "object_image_position" 2  the target's (px), NaN when not seen (e.g.
+                                      ObjectPerception's "target_image_position")
+             "hand_image_position" 2  the hand's (px), NaN when not seen (ObjectPerception's
+                                      for Baltazar's own, a GloveTracker's for another's)
+             "contact" 1              the tactile signal, 1 touching, 0 not (in between used
+                                      as it is; see `contact_threshold`)
+             "window" 1               > 0.5 while the action window is open
+    Output   "effects" 4              EFFECT_NAMES of the last (or current) window: image
+                                      velocities in px/s, contact duration in s; NaN where
+                                      undefined (no window yet, too few samples)
+    State: one abstract `EffectRecord`. A periodic unrestricted update samples the contact
+    every `contact_period_sec` and the image positions every `period_sec` (a whole multiple
+    of it); a forced update samples everything. The record restarts when the window opens
+    and is kept while it is closed, so "effects" describes the last window until the next.
+    """
 
     def __init__(self, period_sec: float = 1.0 / 30.0, contact_threshold: float | None = None,
                  max_samples: int = 10_000, contact_period_sec: float | None = None):

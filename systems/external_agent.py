@@ -1,42 +1,11 @@
 """The external agent of the recycling game (§5.5.3): "every time a large ball is touched,
 it is removed from the table by an external agent".
 
-BigBallRemover is that agent, a person across the table who watches the robot: when the
-robot touches a big ball (its touch command is in ACT and its tactile signal is up with the
-hand on one of the big balls), the agent takes note of that ball; once the touch is over
-(the primitives past ACT) and the hand is out of the way (`hand_clearance` from the ball's
-surface) it picks the ball up and carries it away: up by `lift`, across the table's far
-edge to `away_x`, down to `floor_clearance` above the floor, where it lets go of it at
-rest. It starts while the robot's arm is still on its way home, so that the robot, which
-looks again once its action is done, sees the ball leave. The carrying is physical: a PD
-on the ball's centre along a min-jerk path plus gravity compensation, applied as an
-externally applied spatial force (the station's "applied_spatial_force" input), so the
-ball moves through the simulated world like any other object and can still bump into
-things. Why this and not parking the
-ball (teleporting it below the floor): the robot's eyes see the ball go, as they would see a
-person take it, and nothing in the scene jumps between two physics steps.
-
-A grasp or a tap on a big ball does not call the agent (the chapter's agent reacts to a
-touch); a touch on anything else does not either. Any contact during the touch counts (the
-task spec reads a touch that gets the ball removed as a long Contact, which is what
-Baltazar's touch of a big ball mostly gives; the chapter's agent removes the ball "every
-time" it is touched).
-
-Inputs
-  "command" 3       the primitives' command [action, λ, sequence] (systems.primitives)
-  "phase" 1         the primitives' phase (systems.primitives.PHASES)
-  "tactile" 1       the TactileSensor's signal (> 0.5: contact)
-  "hand_position" 3 the hand point in world (the HandTracker's)
-  "body_poses", "body_spatial_velocities"   the station's outputs of the same names
-Outputs
-  "spatial_forces"  abstract list of ExternallyAppliedSpatialForce (empty when idle)
-  "mode" 1          WAITING 0, NOTED 1 (a touched ball waits for the hand to leave),
-                    CARRYING 2
-  "ball" 1          BodyIndex of the ball noted or carried, -1 when none
-  "removed" 1       how many balls the agent has carried away
-State: one discrete vector [mode, ball, carry start time, ball start position (3),
-removed], updated by a periodic discrete update (`period`) and a forced update; the
-forces are a function of that state, the time and the ball's measured pose.
+BigBallRemover is that agent, a person across the table who watches the robot: after
+Baltazar's touch on a big ball, once the hand is out of the way, it carries the ball past
+the table's far edge and puts it down on the floor. The carrying is physical (applied
+forces along a min-jerk path) rather than parking the ball: the robot's eyes see the ball
+go, as they would see a person take it, and nothing in the scene jumps between two steps.
 """
 
 from __future__ import annotations
@@ -93,7 +62,26 @@ class Ball(typing.NamedTuple):
 
 
 class BigBallRemover(LeafSystem):
-    """The external agent that takes touched big balls away (see the module docstring)."""
+    """The external agent that takes touched big balls away.
+
+    A touch (not a grasp or a tap: the chapter's agent reacts to a touch) whose tactile
+    signal is up with the hand on a big ball gets the ball noted; once the primitives are
+    past ACT and the hand is `hand_clearance` from it, the agent lifts it by `lift`,
+    carries it to `away_x` and lets go of it at rest `floor_clearance` above the floor,
+    while the arm is still on its way home, so that the robot sees the ball leave.
+    Carrying: a PD on the ball's centre along a min-jerk path, plus gravity compensation.
+
+    Inputs   "command" 3, "phase" 1  the primitives' (systems.primitives)
+             "tactile" 1             the TactileSensor's (> 0.5: contact)
+             "hand_position" 3       the HandTracker's
+             "body_poses", "body_spatial_velocities"  the station's
+    Outputs  "spatial_forces"        (abstract) ExternallyAppliedSpatialForce list
+             "mode" 1                WAITING 0, NOTED 1, CARRYING 2
+             "ball" 1                BodyIndex of the ball noted or carried, -1 if none
+             "removed" 1             how many balls it has carried away
+    State: [mode, ball, carry start time, ball start position (3), removed], a periodic
+    (`period`) and a forced discrete update.
+    """
 
     def __init__(self, balls: typing.Sequence[Ball], gravity, floor_z: float = 0.0,
                  params: AgentParams = None):

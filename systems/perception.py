@@ -1,40 +1,8 @@
 """ObjectPerception: the robot's stereo object perception as a Drake LeafSystem (§5.4.2).
 
-Input ports
-- "left_eye.rgb", "right_eye.rgb": abstract `ImageRgba8U` (width x height), e.g. the
-  RgbdSensor "color_image" outputs.
-- "left_eye.X_WC", "right_eye.X_WC": abstract `RigidTransform`, the world pose of each
-  colour camera (Drake camera frame: +z forward, +x right, +y down). An RgbdSensor's
-  "body_pose_in_world" output is X_WB; it is X_WC when the render camera's X_BC is the
-  identity (the default), otherwise compose X_WB * X_BC before connecting.
-- "looking" (optional, 1-vector): while connected and <= 0.5 the camera frames are
-  skipped (no render, the state kept), e.g. the ActionPrimitives' "looking".
-- "target_id" (optional, 1-vector): the track id of the object to servo to; unconnected or
-  negative selects automatically (see `perception.pipeline.select_target`).
-
-Output ports (all computed from the state, so none is direct-feedthrough: they describe the
-last processed frame, one camera period old at most, like a real camera pipeline)
-- "objects": abstract Python tuple of `perception.pipeline.PerceivedObject` (track id,
-  descriptors dict keyed by hue_0..hue_15, convexity, eccentricity, compactness, roundness,
-  squareness, size; p_W; left/right centroids; image velocity; ...); not the robot's own
-  hand (`PerceptionParams.hand`).
-- "target_position": 3-vector, the target's triangulated world position (m). NaN until the
-  target has been triangulated once; the last estimate is held while the target is briefly
-  out of view (e.g. occluded by the hand).
-- "target_image_position": 2-vector, the target's left-eye centroid (px); NaN when it is
-  not in view in the last frame.
-- "hand_image_position": 2-vector, the left-eye centroid of the robot's own hand as the
-  eyes see it (the largest blob `PerceptionParams.hand` marks, px), the same measurement
-  as of a demonstrator's gloved hand; NaN when it is not in view or no marker is set.
-
-Constructor: `table_z`, the world height of the level table the objects stand on (the
-station's table top; `AddPerception` passes it): a box standing on it is then placed by
-its top face (`perception.stereo.resting_centre`). None: every object by its centroids.
-
-State: one abstract state holding a `PerceptionState` (tracker, last objects, target),
-updated by a periodic unrestricted update every `period_sec` (the camera rate); the same
-update is declared as a forced event, so `ExecuteForcedEvents(context)` processes one
-frame. Nothing is kept on `self` beyond the constructor's parameters.
+Each camera frame it segments both eyes' images, describes the blobs, matches them
+between the eyes, triangulates and tracks them (`baltazar_drake.perception.pipeline`), and
+gives the objects, the target's position for the servo and the hand's image position.
 """
 
 from __future__ import annotations
@@ -69,7 +37,27 @@ class PerceptionState:
 
 
 class ObjectPerception(LeafSystem):
-    """Segment, describe, match, triangulate and track the objects seen by the two eyes."""
+    """Segment, describe, match, triangulate and track the objects seen by the two eyes.
+
+    Inputs   "<eye>.rgb"        (abstract) ImageRgba8U, e.g. an RgbdSensor's "color_image"
+             "<eye>.X_WC"       (abstract) RigidTransform, the colour camera's world pose
+                                (an RgbdSensor's "body_pose_in_world" is X_WB: compose
+                                X_BC unless it is the identity)
+             "looking" 1        (optional) <= 0.5: frames skipped, state kept
+             "target_id" 1      (optional) the track to servo to; unconnected or negative:
+                                automatic (`pipeline.select_target`)
+    Outputs  (all from the state: the last frame, at most one camera period old)
+             "objects"          (abstract) tuple of PerceivedObject, not the robot's hand
+             "target_position" 3  triangulated (m); NaN before the first, then held while
+                                the target is briefly out of view
+             "target_image_position" 2  left-eye centroid (px), NaN when not in view
+             "hand_image_position" 2  left-eye centroid of the robot's own hand (the blob
+                                `PerceptionParams.hand` marks), NaN when not seen
+    State: one abstract `PerceptionState`, a periodic (`period_sec`, the camera rate) and
+    a forced unrestricted update (`ExecuteForcedEvents` processes one frame).
+    `table_z`: the table top's world height (`AddBaltazarLoop` passes it), so that a box
+    standing on it is placed by its top face (`stereo.resting_centre`); None: every
+    object by its centroids."""
 
     def __init__(self, fx: float, fy: float, cx: float, cy: float, width: int, height: int,
                  period_sec: float = 1.0 / 30.0, params: PerceptionParams | None = None,

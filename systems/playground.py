@@ -7,24 +7,7 @@ table, commanded from outside, one trial per fresh context.
     playground.GetInputPort("command").FixValue(context, [GRASP, 0.04, trial])
     Simulator(playground, context).AdvanceTo(...)        # until "done"
 
-Ports
-  input   "command" 3          [action, λ, sequence] (see systems.primitives)
-  outputs "objects"            perception's PerceivedObject tuple (last frame)
-          "target_position" 3  perception's stereo estimate of the target (m)
-          "effects" 4          [obj_vel, hand_vel, obj_hand_vel, contact]
-                               (perception.effects.EFFECT_NAMES)
-          "features" 22        mean target descriptors (DESCRIPTOR_NAMES), NaN
-                               before any frame was recorded
-          "feature_frames" 1   frames averaged into "features"
-          "phase", "done", "record_features", "window", "sequence"   the primitives'
-          "left_eye.rgb", "right_eye.rgb", "left_eye.X_WC", "right_eye.X_WC"
-                               the station's images and camera poses (rendered only
-                               when read)
-
-`PlaygroundParams` tunes the loop (perception and touch rates, servo, primitives, the
-palm's colour); its defaults are the exploration's, chosen by the measurements in the
-README. All state is in the Context: a trial is a deterministic function of its context
-and command.
+`PlaygroundParams` tunes the loop; its defaults are the exploration's.
 """
 
 from __future__ import annotations
@@ -48,19 +31,15 @@ from systems.station import MakeBaltazarStation
 
 def exploration_primitive_params() -> PrimitiveParams:
     """The primitives' timings for exploration: PrimitiveParams' defaults but
-    - approach_timeout 2 s per stage (not 4): an unobstructed approach takes 1-1.5 s
-      in all (via stage ~1 s, pre-action stage ~0.3 s); a stage that has not
-      converged by 2 s is blocked (the hand on a big object, or a pre-action pose
-      inside the object for a low λ) and waiting longer only costs time;
+    - approach_timeout 2 s per stage (not 4): an unobstructed approach takes well under
+      that, and a stage not converged by then is blocked (the hand on a big object, or
+      a pre-action pose inside the object for a low λ): waiting longer only costs time;
     - via_height 0.12 m (not 0.08): the hand passes over the biggest objects (10 cm)
       on its way to the via point instead of knocking them over before the action;
     - approach_speed 0.3 m/s (not 0.2);
-    - hand_touch wide open ([-0.5, -0.3, -0.5, -0.3], not [-0.3, 0, -0.3, 0]): the
-      palm's pad comes down on the object between the spread fingers and presses it,
-      where the default posture lands the fingertips on the big boxes' tops (measured
-      when only the pads were tactile, on the 10 sizes x shapes at λ = 3 cm: pad
-      contact on 7 of them, against 6); the smallest objects fit between the spread
-      fingers untouched.
+    - hand_touch wide open: the palm comes down on the object between the spread
+      fingers and presses it, where the default posture lands the fingertips on the
+      big boxes' tops.
     """
     return dataclasses.replace(PrimitiveParams(), approach_timeout=2.0, via_height=0.12,
                                approach_speed=0.3,
@@ -69,9 +48,8 @@ def exploration_primitive_params() -> PrimitiveParams:
 
 def exploration_servo_params() -> ServoParams:
     """The servo for exploration: ServoParams' defaults but a gain of 8/s (not 4/s),
-    so that the hand's exponential approach of its goal ends in half the time (a
-    stage converges on a 1 cm tolerance 0.3 s sooner); measured stable on the
-    station (no overshoot beyond the tolerance, same grasp / tap / touch outcomes)."""
+    so that the hand's exponential approach of its goal ends in half the time, still
+    without overshoot beyond the tolerance on the station."""
     return dataclasses.replace(ServoParams(), gain=8.0)
 
 
@@ -110,14 +88,26 @@ class PlaygroundParams:
 # ------------------------------------------------------------------------- diagram
 def MakePlaygroundDiagram(scenario: Scenario, meshcat=None,
                           params: PlaygroundParams = None) -> "Playground":
-    """The closed-loop playground Diagram for `scenario` (see the module docstring);
-    the station gets the Meshcat, when given, for live viewing and recordings."""
+    """The closed-loop playground Diagram for `scenario`; the station gets the Meshcat,
+    when given, for live viewing and recordings."""
     return Playground(scenario, meshcat, params)
 
 
 class Playground(LoopDiagram):
     """Baltazar's loop (`AddBaltazarLoop`) commanded from outside: the exploration's
-    diagram. Holds its subsystems as attributes (no trial state)."""
+    diagram. Holds its subsystems as attributes; all state is in the Context, so that a
+    trial is a deterministic function of its context and command.
+
+    Input    "command" 3           [action, λ, sequence] (systems.primitives)
+    Outputs  "objects"             perception's PerceivedObject tuple (last frame)
+             "target_position" 3   perception's stereo estimate of the target (m)
+             "effects" 4           EFFECT_NAMES [obj_vel, hand_vel, obj_hand_vel, contact]
+             "features" 22         mean target descriptors (DESCRIPTOR_NAMES), NaN before
+                                   any frame was recorded
+             "feature_frames" 1    frames averaged into "features"
+             "phase", "done", "record_features", "window", "sequence"  the primitives'
+             "<eye>.rgb", "<eye>.X_WC"  the station's (rendered only when read)
+    """
 
     def __init__(self, scenario: Scenario, meshcat=None, params: PlaygroundParams = None):
         super().__init__()

@@ -1,45 +1,9 @@
 """PolicySystem: a learned task policy in the loop (§5.3.3, §5.5.3).
 
 The block holds a policy over a task's states (e.g. the one BIRL learned for the recycling
-game) and carries it out: it reads the scene from perception, names the task state, and
-commands the ActionPrimitives with the policy's action for it, one action at a time.
-
-The scene's task state is read by `imitation.policy_execution.SceneReader` (that module's
-docstring, "Scene -> task state").
-
-Acting. The block waits until the scene has settled: the same task state for `settle_sec`
-(and, with `still_speed`, no slot object moving faster in the image), counted from the end of
-the previous action. Then the settled state is the task state: the task's cleared state
-(`empty|empty`) or `invalid` ends the episode ("done" 1; the block does nothing more until a
-fresh context); any other state gets the policy's action: a network action (grasp, tap,
-touch) on one slot, sent as the command [action id, λ, sequence] with a new sequence number,
-and the slot's object as the target ("target_position": its perceived p_W, "target_id": its
-track id, both latched when the command is issued). The block then waits for the primitives'
-"done" with that sequence before it looks at the scene again. λ per action: `heights` (action
--> m, or (action, kind) -> m), over the defaults POLICY_HEIGHTS (`action_heights`);
-`heights_from_model` gives the (action, kind) heights a learned model with Height prefers
-(Fig. 5.8b).
-When the policy's action is on an empty slot (nothing would change: the task's outcome for an
-empty slot), or `max_steps` actions were issued, the block stops ("status" says why).
-
-Input ports
-- "objects" (abstract): perception's tuple of `PerceivedObject` (track_id, descriptors, p_W,
-  velocity).
-- "done" (1), "sequence" (1): the ActionPrimitives outputs of the same names.
-Output ports (all from the state: no direct feedthrough)
-- "command" (3): [action id (systems.primitives.ACTIONS), λ (m), sequence] for the
-  ActionPrimitives "command" input; [0, 0, NaN] (no command) before the first action.
-- "target_position" (3): the commanded object's perceived world position (NaN before any).
-- "target_id" (1): its track id (-1 before any), for ObjectPerception's "target_id".
-- "task_state" (abstract str): the last settled task state ("" before the first).
-- "done" (1): 1 when the settled task state is the cleared state or `invalid`.
-- "steps" (1): the number of actions issued.
-- "status" (abstract str): "observing" (waiting for the scene to settle), "acting"
-  (waiting for the primitives), "done", "stalled" (policy acts on an empty slot),
-  "max_steps".
-State: one abstract `PolicyState`, updated by a periodic unrestricted update every
-`period_sec` and by a forced update (`ExecuteForcedEvents`). Nothing on `self` but the
-constructor's parameters.
+game) and carries it out: it reads the scene from perception (`SceneReader`), names the
+task state once the scene has settled, and commands the ActionPrimitives with the policy's
+action for it, one action at a time, until the task is cleared or the policy stalls.
 """
 
 from __future__ import annotations
@@ -81,7 +45,28 @@ class PolicyState:
 
 
 class PolicySystem(LeafSystem):
-    """Carries out a task policy with the ActionPrimitives (see the module docstring)."""
+    """Carries out a task policy with the ActionPrimitives.
+
+    The scene has settled when its task state stays the same for `settle_sec` (and, with
+    `still_speed`, no slot object moves faster in the image) after the last action. The
+    cleared state or `invalid` ends the episode; any other gets the policy's action on a
+    slot, with λ from `heights` over POLICY_HEIGHTS (`action_heights`) and the slot's
+    object as the target, latched; the block then waits for the primitives' "done". An
+    action on an empty slot (nothing would change) or `max_steps` actions stop it.
+
+    Inputs   "objects"         (abstract) perception's tuple of PerceivedObject
+             "done" 1, "sequence" 1  the ActionPrimitives' outputs of the same names
+    Outputs  (all from the state)
+             "command" 3       [action id (ACTIONS), λ (m), sequence]; [0, 0, NaN] before any
+             "target_position" 3  the commanded object's perceived position (NaN before)
+             "target_id" 1     its track id (-1 before), for ObjectPerception
+             "task_state"      (abstract str) the last settled task state
+             "done" 1          1 once the settled state is the cleared one or `invalid`
+             "steps" 1         the number of actions issued
+             "status"          (abstract str) observing, acting, done, stalled, max_steps
+    State: one abstract `PolicyState`, a periodic (`period_sec`) and a forced
+    unrestricted update.
+    """
 
     def __init__(self, policy: Mapping, spec: TaskSpec, slots: Mapping[str, Sequence[float]],
                  discretizer, *, heights: Mapping | None = None, radius: float = 0.06,

@@ -1,66 +1,9 @@
 """ActionPrimitives: Baltazar's three parameterised actions grasp(λ), tap(λ) and touch(λ)
-as the protocol of Fig. 5.6, a state machine in a Drake LeafSystem that drives the
-VisualServoController and the hand.
+as the protocol of Fig. 5.6 (Init -> Approach -> Act -> Return -> Observe), a state
+machine in a Drake LeafSystem that drives the VisualServoController and the hand.
 
-Command. The "command" input is the vector [action, λ, sequence]:
-  action    0 stop (go idle and hold), 1 grasp, 2 tap, 3 touch (ACTIONS)
-  λ         the hand height (m) above the object's estimated centre at the
-            pre-action pose, e.g. 0 to 0.08
-  sequence  a number naming the command (e.g. the trial index): a command starts
-            when its sequence differs from the current one, whatever is running (a
-            new command aborts the current action and starts from Init); holding the
-            same command does nothing more, so "done" stays up until the next one.
-            NaN (or an unconnected input) is no command.
-Phases ("phase" output; PHASES), with the servo mode they use:
-  IDLE 0      before any command / after stop: hold the arm.
-  INIT 1      the hand to the home posture, open loop (servo POSTURE) and pre-shaped
-              for the action; then a settle window of `record_sec` with the hand
-              still and away from the object, in which "record_features" is 1: the
-              Init -> Approach transition where object features are recorded.
-  APPROACH 2  visual servoing (SERVO) first to a via point `via_height` above the
-              pre-action pose with the target tracked, then to the pre-action pose
-              with the target latched (the hand coming close to the object would
-              bias its image estimate): grasp/touch: the hand point λ above the
-              object; tap: λ above and `tap_start_y` beside it (default 10 cm to
-              its right, -y: the right arm reaches there all over the table).
-  ACT 3       with the target latched (the hand may occlude the object):
-              grasp: descend to `grasp_dz` below the pre-action pose, i.e. λ +
-                     grasp_dz from the centre (or until the tactile signal), close the
-                     hand (so λ decides where the fingers close: around the object's
-                     middle or above it, §5.5.1.1), lift by `lift_height`, hold it up
-                     `hold_sec`; with a `carry_posture` (off by default), then carry
-                     it there (POSTURE, hand closed; e.g. the hand above the bin of
-                     the recycling game) and open the hand `release_sec` before
-                     RETURN goes straight home;
-              tap:   a fast lateral swipe (`tap_speed`) through the object to
-                     `tap_end_y` on its other side (12 cm to its left), a pause;
-              touch: descend slowly (`touch_speed`) until the tactile signal (or the
-                     bottom `touch_bottom`), rest on it `rest_sec` (HOLD), lift off.
-  RETURN 4    open the hand wide (`hand_release`: a grasped object drops), raise it
-              `raise_height` where it is, then back to the home posture (POSTURE).
-The heights are servo goals for the hand point (sensors.HAND_POINT, between the
-jaws); the servo keeps them above `ServoParams.min_hand_z` (3 cm above the table), so
-a low λ taps just above the table and a high λ passes over a small object.
-  OBSERVE 5   wait `observe_sec` at home, hand away, while the scene settles.
-  DONE 6      hold; "done" is 1 until the next command.
-Every servo stage ends on convergence (hand or posture error below a tolerance, after
-at least `min_stage_sec`) or on its timeout: the robot gets no feedback on success.
-
-Inputs  "command" 3 (above); "hand_error" 1 and "posture_error" 1 (the servo's
-        outputs of the same names); "tactile" 1 (TactileSensor, optional: 0).
-Outputs (all from the state: no direct feedthrough)
-  to the VisualServoController: "servo_mode" 1, "hand_target_offset" 3,
-        "hand_speed" 1, "arm_posture" 6, "track_target" 1 (the ports of the same names;
-        track_target is 1 in IDLE, INIT, the via stage of APPROACH and DONE)
-  to the station: "hand.position" 4
-  "phase" 1 (PHASES), "window" 1 (1 in ACT: the EffectMonitor's effect window; the
-  return home is the same for every action and would swamp what the action did),
-  "looking" 1 (0 in RETURN: ObjectPerception skips those frames), "record_features" 1
-  (1 in the Init settle window), "done" 1
-  (1 in DONE), "sequence" 1 (the sequence of the command being run or done, NaN
-  before any), "stage" 1 (the sub-step inside a phase, for logs and tests).
-State: one discrete vector [phase, stage, phase start, stage start, action, λ,
-sequence], updated by a periodic discrete update (`period`), also a forced update.
+The action, phase and stage codes (ACTIONS, PHASES, the stages) are the ones every other
+system reads (the demonstrator, the gaze, the policy block, the experiments).
 """
 
 from __future__ import annotations
@@ -88,7 +31,7 @@ PHASES = {"idle": IDLE, "init": INIT, "approach": APPROACH, "act": ACT,
 PHASE_NAMES = {v: k for k, v in PHASES.items()}
 WINDOW_PHASES = (ACT,)
 # The eyes rest while the arm swings home: nothing then is an effect of the action, and a
-# frame costs two renders (about half of a trial's time).
+# frame costs two renders.
 RESTING_PHASES = (RETURN,)
 TRACKING_PHASES = (IDLE, INIT, APPROACH, DONE)
 
@@ -131,10 +74,8 @@ class PrimitiveParams:
     close_sec: float = 0.6
     lift_height: float = 0.10
     lift_speed: float = 0.2
-    # Held up long enough to tell a grasp that holds from one that fails: a failed grasp
-    # is felt for ~1 s (descent, the 0.6 s closing, the start of the lift), so with a
-    # 0.2 s hold a held object (~1.3 s) was barely longer and the big ball's failed
-    # grasps fell on both sides of the short/long cut; with 0.6 s it is ~1.7 s.
+    # Held up long enough that the contact of a grasp that holds (~1.7 s) stands clear
+    # of a failed grasp's (~1 s: descent, closing, the start of the lift).
     hold_sec: float = 0.6
     # Carry (the recycling game, §5.5.3: a grasped box goes into the bin): the arm posture
     # (ARM_JOINTS) a grasp carries the object to before the hand opens. Empty (the
@@ -143,7 +84,8 @@ class PrimitiveParams:
     carry_timeout: float = 3.0
     release_sec: float = 0.6
     # Tap.
-    tap_start_y: float = -0.10        # m, world y offset of the pre-action pose
+    tap_start_y: float = -0.10        # m, world y offset of the pre pose (-y: in reach
+                                      # of the right arm all over the table)
     tap_end_y: float = 0.12           # m, world y offset at the end of the swipe
     tap_speed: float = 0.8            # m/s
     tap_timeout: float = 1.0
@@ -171,7 +113,36 @@ class Reference(typing.NamedTuple):
 
 
 class ActionPrimitives(LeafSystem):
-    """The Fig. 5.6 protocol for grasp / tap / touch (see the module docstring)."""
+    """The Fig. 5.6 protocol for grasp / tap / touch.
+
+    Inputs   "command" 3      [action (ACTIONS: 0 stop, 1 grasp, 2 tap, 3 touch), λ (m:
+                              the hand point above the object's estimated centre at the
+                              pre-action pose), sequence (a new value starts a command,
+                              aborting the running one; NaN or unconnected: none)]
+             "hand_error" 1, "posture_error" 1  the servo's outputs of the same names
+             "tactile" 1      TactileSensor's (optional: 0)
+    Outputs  (all from the state)
+             "servo_mode" 1, "hand_target_offset" 3, "hand_speed" 1, "arm_posture" 6,
+             "track_target" 1  to the VisualServoController's ports of the same names
+             "hand.position" 4 to the station
+             "phase" 1 (PHASES), "stage" 1 (the sub-step, for logs and tests)
+             "window" 1       1 in ACT: the EffectMonitor's effect window
+             "looking" 1      0 in RETURN: ObjectPerception skips those frames
+             "record_features" 1  1 in Init's settle stage (hand still and away)
+             "done" 1         1 in DONE, until the next command
+             "sequence" 1     of the command being run or done, NaN before any
+    State: [phase, stage, phase start, stage start, action, λ, sequence], a periodic
+    (`period`) and a forced discrete update.
+
+    Phases: INIT the home posture, open loop; APPROACH servoing to a via point above the
+    pre-action pose, then to it with the target latched; ACT grasp (descend, close at λ +
+    `grasp_dz`, so that λ decides whether the fingers close around the object or above
+    it; lift, hold; with a `carry_posture`, carry and release), tap (a fast
+    lateral swipe through the object) or touch (descend until felt, rest, lift off);
+    RETURN open the hand, raise, home; OBSERVE wait; DONE hold. Each servo stage ends on
+    convergence or on its timeout: the robot gets no feedback on success. The servo keeps
+    the hand point above `ServoParams.min_hand_z`.
+    """
 
     def __init__(self, params: PrimitiveParams = None, home_arm=None, home_hand=None):
         """`home_arm` / `home_hand`: the Init / Return posture (default: RobotConfig's

@@ -8,22 +8,8 @@ balls it touches.
     game.set_up(context, {"box_1": ("left", -12.0)})      # object -> (slot, yaw)
     Simulator(game, context).AdvanceTo(...)               # until "status" is not playing
 
-Systems: Baltazar's loop (systems.loop; its gaze rests on the middle of the slots between
-actions, so the policy sees the slots rather than a ball rolling away; a grasp carries
-what it lifted over the bin, `carry_posture`), "policy" (PolicySystem: perceived objects
--> task state -> the policy's command and target) and "agent" (BigBallRemover on the
-`REMOVED_KIND` objects). The referee (systems.referee) judges from outside the diagram.
-
-How objects leave the table in this scene: a grasped box is dropped in the bin beside the
-table; a tapped small ball rolls off the table's left edge to the floor (from the right
-slot it brushes a big ball in the left slot out of it, which the task model, one slot at a
-time, does not know); a touched big ball is carried by the agent past the table's far
-edge and put down on the floor.
-
-Outputs "objects" (perception's), "task_state", "status", "done", "steps" (the
-PolicySystem's), "phase" (the primitives'), "agent.mode", "agent.ball", "agent.removed",
-"left_eye.rgb", "right_eye.rgb". All state is in the Context: one diagram serves every
-game with a fresh context.
+A grasped box is carried into the bin, a tapped small ball rolls off the table, a
+touched big ball is carried away by the agent. The referee judges from outside.
 """
 
 from __future__ import annotations
@@ -51,16 +37,11 @@ REMOVED_KIND = "big_ball"    # the kind the external agent takes away once touch
 
 def recycling_primitive_params():
     """The primitives for the game: the exploration's (`exploration_primitive_params`) but
-    - via_height 0.18 m (not 0.12): with two slots 19 cm apart, the way from home to the
-      far (left) slot passes over the near one. Measured on the 15 start states (seed 0,
-      the optimal policy of the exploration-300 model): 0.12 m cleared 13 (in big_ball|box
-      the box left the right slot while the left ball was touched, in
-      small_ball|small_ball the left ball was knocked out of its slot), 0.18 m all 15;
-      0.25 m is too high: a tap's pre-action stage then times out above the ball and the
-      swipe only pushes it;
-    - lift_height 0.20 m (not 0.10): a grasp carries the box to the bin in joint space
-      (open loop), whose path dips; lifted 10 cm, the carried box swept the right slot's
-      box into the bin with it.
+    - via_height 0.18 m (not 0.12): the way from home to the far (left) slot passes
+      over the near slot's object; much higher, a tap's pre-action stage times out
+      above the ball (README, "The closed loop in simulation");
+    - lift_height 0.20 m (not 0.10): the carry to the bin is open loop in joint space and
+      its path dips; lifted less, the carried box can sweep the right slot's box along.
     The carry posture itself is the game's (RecyclingGame computes it from the bin)."""
     return dataclasses.replace(exploration_primitive_params(), via_height=0.18,
                                lift_height=0.20)
@@ -77,9 +58,8 @@ class RecyclingParams:
     carry_above_bin: list = dataclasses.field(default_factory=lambda: [0.0, 0.02, 0.90])
     agent: AgentParams = dataclasses.field(default_factory=AgentParams)
     settle_sec: float = 0.5          # PolicySystem: the scene unchanged this long
-    # PolicySystem: and no slot object moving faster in the image (px/s; perceived still
-    # objects measure below 2 px/s with the head still; a tapped ball or one the agent
-    # carries, hundreds).
+    # PolicySystem: and no slot object moving faster in the image (px/s; still objects
+    # read a few px/s, a tapped or carried ball hundreds).
     still_speed: float = 20.0
     radius: float = 0.06             # PolicySystem: an object within this of a slot
     max_steps: int = 6               # PolicySystem: actions per game at most
@@ -132,9 +112,17 @@ def MakeRecyclingDiagram(scenario, policy: typing.Mapping, spec: TaskSpec, discr
 
 
 class RecyclingGame(LoopDiagram):
-    """Baltazar's loop (`AddBaltazarLoop`, its gaze resting on the slots between actions)
-    commanded by the policy block, with the external agent in the scene (module
-    docstring); no game state. The referee (systems.referee) judges from outside."""
+    """Baltazar's loop (`AddBaltazarLoop`; its gaze rests on the slots between actions, so
+    that the policy sees the slots, not a ball rolling away) commanded by the policy
+    block (a grasp carries what it lifted over the bin,
+    `carry_posture`), with the external agent ("agent", BigBallRemover on the
+    `REMOVED_KIND` objects) in the scene. No game state: one diagram serves every game
+    with a fresh context. The referee (systems.referee) judges from outside.
+
+    Outputs  "objects" (perception's), "task_state", "status", "done", "steps" (the
+             PolicySystem's), "phase" (the primitives'), "agent.mode", "agent.ball",
+             "agent.removed", "left_eye.rgb", "right_eye.rgb"
+    """
 
     def __init__(self, scenario, policy, spec: TaskSpec, discretizer, kinds, meshcat=None,
                  params: RecyclingParams = None, heights=None):

@@ -1,43 +1,7 @@
 """The robot's own senses as Drake LeafSystems: touch (TactileSensor) and where its hand
-is (HandTracker), each one concern, testable alone (design.md).
-
-TactileSensor (§5.4.3, the contact effect)
-  input   "contact_results"  abstract ContactResults (the station's "contact_results")
-  outputs "tactile"        1  1.0 while the hand touches an object (anything but the
-                              robot and, from a station, the fixed scene) with a total
-                              force above `threshold` (N), else 0.0
-          "contact_force"  1  the summed magnitude (N) of those hand contact forces
-          "skin_forces"   12  the same per tactile geometry, in TACTILE_SKIN order (the
-                              palm, the phalanges, then the pads)
-  The whole hand is tactile, the palm and the phalanges as well as their pads: a grasp
-  or a touch presses the pads, but a tap strikes with the fingers' outer edge and is felt
-  too (a brief contact, as the chapter's taps give). The arm's links are not tactile.
-  `FromStation` leaves out the contacts with the table, the floor and the bin (the bodies
-  welded to the world): the fingertips may graze the table in a low tap, and the contact
-  effect is the hand's contact with the object.
-  The force of a point contact is its contact force, of a hydroelastic contact the
-  resultant force of its contact surface (normal and friction together). No state: the
-  outputs are functions of the input.
-
-HandTracker (proprioception: forward kinematics of the arm)
-  inputs  "arm.state"          12  [q; v] over ARM_JOINTS (the station's "arm.state")
-          "left_eye.X_WC",     abstract RigidTransform, world pose of each eye camera
-          "right_eye.X_WC"     (the station's "<eye>.X_WC"); optional
-  outputs "hand_position"       3  world position (m) of the hand point
-          "hand_velocity"       3  its world velocity (m/s)
-          "left_eye.hand_image_position",  2  pixel (u, v) of the hand point in that eye
-          "right_eye.hand_image_position"     (u right, v down, CameraInfo intrinsics);
-                                              NaN when the eye's X_WC input is not
-                                              connected or the point is behind it
-  The hand point is HAND_POINT on the hand link (between the jaws, where the thumb and
-  the fingers meet when they close): the point the VisualServoController brings to the
-  object and the point the EffectMonitor follows in the image. No state: the
-  kinematics are a cache entry of the context (a robot-only plant context computed
-  from "arm.state").
-
-`make_robot_plant` builds the robot-only MultibodyPlant (the one builder of it): the
-HandTracker and the VisualServoController use it for kinematics, the station for its
-gravity compensation.
+is (HandTracker), each one concern, testable alone; and `make_robot_plant`, the one
+builder of the robot-only MultibodyPlant (the HandTracker, the VisualServoController and
+the station's gravity compensation use it).
 """
 
 from __future__ import annotations
@@ -107,7 +71,18 @@ def project_point(X_WC: RigidTransform, K: np.ndarray, p_W) -> np.ndarray:
 
 # ------------------------------------------------------------------------- touch
 class TactileSensor(LeafSystem):
-    """Contact results -> the hand's tactile signal (see the module docstring)."""
+    """Contact results -> the hand's tactile signal (§5.4.3, the contact effect).
+
+    Input    "contact_results"  (abstract) the station's ContactResults
+    Outputs  "tactile" 1        1.0 while the hand touches something not ignored with a
+                                total force above `threshold` (N), else 0.0
+             "contact_force" 1  the summed magnitude (N) of those contact forces
+             "skin_forces" 12   the same per tactile geometry (TACTILE_SKIN order)
+    No state. The whole hand is tactile, not only the pads: a tap strikes with the
+    fingers' outer edge and is felt too. `FromStation` ignores the bodies welded to the
+    world (table, floor, bin), which a low tap may graze: the effect is the contact with
+    the object. A hydroelastic contact counts its resultant force (normal and friction).
+    """
 
     def __init__(self, tactile_geometry_ids: typing.Mapping[str, object],
                  ignored_geometry_ids: typing.Iterable[object] = (),
@@ -208,8 +183,17 @@ class TactileSensor(LeafSystem):
 
 # ------------------------------------------------------------------------- hand
 class HandTracker(LeafSystem):
-    """Arm state -> the hand point's world position, velocity and image positions
-    (see the module docstring)."""
+    """Arm state -> the hand point's world position, velocity and image positions, by
+    forward kinematics (proprioception). The hand point (HAND_POINT) is the one the
+    VisualServoController brings to the object.
+
+    Inputs   "arm.state" 12      [q; v] over ARM_JOINTS (the station's)
+             "<eye>.X_WC"        (abstract, optional) each eye camera's world pose
+    Outputs  "hand_position" 3, "hand_velocity" 3  world (m, m/s)
+             "<eye>.hand_image_position" 2  pixel (u, v) in that eye; NaN when its X_WC
+                                 is not connected or the point is behind it
+    No state: the kinematics are a cache entry (a robot-only plant context).
+    """
 
     def __init__(self, camera_infos: typing.Mapping[str, object] = None,
                  X_WB: RigidTransform = None, hand_point=HAND_POINT):

@@ -3,49 +3,11 @@ as a Drake LeafSystem. It brings the hand to a pose given relative to the target
 that perception estimates (closing the loop on the camera estimate), moves the arm to a
 joint posture open loop, or holds it; and it keeps both eyes on the target.
 
-Θ* is the target's world estimate plus the hand offset asked by the action primitives
-(λ: the height of the hand above the object), y the arm's joint state, ψ the robot's
-kinematics (a robot-only MultibodyPlant). Each update (default 100 Hz) the error between
-the hand point (`sensors.HAND_POINT`) and Θ* gives a desired hand velocity (a
-proportional gain, limited to the asked speed) and the hand is kept pointing down (its
-z axis up); Drake's DoDifferentialInverseKinematics turns that into arm joint velocities
-within the joint position and velocity limits (the rotation about the vertical is left
-free, and the joint-centring term pulls the arm to its nominal posture in that free
-direction), and the velocities are integrated into the joint command.
-
-Inputs (vectors; the optional ones have the default said when left unconnected)
-  "arm.state"           12  [q; v] over ARM_JOINTS (the station's "arm.state")
-  "target_position"      3  world estimate of the target (m), NaN when unknown
-                            (optional: unknown)
-  "servo_mode"           1  HOLD 0 (keep the command), POSTURE 1 (to "arm_posture" in
-                            joint space, open loop), SERVO 2 (the hand point to the
-                            target + "hand_target_offset") (optional: HOLD)
-  "hand_target_offset"   3  desired hand point minus target, world frame (m)
-                            (optional: 0)
-  "hand_speed"           1  hand speed limit in SERVO (m/s) (optional: ServoParams)
-  "arm_posture"          6  joint goal in POSTURE (rad) (optional: the home posture)
-  "track_target"         1  > 0.5: the target the servo and the gaze use follows the
-                            estimate; <= 0.5: it stays latched (as it was when the
-                            input went low), e.g. while the hand occludes the object
-                            and while effects are observed (optional: 1)
-Outputs (all from the discrete state, so none is direct-feedthrough)
-  "arm.position"   6  the integrated joint command -> station "arm.position"
-  "head.position"  4  neck pan, neck tilt, left/right vergence putting both eyes'
-                      optical axes on the target (rate limited) -> "head.position"
-  "hand_error"     1  |Θ* - hand point| at the last update, from the measured arm
-                      (m); NaN unless SERVO with a known target
-  "posture_error"  1  max |q - arm_posture| at the last update (rad)
-  "target"         3  the (latched) target the servo and the gaze used, NaN if none
-
-State: one discrete vector [arm command (6), head command (4), latched target (3),
-hand error, posture error], updated by a periodic discrete update (`params.period`)
-also declared as a forced update; an initialization event sets the arm command to the
-measured arm posture (so the arm does not jump when a simulation starts). The robot
-plant's contexts used for kinematics are cache entries of the context.
-
-Safety: the servo goal's height is clamped to `min_hand_z` (the hand point's lowest
-world z, above the table) and the arm command is kept within `leash` rad of the
-measured posture (a blocked arm does not wind up).
+Θ* is the target's estimate plus the hand offset the primitives ask (λ), y the arm's
+joint state, ψ the robot's kinematics (a robot-only MultibodyPlant). A proportional hand
+velocity, with the hand kept pointing down, goes through Drake's
+DoDifferentialInverseKinematics into joint velocities within the joint limits, and these
+are integrated into the joint command.
 """
 
 from __future__ import annotations
@@ -163,8 +125,31 @@ class GazeGeometry:
 
 
 class VisualServoController(LeafSystem):
-    """Visual servoing of the hand on the target estimate, and gaze (see the module
-    docstring)."""
+    """Visual servoing of the hand on the target estimate, and gaze.
+
+    Inputs (optional ones, unconnected, take the default in brackets)
+      "arm.state" 12           [q; v] over ARM_JOINTS (the station's)
+      "target_position" 3      world estimate of the target (m), NaN unknown [unknown]
+      "servo_mode" 1           HOLD 0, POSTURE 1 (to "arm_posture", open loop), SERVO 2
+                               (hand point to target + "hand_target_offset") [HOLD]
+      "hand_target_offset" 3   desired hand point minus target, world (m) [0]
+      "hand_speed" 1           hand speed limit in SERVO (m/s) [ServoParams.hand_speed]
+      "arm_posture" 6          joint goal in POSTURE (rad) [the home posture]
+      "track_target" 1         > 0.5 the target follows the estimate, else it stays
+                               latched (e.g. while the hand occludes the object) [1]
+    Outputs (all from the state)
+      "arm.position" 6         the integrated joint command, to the station
+      "head.position" 4        both eyes' optical axes on the target (rate limited)
+      "hand_error" 1           |Θ* - hand point| from the measured arm (m); NaN unless
+                               SERVO with a known target
+      "posture_error" 1        max |q - arm_posture| (rad)
+      "target" 3               the (latched) target used, NaN if none
+    State: [arm command (6), head command (4), latched target (3), hand error, posture
+    error], a periodic (`params.period`) and a forced update; initialised to the
+    measured arm posture, so the arm does not jump at the start. The robot plant's
+    contexts are cache entries. Safety: the goal's height is clamped to `min_hand_z` and
+    the command kept within `leash` of the measured posture (no wind-up when blocked).
+    """
 
     def __init__(self, params: ServoParams = None, X_WB: RigidTransform = None,
                  home_arm=None, home_head=None):

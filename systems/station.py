@@ -1,74 +1,14 @@
 """The Baltazar station: MultibodyPlant + SceneGraph with the robot, the playground,
-the objects and two eye cameras, as one Diagram with named ports (design.md, the box
-at the top of the closed loop).
+the objects and two eye cameras, as one Diagram with named ports (the box at the top
+of design.md's closed loop).
 
     station = MakeBaltazarStation(load_scenario(DEFAULT_SCENARIO), meshcat=None)
 
-Ports (vectors are numpy arrays; joint orders are HEAD_JOINTS, ARM_JOINTS, HAND_JOINTS
-and ROBOT_JOINTS = head + arm + hand, see systems.scenario):
-
-  inputs   "head.position"  4   desired neck pan, neck tilt, left/right eye vergence
-           "arm.position"   6   desired arm joint angles
-           "hand.position"  4   desired thumb / finger joint angles
-           (all three must be connected or fixed; `fix_commands` fixes them)
-           "applied_spatial_force"  list of ExternallyAppliedSpatialForce, the
-                    plant's input of the same kind (optional: unconnected is none;
-                    e.g. the Demonstrator's hand, systems/demonstrator.py)
-  outputs  "head.state" 8, "arm.state" 12, "hand.state" 8   [q; v] of that group
-           "robot.state"  28  [q; v] over ROBOT_JOINTS
-           "left_eye.rgb", "right_eye.rgb"       ImageRgba8U, 240 x 320 (x 4 channels)
-           "left_eye.label", "right_eye.label"   ImageLabel16I; the label of a pixel is
-                                                 the BodyIndex of the body it shows
-           "left_eye.depth", "right_eye.depth"   ImageDepth32F, only if the camera's
-                                                 config has depth: true
-           "left_eye.X_WC", "right_eye.X_WC"     RigidTransform: camera pose in world
-                                                 (Drake camera frame: +z forward, +x
-                                                 right, +y down)
-           "contact_results"   ContactResults (point pairs and hydroelastic surfaces)
-           "body_poses"        list of RigidTransform, indexed by BodyIndex
-           "body_spatial_velocities"  list of SpatialVelocity, indexed by BodyIndex
-           "query_object"      QueryObject of the SceneGraph
-           "plant.state"       the plant's full state (robot + free objects)
-
-Control: the actuators are position controlled by the discrete (SAP-family) plant's
-own PD controllers, u = clamp(-kp (q - q_d) - kd v + u_g, +-effort limit), with the
-desired velocity 0 and u_g the robot's own gravity torques (when
-`robot.gravity_compensation`), computed on a controller plant holding the robot
-alone. The PD solve is implicit, so stiff gains are stable at a 2 ms step.
-
-Cameras: an RgbdSensor on each eye's camera frame (it moves with neck and vergence),
-rendered by one RenderEngineVtk. Images are rendered lazily, when a port is
-evaluated, so a consumer's own rate (e.g. a perception system's periodic update at
-the camera config's `fps`) is the camera rate, and unused ports cost nothing.
-Intrinsics: `station.camera_info(eye)` (CameraInfo: width, height, focal_x/y,
-center_x/y, intrinsic_matrix()); pose: the "<eye>.X_WC" port or
-`station.camera_pose(context, eye)`.
-
-Objects, the pool and trials: the station builds every object of
-`expand_objects(scenario)` once, as a free body. Objects not in use are *parked*: put
-at rest in a grid 1 m below the floor and 2.5 m behind the robot, outside the eyes'
-view frustums (so VTK culls them) and touching nothing; from there they fall freely,
-which costs the contact solver nothing (each free body still costs kinematics: the
-40-object default pool halves the physics rate, about 11x -> 5.5x realtime; trim
-`object_pool` where fewer objects will do). A trial takes a fresh context
-(`station.CreateDefaultContext()`: the scenario's objects stand where the scenario
-says, the rest is parked) and chooses what is on the table by setting free-body poses
-in it: `park_all_objects`, `place_object_on_table`, `place_object_in_slot`,
-`place_object_randomly`, `set_object_pose`. No rebuild: build the diagram once per
-worker process and reuse it across trials (it holds no per-trial state).
-
-Context contract: every helper that takes a `context` takes the ROOT context, i.e. the
-context of the outermost diagram being simulated (`simulator.get_context()`, or
-`diagram.CreateDefaultContext()`); that is the station's own context only when the
-station itself is the root. Each helper finds its own subsystem's context in it
-(`GetMyContextFromRoot`), so the same call works on a bare station and on a station
-inside a closed-loop diagram (systems/playground.py). Passing the station's
-subcontext of a larger diagram is an error. Helpers return copies (never views of the
-context's cache), so values can be kept across steps.
-
-Gravity compensation uses the robot-only plant of `systems.sensors.make_robot_plant`,
-the one builder of it (the HandTracker and the VisualServoController use it too),
-welded at the robot base's pose in this station.
+The joints are position controlled by the plant's own implicit PD (stable at a 2 ms
+step), with gravity compensation from `systems.sensors.make_robot_plant`. Every object
+of the scenario's pool is built once, as a free body parked out of sight below the
+floor; a trial takes a fresh context and sets what is on the table in it, so that one
+station, built once per worker, serves every trial.
 """
 
 import copy
@@ -174,8 +114,25 @@ def _frame(plant, scoped_name: str):
 
 
 class BaltazarStation(Diagram):
-    """The station Diagram (see the module docstring); also holds the plant, the
-    object table and the cameras' intrinsics, and helpers that act on a context."""
+    """The station Diagram; also holds the plant, the object table and the cameras'
+    intrinsics, and helpers that act on a context.
+
+    Inputs   "head.position" 4, "arm.position" 6, "hand.position" 4  desired joint
+             positions (must be connected or fixed: `fix_commands`)
+             "applied_spatial_force"  the plant's (optional; e.g. the Demonstrator's)
+    Outputs  "head.state" 8, "arm.state" 12, "hand.state" 8, "robot.state" 28  [q; v]
+             "<eye>.rgb" ImageRgba8U 240 x 320, "<eye>.label" (the BodyIndex shown),
+             "<eye>.depth" (if the camera config has depth), "<eye>.X_WC" (Drake's
+             camera frame: +z forward, +x right, +y down); eye: left_eye, right_eye
+             "contact_results", "body_poses", "body_spatial_velocities" (by
+             BodyIndex), "query_object", "plant.state"
+    Joint orders: HEAD_JOINTS, ARM_JOINTS, HAND_JOINTS, ROBOT_JOINTS (systems.scenario).
+    Images are rendered when a port is evaluated, so a consumer's rate is the camera's.
+
+    Every helper that takes a `context` takes the ROOT context (of the outermost diagram
+    being simulated) and finds its own subcontext in it, so the same call works on a
+    bare station and inside a closed loop; helpers return copies, never views.
+    """
 
     def __init__(self, scenario: Scenario, meshcat=None):
         super().__init__()

@@ -1,50 +1,13 @@
 """Discretization of perceptual information (§5.4.4): X-means per feature group.
 
-The robot's raw trial table (continuous descriptors) becomes a `Dataset` of named states. Each
-group of the variable catalogue is discretized on its own: X-means clusters for the object
-features (Color, Shape, Size) and the effects, a fixed grid for the free parameter λ (Height),
-and the action copied as a category. The fitted `Discretizer` is plain JSON, so new trials,
-or new objects, are categorised by their similarity to the clusters already learned.
-
-Decisions the chapter leaves open:
-
-- Scaling. A group's features are z-scored column by column, except the hue histogram: each
-  row is normalised to sum 1 (colour should not depend on how many pixels the blob has) and
-  all bins share one scale (the root of the mean per-bin variance), so that the distances
-  between histograms keep their shape instead of blowing up the noise of near-empty bins.
-- Velocities by magnitude, on a log scale. An effect's image velocity spans three orders of
-  magnitude (a touched object: ~1 px/s, a lifted one tens, a tapped ball hundreds), so
-  z-scored it puts every action but the tap in one lump. The velocity groups are clustered
-  on y = log(1 + |x| / u): magnitudes told apart by their ratios, the scale on which slow,
-  medium and fast differ (the absolute value keeps the scale defined for a signed
-  descriptor from other data). The floor u = LOG_FLOOR_FRACTION x the median |x| of the
-  training rows (unit-free) keeps velocities near zero, i.e. tracking noise, from spreading
-  over many decades; 1/30 resolves the simulated touch (~1), grasp (~20) and tap
-  (~100 px/s) into three.
-- BIC. `xmeans` scores splits with Pelleg & Moore's (2000) spherical Gaussian and pooled
-  variance, the variance taken per dimension, sigma^2 = RSS / (M (R - K)), so that the
-  likelihood is consistent in M dimensions. The `Discretizer` uses the same BIC with one pooled
-  *full* covariance instead: in several dimensions the spherical test splits every cluster
-  whose spread is not isotropic (a split gains when the main axis holds more than ~40% of the
-  spread in 5-D, ~13% in 16-D), and z-scored shape descriptors or normalised hue histograms
-  never are; on synthetic balls and boxes in four colours it gave 8 shape and 8 colour
-  clusters, where the full covariance gives 2 and 4. For 1-D groups the two coincide.
-- Search. X-means' local test sees one region at a time and misses a cluster lying across
-  the boundary of two regions: the simulated object-hand velocity has a sparse middle
-  (the hand lifting off an object it failed to hold) between the slow mode (held and
-  touched objects) and the fast one (tapped ones); on one exploration table the local test
-  stopped it at two clusters where the global BIC preferred three (as did a Gaussian
-  mixture with per-cluster variances). When every local split is refused, `xmeans` still
-  tries each split refined globally and keeps one that raises the global BIC and leaves no
-  two clusters that the split test would merge (see `xmeans`). On the default run's table
-  the local test itself splits the slow region (touched objects from held ones). A split
-  that would leave a child of fewer than M + 2 rows is not made: on another seed's table,
-  one touch whose lift was blocked for 3 s (contact 4.3 s, the next longest 1.7 s) was
-  split off as a category.
-- Names. States are ordered as `order_states` orders them, so that the discrete CSV reloads
-  to the same variables. 1-D groups are named by magnitude (see `magnitude_names`), colour
-  clusters by the colour word of their dominant hue bin (bins split the hue circle 0-360°
-  evenly), shape clusters box/ball by roundness.
+The robot's raw trial table becomes a `Dataset` of named states: X-means clusters for the
+object features (Color, Shape, Size) and the effects, a fixed grid for λ (Height), the
+action copied. The fitted `Discretizer` is plain JSON, so that new trials and new objects
+are categorised by their nearness to the clusters already learned. What the chapter
+leaves open: a hue histogram is normalised per row and all its bins share one scale;
+velocities are clustered by magnitude on a log scale; the BIC pools one full covariance
+(`fit`); a split refused locally is still tried globally (`xmeans`); states are ordered
+by `order_states` and named by magnitude, colour word or roundness.
 """
 
 from __future__ import annotations
@@ -432,6 +395,10 @@ def _normalised_rows(values: np.ndarray, column: str, positions, source: str) ->
 
 # --------------------------------------------------------------------------- fitted groups
 
+# Image velocities span three orders of magnitude (a touch ~1 px/s, a grasp tens, a tap
+# hundreds): z-scored they would lump all but the tap, so they are clustered on
+# log(1 + |x| / u), u = LOG_FLOOR_FRACTION x the median |x|: the floor keeps tracking
+# noise near zero from spreading over many decades.
 LOG_FLOOR_FRACTION = 1 / 30
 
 
@@ -580,6 +547,7 @@ class _Clusters(_Group):
             values = _log_magnitude(values, log_unit)
         offset = values.mean(0)
         spread = values.std(0)
+        # A histogram's bins share one scale: near-empty bins' noise is not blown up.
         scale = np.full_like(spread, np.sqrt((spread ** 2).mean())) if histogram else spread
         scale = np.where(scale > 0, scale, 1.0)
         try:
@@ -851,8 +819,10 @@ class Discretizer:
             ) -> "Discretizer":
         """Learn from the rows with status "ok"; groups with no columns in the table are
         skipped, a group with only some of its columns is an error. The full covariance is
-        the default because the object features' noise is neither isotropic nor independent
-        (see the module's docstring); for 1-D groups both models are the same.
+        the default because the object features' noise is neither isotropic nor
+        independent: the spherical test splits every cluster whose spread is not isotropic
+        (z-scored shape descriptors, normalised hue histograms); for 1-D groups both models
+        are the same.
 
         `k_max` None bounds each group by the catalogue: the number of values Table 5.2 gives
         it (Size 3, velocities 3, Contact 3, Shape 2), DEFAULT_K_MAX where it names none

@@ -1,51 +1,11 @@
 """Watching a demonstrator (§5.3.3, §5.5.2, §5.5.3): action recognition from the effects
 Baltazar sees, and the interaction games of Fig. 5.12 played in the simulation.
 
-Both run on the demonstration scene of `systems.demonstrator` (the demonstration
-scenario, models/scenarios/demonstration.yaml): the demonstrator's hand acts across the
-table while Baltazar watches through its own eyes, head on the object, arm at home. The
-demonstrator's hand is found in the images by its glove's hue, the object by the
-perception Baltazar explores with; the effects are measured over the demonstrator's
+Both run on the demonstration scene of `systems.demonstrator`
+(models/scenarios/demonstration.yaml): the demonstrator acts across the table while
+Baltazar watches through its own eyes. The effects are measured over the demonstrator's
 window with contact unobserved (Baltazar cannot feel someone else's touch), and the
-AffordanceNetwork block recognises the action from the object, hand and object-hand
-velocities and the object's features (`DemonstrationParams.observed_effects`).
-
-`demonstrator_recognition(model, discretizer, n_per_action, seed, workers)`
-    `n_per_action` demonstrations of each action, each on a random object of the pool at
-    a random place of `DEMO_REGION` with a random λ (all drawn from `trial_seed(seed,
-    k)`), run through the project executor (`executor.parallel_map`, one diagram per
-    worker built by its initializer and kept in `worker_state()`, a fresh context per
-    demonstration). Returns the per-action accuracy (key `demonstrator_recognition`:
-    action -> accuracy, the design's key), the overall accuracy, the confusion matrix,
-    the failures by reason, the wall time per demonstration and one row per
-    demonstration.
-
-`interaction_games_in_simulation(model, discretizer, ...)` -- Fig. 5.12 (a)-(d): the
-    demonstrator taps a small ball (a, b) or grasps a small box (c, d); Baltazar sees the
-    effects, takes the object and object-hand velocity states it saw as the goal
-    (`GOAL_EFFECTS`; in (d) also the demonstrated object's Shape), looks at the objects on
-    the table, chooses the action and object with the block's "best_choice" (Table 5.3),
-    the height λ that makes the goal most likely for them, and does it with its own
-    primitives. Per game: the probability table, the choice, and whether its own action's
-    effects fell in the goal's states.
-
-Decisions the chapter leaves open, taken here:
-- The goal is the object's and the object-hand velocity, the two effects the chapter
-  names for its demonstrations ("high velocity and medium hand-object distance"); not the
-  hand's own velocity (a goal about the object, not about moving like the demonstrator).
-  Baltazar sees both the same way in others' actions and its own: the hand by its colour
-  (the demonstrator's magenta glove, its own violet palm), the object by one tracker.
-- The demonstrations stand in `DEMO_REGION`, the left part of the exploration region
-  (its centre 6 cm to the robot's left): the demonstrator's hand then never meets
-  Baltazar's resting hand (on the table's right), and its tap swipes towards +y, away
-  from it.
-- The objects of a game stand in the recycling slots (one: the middle; two: left and
-  right; three: right, middle, left). When Baltazar has chosen, the other objects are
-  taken off the table (parked) before it acts, so that its own action's effects are
-  those on the chosen object alone (a tap sweeps 22 cm across the table).
-- A demonstration whose object was never seen in the record window (`not_seen`) or whose
-  effects are undefined (`nan_effects`: the object or the hand seen in fewer than three
-  frames of the window) is reported as a failure, not scored.
+AffordanceNetwork block recognises the action from them and the object's features.
 """
 
 from __future__ import annotations
@@ -69,8 +29,12 @@ from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import trial_seed
 
 DEFAULT_TIMEOUT = 20.0                 # s of simulated time per demonstration
-# Where demonstrations are placed (table-top frame): x, y centre, half extents, yaw.
+# Where demonstrations are placed (table-top frame): x, y centre, half extents, yaw. The
+# left part of the exploration region: the demonstrator's hand never meets Baltazar's
+# resting hand (on the table's right), and its tap swipes away from it.
 DEMO_REGION = {"center": (-0.13, -0.10), "half_extents": (0.05, 0.04), "yaw_deg": 45.0}
+# A game's goal: the two effects the chapter names for its demonstrations ("high velocity
+# and medium hand-object distance"); not the hand's own velocity (a goal about the object).
 GOAL_EFFECTS = ("ObjVel", "ObjHandVel")
 # λ (m) of Baltazar's own action in a Fig. 5.12 game when the network prefers no height for it.
 GAME_HEIGHTS = {"grasp": 0.03, "tap": 0.01, "touch": 0.04}
@@ -237,9 +201,17 @@ def demonstrator_recognition(model, discretizer=None, n_per_action: int = 20,
                              seed: int = 0, workers: int = 1, scheduler=None,
                              scenario_path=None, params=None, progress: bool = True,
                              config: DemonstrationConfig = None) -> dict:
-    """Recognition of the demonstrator's actions from the effects Baltazar sees (module
-    docstring). `model`: the AffordanceModel learned from Baltazar's own exploration;
-    `discretizer`: its Discretizer (or JSON), when the model does not carry it."""
+    """Recognition of the demonstrator's actions from the effects Baltazar sees:
+    `n_per_action` demonstrations of each action, each on a random object at a random
+    place of `DEMO_REGION` with a random λ (drawn from `trial_seed(seed, k)`), run on the
+    executor. `model`: the AffordanceModel learned from Baltazar's own exploration;
+    `discretizer`: its Discretizer (or JSON), when the model does not carry it.
+
+    Returns the per-action accuracy (key `demonstrator_recognition`), the overall one,
+    the confusion matrix, the failures by reason and one row per demonstration. A
+    demonstration whose object was never seen (`not_seen`) or whose effects are
+    undefined (`nan_effects`: object or hand in fewer than three frames of the window)
+    is a failure, not scored."""
     if int(n_per_action) < 1:
         raise BaltazarError(f"n_per_action must be >= 1, got {n_per_action}")
     config = config or make_config(model, discretizer, scenario_path, params)
@@ -439,9 +411,14 @@ def interaction_games_in_simulation(model, discretizer=None, games=None,
                                     scheduler=None, scenario_path=None, params=None,
                                     progress: bool = True,
                                     config: DemonstrationConfig = None) -> dict:
-    """Fig. 5.12 (a)-(d) in the simulation (module docstring); returns {"games": [...]}
-    with, per game, the probability table (object -> action -> P(goal)), the choice, and
-    whether Baltazar's own action reproduced the demonstrated effect states."""
+    """Fig. 5.12 (a)-(d) in the simulation: the demonstrator taps a small ball (a, b) or
+    grasps a small box (c, d); Baltazar takes the effect states it saw as the goal
+    (`GOAL_EFFECTS`; in (d) also the object's Shape), chooses the action and object with
+    the block's "best_choice" (Table 5.3) and the λ that makes the goal most likely, and
+    does it with its own primitives, the other objects parked first so that the effects
+    are the chosen object's alone. Returns {"games": [...]} with, per game, the
+    probability table (object -> action -> P(goal)), the choice, and whether Baltazar's
+    own action reproduced the demonstrated effect states."""
     config = config or make_config(model, discretizer, scenario_path, params)
     games = tuple(games) if games is not None else fig_5_12_games()
     start = time.perf_counter()

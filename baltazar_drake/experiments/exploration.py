@@ -1,39 +1,13 @@
 """Exploration (§5.4.1, Fig. 5.6): the robot plays with random objects, one trial at a
 time, and writes the raw trial table (design.md, "File contracts").
 
-A trial, on the one closed-loop diagram of `systems.playground` with a fresh context:
-  1. draw (from `trial_seed(run_seed, trial)`, in this order) an object of the pool,
-     its place and yaw on the table region, an action (grasp / tap / touch,
-     uniformly) and λ (uniform on the action's range, `action_lambda_ranges`, else on
-     `lambda_range`, metres: the hand height above the object's estimated centre; the
-     affordance engine puts it on a 10-value grid);
-  2. put that object on the table, every other object parked, and command the action;
-  3. simulate until the primitives are done (or `timeout` of simulated time):
-     Init (the object's descriptors are averaged by the FeatureRecorder over the
-     record window, hand away) -> Approach (visual servo on the stereo estimate) ->
-     Act -> Return -> Observe (the EffectMonitor's window);
-  4. the row: descriptors, effects, and ground truth (true_shape, true_color,
-     true_size_m: the chosen object's, for evaluation only; no learning step reads
-     it).
-A trial that cannot give a row is recorded with its reason as `status`
-(`trials.failed_row`) and exploration goes on:
-  not_seen       no usable view of the object in the record window (not in view, or
-                 only touching the image border)
-  object_fell    the object was not on the table when the action started (e.g.
-                 placed off the table, knocked off during the approach)
-  timeout        the primitives were not done after `timeout` s of simulated time
-  nan_effects    an effect descriptor is undefined (too few samples of the object or
-                 the hand in the window)
-  error: ...     an exception of the solver or the simulator (its type and message)
-The ground truth check of `object_fell` reads the simulator's state: it says whether
-the trial happened, as the experimenter would, not what the robot perceived.
-
-`explore(...)` runs the trials through the project executor (`executor.parallel_map`:
-local processes or a Dask cluster), each worker building ONE diagram in its
-initializer (kept in `worker_state()`) and reusing it with a fresh context per
-trial; rows are appended as they finish (`trials.TrialTableWriter`), a resumed run
-skips the finished trials, and the table is sorted at the end, so the same seed gives
-the same file whatever the number of workers.
+A trial, on the one closed-loop diagram of `systems.playground` with a fresh context,
+draws an object, its place, an action and λ from `trial_seed(run_seed, trial)`, puts
+the object alone on the table, runs Init -> Approach -> Act -> Return -> Observe, and
+gives a row of descriptors, effects and ground truth (for evaluation only). `explore`
+runs the trials on the executor, one diagram per worker, appends rows as they finish
+and sorts the table at the end, so that the same seed gives the same file whatever
+the number of workers.
 """
 
 from __future__ import annotations
@@ -64,14 +38,11 @@ DEFAULT_LAMBDA_RANGE = (0.0, 0.08)     # m
 # hand can close on an object of the set (up to its largest graspable half-size, 3.75 cm,
 # and a margin): the chapter freezes λ at a working value for the first learning (§5.4.1)
 # and tunes it on its own (§5.5.1.1, the controller stage, which sweeps the whole range).
-# Over the whole range about half the grasps close above the object, and the grasp the
-# task MDP models succeeds half as often as the one the robot makes at its tuned height.
 DEFAULT_ACTION_LAMBDA_RANGES = (("grasp", (0.0, 0.04)),)
 # Yaw of the object on the table (degrees, table frame): the boxes are presented facing
-# the eyes, within 15 degrees of face-on (the eyes look at the region along ~-15 deg).
-# Over the scenario's whole +-45 deg, a cube shows one face or two depending on its
-# yaw, and the shape descriptors of boxes form two clusters (measured on 300 trials:
-# yaw in (-30, 0] -> one, (0, 45] -> the other), where the chapter finds one.
+# the eyes, within 15 degrees of face-on (the eyes look at the region along ~-15 deg):
+# over the scenario's whole +-45 deg a cube shows one face or two depending on its yaw,
+# and the boxes' shape descriptors would form two clusters, where the chapter finds one.
 DEFAULT_YAW_RANGE = (-30.0, 0.0)
 DEFAULT_TIMEOUT = 25.0                 # s of simulated time per trial
 TABLE_MARGIN = 0.02                    # m: "on the table" = centre above top - margin
@@ -167,7 +138,14 @@ class TrialResult:
 def run_trial(playground, spec: TrialSpec, timeout: float = DEFAULT_TIMEOUT,
               place: typing.Callable = None, start_time: float = 0.0,
               on_step: typing.Callable = None) -> TrialResult:
-    """Runs one trial on `playground` in a fresh context and returns its row.
+    """Runs one trial on `playground` in a fresh context and returns its row. A trial
+    that cannot give a row has its reason as `status` (`trials.failed_row`):
+    not_seen     no usable view of the object in the record window
+    object_fell  the object was not on the table when the action started (ground truth,
+                 as the experimenter would check, not the robot's perception)
+    timeout      the primitives were not done after `timeout` s of simulated time
+    nan_effects  an effect descriptor is undefined (too few samples in the window)
+    error: ...   an exception of the solver or the simulator
 
     `place(playground, context, spec)` puts the objects (default:
     `playground.set_up_trial`: only spec.object, on the table at spec.xy, spec.yaw_deg);

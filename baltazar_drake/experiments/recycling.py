@@ -2,43 +2,12 @@
 carries out a task policy (e.g. the one BIRL learned) with its own eyes and hand, from
 each start state, on the game diagram of `systems.recycling`.
 
-A game, on one diagram with a fresh context:
-  1. staging: the start state's objects (`left|right` contents, e.g. `box|small_ball`) at
-     rest in their slots, the first free copy of each kind per slot in the spec's slot
-     order, each at a yaw drawn from the game's seed in the exploration's range turned to
-     the slot (`RecyclingGame.facing_yaw_range`: a box shows the eyes the faces it showed
-     them in exploration, where Baltazar learned its shape categories; drawn in the
-     exploration's own range, a box in the right slot is seen as a ball at some yaws);
-  2. the loop runs: the PolicySystem names the task state from perception once the scene
-     has settled, commands the policy's action, waits for the primitives, and so on until
-     it sees the cleared state or `invalid` (status "done"), meets an action on an empty
-     slot ("stalled") or has issued `max_steps` actions ("max_steps"); then `linger_sec`
-     more (a tapped ball lands, the agent puts its ball down); `timeout` s of simulated
-     time at most;
-  3. the referee (systems.referee: ground truth, not Baltazar's perception) samples
-     every object every `SAMPLE_SEC`: where it is (`Referee.object_place`: table, air,
-     bin, floor, lost, or "agent" while the external agent carries it). An object is
-     where it belongs when a box ends in the bin; a small ball reached the floor (and
-     never the bin) and ends off the table (on the floor, or lost off its edge
-     afterwards); a big ball was carried off by the agent and ends off the table. The
-     game is `cleared` when every object is where it belongs (so the table ends clear).
-Per game: cleared, the status, the trace of (perceived state, true state, action, next
-perceived state) per decision, each object's places, steps, wall and simulated time.
-
-Where the outcome departs from the task model: the model (`build_task_mdp`) changes only
-the acted slot, and reads each outcome from the affordances; in the scene a ball tapped
-from the right slot brushes a big ball in the left one out of its slot (systems/recycling.py;
-the chapter's tapped ball stayed put instead), and a touch always gets the agent to take
-the big ball, whatever Contact state the touch's tactile signal makes. With an MDP
-(`mdp=` or `model=`), each step gets the model's probability of the observed transition,
-and a step whose other slot changed, or whose transition the model gives below `SURPRISE`,
-is listed in the game's "departures".
-
-`play_recycling(policy, discretizer, model=...)` plays all 15 start states with an object
-(or `starts`) through the project executor (`executor.parallel_map`, one diagram per
-worker kept in `worker_state()`, the game from the k-th start state with seed
-`trial_seed(seed, k)`), and optionally records a few games into a Meshcat StaticHtml page
-(`record_games`).
+A game stages the start state's objects in their slots, runs the loop until the
+PolicySystem is done, stalled or out of steps, and lets the referee (`systems.referee`:
+ground truth, not Baltazar's perception) say where each object ended: the game is
+cleared when every object is where it belongs. Where the outcome departs from the task
+model (which changes only the acted slot and reads each outcome from the affordances),
+the step is listed in the game's "departures" (`annotate`).
 """
 
 from __future__ import annotations
@@ -219,8 +188,14 @@ def belongs(kind: str, places: typing.Sequence[str]) -> bool:
 
 def play_game(game, start: str, seed: int = 0, timeout: float = DEFAULT_TIMEOUT,
               linger_sec: float = LINGER_SEC) -> dict:
-    """One game from `start` on `game` (a RecyclingGame) in a fresh context (module
-    docstring)."""
+    """One game from `start` on `game` (a RecyclingGame) in a fresh context: the objects
+    staged at yaws turned to each slot (`facing_yaw_range`: a box shows the eyes the faces
+    it showed them in exploration, where Baltazar learned its shape categories), the loop
+    run until the policy stops, then `linger_sec` more (a tapped ball lands, the agent
+    puts its ball down), `timeout` s at most; the referee samples every object's place
+    every `SAMPLE_SEC`. Returns cleared, the status, the trace of (perceived state, true
+    state, action, next perceived state) per decision, each object's places, the steps,
+    the wall and the simulated time."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import EventStatus
     from systems.external_agent import CARRYING, WAITING
@@ -306,9 +281,12 @@ def play_game(game, start: str, seed: int = 0, timeout: float = DEFAULT_TIMEOUT,
 
 
 def annotate(result: dict, mdp, spec) -> dict:
-    """Adds the task model's view of each step of a game (module docstring): its
-    probability of the observed transition, whether the slot not acted on changed, and
-    the game's list of departures from the model."""
+    """Adds the task model's view of each step of a game: its probability of the observed
+    transition, whether the slot not acted on changed, and the game's list of departures
+    (a step whose other slot changed, or whose transition the model gives below
+    `SURPRISE`). In the scene a ball tapped from the right slot can brush a big ball out
+    of the left one, and a touch always gets the agent to take the big ball, whatever
+    Contact state it gave; the model knows neither."""
     departures = []
     for step in result["trace"]:
         after = step.get("next_state")

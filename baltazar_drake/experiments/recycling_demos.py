@@ -2,43 +2,13 @@
 plays the recycling game's Demo1 and Demo2 step by step, and Baltazar turns what it sees
 into the demonstration BIRL learns the task from.
 
-A demonstration is the chapter's (state, intended action) pairs (`imitation.experiments`
-`demo1`, `demo2`: Demo1 21 pairs, every optimal action of the 15 states with an object;
-Demo2 14 pairs, (ϕ, Ball) missing and GrR at (Ball, Ball)). Each pair is one step, run on
-the demonstration scene of `systems.demonstrator` with the recycling objects
-(models/scenarios/recycling_demonstration.yaml: two of each kind) in a fresh context:
-
-1. The state's objects are put in their slots (`DemonstrationDiagram.set_up` with slot
-   names: station.place_object_in_slot), the first free copy of each kind per slot in
-   the spec's slot order, each at a yaw drawn from the exploration's range (the yaws
-   Baltazar learned its shape categories at).
-2. Baltazar looks (`look_sec`, arm away, head on the scene) and names the state from its
-   own perception: the perceived objects through `imitation.policy_execution.SceneReader`,
-   the PolicySystem's mapping (slots, discretized Shape and Size, the spec's kinds).
-3. The demonstrator shows the object of the intended action (the one in the action's slot:
-   Baltazar is told which object to attend to, as the chapter's robot attends to the
-   demonstrated object; it is the perceived object in that slot, so a slot Baltazar sees
-   empty is a failed step) and performs the action on it with a λ drawn uniformly from the
-   exploration's range; Baltazar watches it (`watch_demonstration`: features of the object
-   over the record window, effects over the demonstrator's window, no contact) and the
-   AffordanceNetwork block recognises grasp / tap / touch.
-4. The recognised action on the attended object's slot is the task action
-   (grasp on left -> GrL).
-
-Every random choice of step k (over both demonstrations, Demo1 first) comes from
-`trial_seed(seed, k)` (`draw_steps`); steps run through `executor.parallel_map` with one
-diagram per worker (`workers.worker_scene`), so the result does not depend on the workers.
-
-The recognised pairs (perceived state, recognised task action) of the steps that gave one
-are written as each demonstration's CSV (`state,action`, the MDP's names), and BIRL learns
-from them on the MDP built from the same model (`build_task_mdp`) through `table_5_4`,
-which compares the learned policies with the chapter's; the same BIRL on the chapter's
-pairs as labels is reported beside it, to separate what recognition costs from what the
-MDP does.
-
-A step whose watch failed (`watch_demonstration`'s statuses), whose acted slot Baltazar
-saw empty (`slot_empty`), or which raised (`error: ...`) gives no pair; it counts as not
-recognised in the accuracies.
+Each (state, intended action) pair of the chapter's demonstrations (`imitation.experiments`
+`demo1`, `demo2`) is one step on the demonstration scene with the recycling objects
+(models/scenarios/recycling_demonstration.yaml), in a fresh context: Baltazar names the
+state from its own perception (`SceneReader`), watches the demonstrator act on the object
+in the action's slot and recognises the action. BIRL learns from the recognised pairs,
+beside the same BIRL on the chapter's pairs (what recognition costs, apart from what the
+MDP does). Step k draws from `trial_seed(seed, k)`: the result is the same on any workers.
 """
 
 from __future__ import annotations
@@ -163,8 +133,14 @@ def task_actions(spec, net) -> dict[tuple[str, str], str]:
 
 def run_step(diagram, reader, step: DemoStep, timeout: float,
              look_sec: float = DEFAULT_LOOK_SEC) -> dict:
-    """One step in a fresh context (module docstring): what was staged, what Baltazar
-    perceived and recognised."""
+    """One step in a fresh context: the state's objects put in their slots (at the yaws
+    drawn by `draw_steps`); Baltazar looks for `look_sec` and names the state; it is told
+    which object to attend to (the perceived one in the action's slot, as the chapter's
+    robot attends to the demonstrated object) and watches the demonstrator act on it
+    (`watch_demonstration`); the recognised action on that slot is the task action
+    (grasp on left -> GrL). Returns what was staged, perceived and recognised; a watch
+    that failed, an acted slot seen empty (`slot_empty`) or an error (`error: ...`)
+    gives no pair and counts as not recognised."""
     from pydrake.systems.analysis import Simulator
     start = time.perf_counter()
     spec = reader.spec
@@ -220,8 +196,8 @@ def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 
                              birl_steps: int = DEFAULT_STEPS, chains: int = DEFAULT_CHAINS,
                              progress: bool = True, config: DemonstrationConfig = None,
                              mdp=None) -> dict:
-    """Demo1 and Demo2 of Table 5.4 watched in the simulation and learned by BIRL (module
-    docstring). `model`: the AffordanceModel learned from Baltazar's exploration; `mdp`:
+    """Demo1 and Demo2 of Table 5.4 watched in the simulation and learned by BIRL.
+    `model`: the AffordanceModel learned from Baltazar's exploration; `mdp`:
     the task MDP BIRL learns on (default: built from the model, λ averaged over);
     `discretizer`: its Discretizer (or JSON) when the model does not carry one; `out_dir`:
     where demo1.csv and demo2.csv (the recognised demonstrations) go; `limit`: only the

@@ -1,32 +1,11 @@
 """`baltazar reproduce`: the whole chapter on defaults, in one command (§5.4, §5.5).
 
-Stages, in order; each writes its files into the report directory and its result (with
-its settings and wall time) as `stages/<stage>.json`, so a rerun reuses every finished
-stage whose settings, and the results of the stages it reads, are unchanged (`fresh`
-redoes them all, `redo` the named ones and those after them that read them). The exploration itself
-appends trials as they finish and resumes where a killed run stopped.
-
-  explore        Baltazar's exploration in simulation (Fig. 5.6): raw.csv, a Meshcat
-                 recording of one trial per action (exploration.html) and eye views
-  discretize     X-means categories (Fig. 5.7, Table 5.2): discrete.csv, discretizer.json
-  learn          the affordance network (Fig. 5.9, Fig. 5.11) from discrete.csv: model.json
-  controller     controller optimisation (§5.5.1.1, Fig. 5.8): grasps on balls at random
-                 heights over the whole λ range (the exploration's grasps keep to the
-                 heights that can hold), their network, P(Height | long contact, Size)
-  evaluate       leave-one-out recognition with and without contact; Fig. 5.10
-  games          the interaction games from the network (Table 5.3, Fig. 5.12) and
-                 played in simulation against the demonstrator
-  demonstrator   recognition of the demonstrator's actions, per action (§5.3.3)
-  imitation      Table 5.4: Demo1 and Demo2 performed by the demonstrator, recognised
-                 through the affordances, learned by BIRL on the task MDP (`task_mdp`:
-                 each action at the height the game performs it with)
-  fig516         Fig. 5.16: wrong actions of the learned policy vs recognition errors,
-                 on the same MDP
-  play           the recycling game from all 15 starting states with the policy learned
-                 from Demo1 (Fig. 5.15), grasping at the height the controller stage found
-                 best, and a Meshcat recording
-  report         index.html (every figure and table beside the chapter's) and
-                 results.json (the headline figures)
+The stages (STAGES, listed in `reproduce`) run in order; each writes its files into the
+report directory and its result, with its settings and wall time, as
+`stages/<stage>.json`, so that a rerun reuses every finished stage whose settings, and
+the results of the stages it reads (NEEDS), are unchanged (`fresh` redoes them all,
+`redo` the named ones and those after them that read them). The exploration appends
+trials as they finish and resumes where a killed run stopped.
 """
 
 from __future__ import annotations
@@ -452,7 +431,24 @@ def headline(results: dict[str, dict], walls: dict[str, float], trials: int) -> 
 
 def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
               progress: bool = True) -> dict:
-    """Every stage (module docstring); returns the headline (results.json)."""
+    """Every stage; returns the headline (results.json).
+
+    explore       exploration in simulation (Fig. 5.6): raw.csv, exploration.html, eye views
+    discretize    X-means categories (Fig. 5.7, Table 5.2): discrete.csv, discretizer.json
+    learn         the affordance network (Fig. 5.9, Fig. 5.11): model.json
+    controller    grasps on balls over the whole λ range, P(Height | long contact, Size)
+                  (§5.5.1.1, Fig. 5.8)
+    evaluate      leave-one-out recognition with and without contact; Fig. 5.10
+    games         the interaction games (Table 5.3, Fig. 5.12), from the network and
+                  played in simulation against the demonstrator
+    demonstrator  recognition of the demonstrator's actions (§5.3.3)
+    imitation     Table 5.4: Demo1 and Demo2 by the demonstrator, recognised, learned by
+                  BIRL on `task_mdp` (each action at the game's height)
+    fig516        Fig. 5.16: wrong actions vs recognition errors, on the same MDP
+    play          the recycling game from the 15 start states with Demo1's policy
+                  (Fig. 5.15), grasping at the controller stage's best height
+    report        index.html and results.json (the headline figures)
+    """
     from baltazar_drake.experiments.report import write_report
     s = settings
     s.out.mkdir(parents=True, exist_ok=True)

@@ -1,64 +1,11 @@
 """Object descriptors of the chapter (§5.4.2): colour, shape and size of one blob.
 
-The descriptor names are the trial table's columns (the variable catalogue's raw columns):
-`hue_0` .. `hue_15`, `convexity`, `eccentricity`, `compactness`, `roundness`,
-`squareness`, `size`.
-
-Geometry of a blob. A blob is a set of pixels; pixel (row i, column j) is the unit square
-centred at (u, v) = (j, i). Its *area* A is the pixel count. Three convex sets are used:
-
-- Hc, the convex hull of the pixel centres (computed from the leftmost and rightmost pixel
-  of each row, which have the same hull), with area a_c, perimeter p_c and diameter F_c
-  (the largest distance between two pixel centres);
-- H = Hc + unit square (Minkowski sum): the convex hull of the union of the pixel squares,
-  area(H) = a_c + W + H_b - 1 (W x H_b the bounding box in pixels), so that A <= area(H);
-- H1 = Hc + disc of diameter 1 px: the blob's hull with the pixel's extent counted
-  isotropically (the square's extent grows by up to 41% along the diagonals, which would
-  bias small blobs), area(H1) = a_c + p_c / 2 + pi / 4, perimeter p_c + pi, diameter
-  F = F_c + 1, and width in any direction = width of Hc + 1.
-
-Measuring the shape on H1 keeps it consistent under digitisation: a digital disc of radius r
-gives H1 close to a disc of radius r + 1/2, a box face gives H1 close to its rectangle.
-
-Definitions (all but `size` are dimensionless and lie in [0, 1]):
-
-- `convexity`    = A / area(H) (solidity). 1 for an axis-aligned box face; 0.9-0.97 for the
-  other convex objects (a digital boundary's staircase lies inside its hull); lower for
-  concave regions.
-- `eccentricity` = sqrt(1 - l2 / l1), with l1 >= l2 the eigenvalues of the covariance of
-  the region (second central moments of the pixel squares: var(u) + 1/12, var(v) + 1/12,
-  cov(u, v)). 0 for a disc *and* a square, sqrt(1 - q^2) for an ellipse or rectangle of
-  axis ratio q, -> 1 for a line.
-- `compactness`  = 4 pi area(H1) / perimeter(H1)^2, the isoperimetric quotient of the hull:
-  1 for a disc, ~1 for any ellipse (0.995 at axis ratio 0.9, 0.95 at 0.7), 0.91 for a
-  regular hexagon, pi/4 = 0.785 for a square, 0.70 for a 2:1 rectangle. (It is insensitive
-  to elongation and sensitive to corners: the strongest ball/box cue.)
-- `roundness`    = 4 area(H1) / (pi F^2): the share of the circle of diameter F (the
-  maximum Feret diameter, the blob's largest extent) that the hull fills. 1 for a disc, q
-  for an ellipse of axis ratio q (a ball imaged off-axis: q ~ cos of the angle off the
-  optical axis), 0.83 for a regular hexagon (a cube seen on a corner), 2/pi = 0.64 for a
-  square, 0.51 for a 2:1 rectangle.
-- `squareness`   = area(H1) / area(R), R the smallest rectangle enclosing H1 among those
-  with a side parallel to an edge of Hc or to the image axes (rotating calipers: for a
-  polygon the minimum-area enclosing rectangle has a side along one of its edges). 1 for a
-  box face at any rotation, pi/4 = 0.785 for a disc, 0.75 for a regular hexagon. (The
-  hull's area rather than the pixel count is used so that the staircase edges of a rotated
-  digital box do not lower it; the pixel-count version is about convexity x squareness.)
-- `size`         = sqrt(4 A / pi), the equivalent diameter in pixels (the diameter of the
-  disc with the blob's area): the object's size "in terms of the image".
-
-Measured on the Drake station's own renders (systems/station.py, VTK, 320x240; each of
-the 40 objects, 2 shapes x 4 colours x 5 sizes, alone at a random place and yaw of the
-table region; `benchmarks/bench_perception.py --station`): balls have roundness
-0.91-0.99, compactness 0.98-0.99, squareness 0.79-0.84; boxes roundness 0.63-0.75,
-compactness 0.82-0.93, squareness 0.83-0.96 (a box's top and front faces together are
-not quite a rectangle). On the
-harder synthetic scenes of `perception.synthetic` (radius 6 to 25 px, balls of off-axis
-axis ratio 0.95-1, boxes as rotated rectangles and as cubes seen from 35-65 degrees
-elevation at any yaw, noise; see tests/test_perception.py): roundness balls >= 0.86, box
-faces <= 0.75, cubes seen on a corner <= 0.86 (small ones); compactness balls >= 0.945,
-box faces <= 0.89, cubes <= 0.95; squareness balls <= 0.90, box faces >= 0.92, but not
-cubes seen on a corner (a hexagon). The five together separate balls from boxes linearly.
+The descriptor names are the trial table's columns (DESCRIPTOR_NAMES): `hue_0` ..
+`hue_15`, `convexity`, `eccentricity`, `compactness`, `roundness`, `squareness`, `size`.
+The shape descriptors are measured on the blob's hull dilated by a disc of one pixel
+(H1 = Hc + disc, Hc the hull of the pixel centres) rather than on the pixel squares'
+hull, so that they stay consistent under digitisation at any rotation: a digital disc
+gives H1 close to a disc, a box face H1 close to its rectangle.
 """
 
 from __future__ import annotations
@@ -130,7 +77,19 @@ def min_rectangle_of_dilated(vertices: np.ndarray, dilation: float = 1.0) -> flo
 
 def shape_descriptors(mask: np.ndarray) -> dict[str, float]:
     """convexity, eccentricity, compactness, roundness, squareness, size of a region mask
-    (bool array, cropped or not); see the module docstring for the definitions."""
+    (bool array, cropped or not). A is the pixel count, H the hull of the pixel squares,
+    H1 = Hc + disc of diameter 1 px (module docstring), F its largest extent (Feret):
+
+    convexity     A / area(H): 1 for an axis-aligned box face, lower for concave regions
+    eccentricity  sqrt(1 - l2 / l1) of the pixel squares' covariance: 0 for a disc and a
+                  square, sqrt(1 - q^2) at axis ratio q
+    compactness   4 pi area(H1) / perimeter(H1)^2: 1 for a disc or any ellipse, pi/4 for a
+                  square (insensitive to elongation, sensitive to corners)
+    roundness     4 area(H1) / (pi F^2): 1 for a disc, q for an ellipse, 2/pi for a square
+    squareness    area(H1) / its smallest enclosing rectangle: 1 for a box face at any
+                  rotation, pi/4 for a disc
+    size          sqrt(4 A / pi), the equivalent diameter in pixels
+    All but `size` lie in [0, 1]."""
     mask = np.asarray(mask, dtype=bool)
     ys, xs = np.nonzero(mask)
     A = len(xs)

@@ -1,33 +1,13 @@
-"""Effect descriptors from the time series recorded over an action window (§5.4.3).
+"""Effect descriptors from the time series recorded over an action window (§5.4.3): "we fit
+a linear model to the recorded temporal information associated with each observed effect
+and use the corresponding inclination and bias parameters as a compact representation".
 
-"We fit a linear model to the recorded temporal information associated with each observed
-effect and use the corresponding inclination and bias parameters as a compact
-representation of this effect." Here, for samples at times t_k (seconds) of an action
-window:
-
-- Velocities. A line p(t) ~ a t + b is fitted by least squares to the image positions p_k
-  (pixels; NaN where the thing was not seen, skipped) of the object, of the hand, and of the
-  object-hand pair (the relative position p_object - p_hand). The bias b "only reflects the
-  absolute position in the image", so only the inclination is kept: `obj_vel`, `hand_vel`
-  and `obj_hand_vel` are the norms |a| of the fitted image velocities, in pixels/s (divide
-  by the frame rate for the chapter's pixels/frame, §5.5.1). Where the chapter says the
-  regression is "determined from a sequence of image velocity norms", this reading fits the
-  positions whose velocities those are: the bias it discards is then the image position it
-  names, and the inclination is a velocity in the units it reports. A fit over the window
-  also averages out the frame-to-frame tracking noise that finite differences amplify.
-- Contact. From the tactile signal c_k (1 when the hand touches, 0 otherwise, or a
-  value in between), the line c(t) ~ a (t - t_mid) + b is fitted with time measured from
-  the middle t_mid of the window (the mean sample time; the midpoint for even sampling).
-  Its *bias* b is then the mean contact level over the window (the least-squares
-  intercept at the centre of the regressor is the mean), and the descriptor `contact` =
-  b T, with T = N dt the duration of the window (N samples of period dt), is the total
-  contact time in seconds: 0 for no contact, T for contact throughout, and larger for
-  longer contact wherever in the window it happens (the slope a only says whether contact
-  came early or late and is not kept). The tactile signal may be sampled at its own,
-  faster rate than the images (`contact_t`).
-
-Undefined values are NaN: a velocity needs at least two valid positions at distinct times;
-the contact needs at least one sample.
+Velocities (`obj_vel`, `hand_vel`, `obj_hand_vel`): the inclination of a line fitted to
+the image positions of the object, the hand and the object-hand pair, in px/s; the bias,
+which "only reflects the absolute position in the image", is dropped. Fitting positions
+rather than frame-to-frame velocities averages out tracking noise. Contact (`contact`):
+the bias of a line fitted to the tactile signal with time centred on the window, times
+the window's duration: the total contact time in seconds. Undefined values are NaN.
 """
 
 from __future__ import annotations
@@ -70,8 +50,9 @@ def image_velocity(t, p) -> float:
 
 def contact_duration(t, c, dt: float | None = None) -> float:
     """`contact`: bias of the contact signal's line (time centred on the window) times the
-    window duration N dt, i.e. the total contact time. `dt` defaults to the median sample
-    interval (1 for a single sample)."""
+    window duration N dt, i.e. the total contact time (the centred intercept is the mean
+    level; the slope, only whether contact came early or late, is not kept). `dt`
+    defaults to the median sample interval (1 for a single sample); NaN without samples."""
     t = np.asarray(t, float)
     c = np.asarray(c, float)
     ok = np.isfinite(t) & np.isfinite(c)

@@ -1,35 +1,10 @@
 """Stereo: blob correspondence between the two eyes and triangulation of 3-D positions.
 
-Triangulation is the midpoint method: the point halfway between the closest points of the
-two viewing rays through the blob centroids; the distance between those closest points
-(the *gap*, metres) measures how well the rays meet.
-
-Correspondence: a left blob i and a right blob j may match when
-
-- their hue histograms are similar: Hellinger distance sqrt(1 - sum_k sqrt(h_i,k h_j,k))
-  <= `max_hue_distance` (0 identical, 1 disjoint), and
-- they are consistent with the epipolar geometry: the symmetric epipolar distance of the
-  centroids (the mean distance, in pixels, of each centroid to the epipolar line of the
-  other) <= `max_epipolar_px`, and the triangulated point lies in front of both cameras.
-
-Among the admissible pairs the assignment minimising
-hue_distance / max_hue_distance + epipolar_distance / max_epipolar_px is chosen
-(Hungarian algorithm), each blob matched at most once.
-
-Boxes standing on the table (`resting_centre`). The two silhouette centroids of a box are
-not images of one point: perspective enlarges the faces nearer each eye, and each eye sees
-a different sliver of the side faces, so their disparity is off by 1-2 px when the box is
-turned a little from facing the eyes (1.7 cm of depth per pixel at the table's distance:
-up to 3.5 cm off on the station). The box's top face, lit from above, is a region of
-uniform brightness seen whole by both eyes, so the centroids of the two lit faces are
-images of the same point, the face's centre; the box's centre lies below it, half-way down
-to the table (world z up, the table level at height `table_z`). The rule applies when both
-eyes see such a face and the object stands on the table: the lowest pixel of the blob is
-where the face's nearest point, moved down to the table, falls (within `max_rest_px`), so
-a lifted box or the demonstrator's glove keeps the centroids' point. Measured on the
-station's renders (`benchmarks/bench_perception.py --station`, 40 poses of boxes): boxes
-median 2.3 mm, at most 5.2 mm off, where their centroids are up to 3.5 cm off; balls (no
-such face: their brightest pixels are a small cap) keep the centroids' point, within 4 mm.
+Triangulation is the midpoint method: halfway between the closest points of the two
+viewing rays through the blob centroids; their distance (the *gap*, m) says how well the
+rays meet. A box standing on the table is placed by its lit top face instead
+(`resting_centre`): its two silhouette centroids are not images of one point, while the
+centres of the top face seen by both eyes are.
 """
 
 from __future__ import annotations
@@ -81,9 +56,8 @@ def lit_face(blob: Blob, params: StereoParams = StereoParams()) -> np.ndarray | 
 
     The face is the blob's interior (eroded by one pixel: the border mixes with the table)
     within `face_tolerance` of its brightest pixel. A flat face under the scene's lights is
-    uniformly bright and a curved surface is not: on the station's renders a box's top face
-    is 51-67% of the interior, a ball's brightest pixels at most 11% (`min_face_share`
-    lies between)."""
+    uniformly bright and a curved surface is not: a box's top face is much of the
+    interior, a ball's brightest pixels a small cap (`min_face_share` lies between)."""
     interior = ndimage.binary_erosion(blob.mask)
     if not interior.any():
         return None
@@ -119,8 +93,16 @@ def resting_centre(cam_a: PinholeCamera, blob_a: Blob, cam_b: PinholeCamera, blo
                    table_z: float, params: StereoParams = StereoParams()
                    ) -> tuple[np.ndarray, float] | None:
     """Centre (3,) of a box standing on the table from its lit top face seen by both eyes,
-    and the gap between the faces' rays (m); None when the rule does not apply (see the
-    module docstring)."""
+    and the gap between the faces' rays (m); None when the rule does not apply.
+
+    The centroids of the two lit faces are images of the face's centre, and the box's
+    centre is half-way from it down to the table (`table_z`, world z up). The rule
+    applies when both eyes see such a face and the object stands on the table: the
+    face's nearest point, moved down to the table, falls on the blob's lowest pixel
+    (within `max_rest_px`), so that a lifted box or the demonstrator's glove keeps the
+    centroids' point. Silhouette centroids are off by 1-2 px of disparity when the box
+    is turned a little from the eyes (perspective, and a different sliver of side face
+    in each eye), which is centimetres of depth at the table's distance."""
     faces = (lit_face(blob_a, params), lit_face(blob_b, params))
     if faces[0] is None or faces[1] is None:
         return None
@@ -175,7 +157,11 @@ def hellinger_distance(hists_a, hists_b) -> np.ndarray:
 def match_stereo(uv_left, hists_left, uv_right, hists_right, cam_left: PinholeCamera,
                  cam_right: PinholeCamera, params: StereoParams = StereoParams()
                  ) -> list[tuple[int, int]]:
-    """Pairs (i_left, j_right) of corresponding blobs (see the module docstring)."""
+    """Pairs (i_left, j_right) of corresponding blobs, each matched at most once. A pair
+    is admissible when the hue histograms' Hellinger distance is <= `max_hue_distance`,
+    the centroids' symmetric epipolar distance (px) <= `max_epipolar_px`, and the
+    triangulated point lies in front of both cameras; among them the assignment
+    minimising hue / max_hue_distance + epipolar / max_epipolar_px is chosen (Hungarian)."""
     uv_left = np.asarray(uv_left, float).reshape(-1, 2)
     uv_right = np.asarray(uv_right, float).reshape(-1, 2)
     if len(uv_left) == 0 or len(uv_right) == 0:
