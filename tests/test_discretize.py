@@ -682,7 +682,8 @@ def test_partial_group_at_fit(trials):
 def test_empty_table_and_no_ok_rows(trials):
     with pytest.raises(BaltazarError, match="no rows"):
         Discretizer.fit(trials.iloc[:0])
-    with pytest.raises(BaltazarError, match="status 'ok'"):
+    with pytest.raises(BaltazarError, match=f"none of the {len(trials)} rows has status 'ok' "
+                       r"\(statuses seen: \['failed: timeout'\]\)"):
         Discretizer.fit(trials.assign(status="failed: timeout"))
     with pytest.raises(BaltazarError, match="no columns of the variable catalogue"):
         Discretizer.fit(trials[["trial", "status"]])

@@ -78,6 +78,15 @@ def test_convergence_likelihood_grows_with_data():
     assert again == r
 
 
+def test_convergence_defaults_are_fig_5_10s():
+    """By default ten lengths from 10 rows up to the whole table (every 10% of it, at least
+    10 rows apart) and 100 random subsets of each, as the chapter draws Fig. 5.10."""
+    import inspect
+    assert inspect.signature(convergence).parameters["repeats"].default == 100
+    r = convergence(playground_trials(100, seed=2), repeats=1, progress=False)
+    assert r["lengths"] == list(range(10, 101, 10))
+
+
 def test_bad_evaluation_requests():
     data = playground_trials(30)
     with pytest.raises(BaltazarError, match="cannot also be hidden"):
@@ -87,5 +96,7 @@ def test_bad_evaluation_requests():
     assert leave_one_out(data.rows([0, 1, 2]), "Action", progress=False)["n"] == 3
     with pytest.raises(BaltazarError, match="outside 2..30"):
         convergence(data, [10, 40], repeats=2, progress=False)
+    with pytest.raises(BaltazarError, match=r"lengths \[1\] are outside 2..30"):
+        convergence(data, [1, 2], repeats=1, progress=False)
     with pytest.raises(BaltazarError, match="no variable 'Nope'"):
         leave_one_out(data, "Nope", progress=False)
