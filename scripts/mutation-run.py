@@ -3,19 +3,24 @@
 
     python scripts/mutation-run.py [--per-module 4] [--seed 0] [--out mutants.json]
                                    [--tests-from REV] [--only imitation/mdp]
+                                   [--recheck SURVIVORS.json]
 
 Each mutant changes one token of one module of baltazar_drake/affordances, imitation or
 perception (a comparison flipped or made strict, + and - swapped, * and / swapped, and/or
-swapped, an integer constant off by one, a `not` dropped). A seeded sample of the sites of
-each module is mutated, one at a time, in a copy of the checkout, and the module's tests
-run against it (tests/test_<module>.py and the test files that import it); the mutant is
-killed when they fail. Only the algorithm layer's tests judge: files that import, at the
+swapped, an integer constant off by one, a `not` dropped). A sample of each module's sites,
+seeded by the module's path (an unchanged module gets the same mutants in any checkout), is
+mutated one at a time in a copy of the checkout, and the module's tests run against it
+(tests/test_<module>.py and the test files that import it); the mutant is killed when they
+fail. Only the algorithm layer's tests judge: files that import, at the
 top, `systems`, `pydrake`, `baltazar_drake.cli` or `baltazar_drake.experiments` are left
 out, as are slow-marked tests, so that a mutant costs seconds, not minutes. A simulation
 test might still catch a mutant these miss: the survival rate is an upper bound.
-`--tests-from REV` runs the tests as they were at a git revision (the same mutants, so
-the survival rate before and after new tests can be compared). Results are appended to
---out as each mutant finishes, with the mutated line, and a rerun skips those done.
+`--recheck FILE` runs again the mutants that survived in FILE, judged by every test file of
+the algorithm layer (a module's tests may be in a file that only imports its importer).
+`--tests-from REV` runs the tests as they were at a git revision. The copy sits beside a
+link to ../shared, with CI set, so tests of the real trials run and never skip. Results
+are appended to --out as each mutant finishes, with the mutated line, and a rerun skips
+those done.
 """
 
 from __future__ import annotations
@@ -104,15 +109,18 @@ def main() -> int:
     parser.add_argument("--tests-from", help="run the tests as they were at this git revision")
     parser.add_argument("--timeout", type=float, default=300.0)
     parser.add_argument("--only", help="only modules whose path contains this text")
+    parser.add_argument("--recheck", help="the survivors of this earlier --out, judged by "
+                        "every algorithm-layer test file")
     args = parser.parse_args()
 
     out = Path(args.out)
     done = {(r["module"], r["site"]): r for r in
             (json.loads(line) for line in out.read_text().splitlines() if line)} \
         if out.is_file() else {}
-    rng = random.Random(args.seed)
     work = Path(tempfile.mkdtemp(prefix="mutants-"))
     copy = work / "tree"
+    if (ROOT.parent / "shared").is_dir():
+        (work / "shared").symlink_to(ROOT.parent / "shared")
     shutil.copytree(ROOT, copy, ignore=shutil.ignore_patterns(".git", ".venv*", "out",
                                                               "__pycache__", "*.egg-info"))
     if args.tests_from:
@@ -120,7 +128,14 @@ def main() -> int:
         archive = subprocess.run(["git", "archive", args.tests_from, "tests"], cwd=ROOT,
                                  capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", str(copy)], input=archive, check=True)
-    env = {**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1"}
+    env = {**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1", "CI": "1"}
+    recheck = None
+    if args.recheck:
+        recheck = {(r["module"], r["site"]) for r in
+                   (json.loads(line) for line in Path(args.recheck).read_text().splitlines()
+                    if line) if r["status"] == "survived"}
+        every_test = tuple(sorted(p.name for p in (copy / "tests").glob("test_*.py")
+                                  if not APPLICATION.search(p.read_text())))
     modules = sorted(p for pkg in PACKAGES for p in (ROOT / "baltazar_drake" / pkg).glob("*.py")
                      if p.name != "__init__.py" and (not args.only or args.only in str(p)))
     def passes(tests) -> bool | None:
@@ -138,12 +153,15 @@ def main() -> int:
         for module in modules:
             source = module.read_text()
             candidates = sites(ast.parse(source))
+            # Seeded per module: an unchanged module gets the same mutants in any checkout.
+            rng = random.Random(f"{args.seed}:{module.relative_to(ROOT).as_posix()}")
             chosen = rng.sample(candidates, min(args.per_module, len(candidates)))
-            tests = tuple(tests_for(module, copy / "tests"))
+            tests = (every_test if recheck is not None
+                     else tuple(tests_for(module, copy / "tests")))
             target = copy / module.relative_to(ROOT)
             for index, what in chosen:
                 key = (str(module.relative_to(ROOT)), what)
-                if key in done or not tests:
+                if key in done or not tests or (recheck is not None and key not in recheck):
                     continue
                 if tests not in baseline:      # unmutated, the tests must pass
                     baseline[tests] = bool(passes(tests))
