@@ -115,7 +115,7 @@ def _first_row(d, name):
 
 @pytest.mark.parametrize("counts", [True, False], ids=["counts", "no-counts"])
 @pytest.mark.parametrize("edit, words", [
-    (_set(["cpds", "Action", "probabilities"], [-0.2, 1.0, 0.2]), ["CPD of Action", "-0.2"]),
+    (_set(["cpds", "Action", "probabilities"], [-0.2, 1.0, 0.2]), ["CPD of Action", "probability -0.2 of", "is negative"]),
     (_set(["cpds", "Action", "probabilities"], [math.nan, 0.5, 0.5]), ["CPD of Action", "nan"]),
     (_set(["cpds", "Action", "probabilities"], [math.inf, 0.0, 0.0]), ["CPD of Action", "inf"]),
     (lambda d: _first_row(d, "Contact").__setitem__(slice(None), [0.7, 0.0, 0.0]),
@@ -261,3 +261,10 @@ def test_any_field_of_the_wrong_kind_is_one_clear_error(tmp_path, model):
                 AffordanceModel.load(path)
             except BaltazarError as e:
                 assert str(e).startswith(f"{path}: ") and "\n" not in str(e)
+
+
+def test_learning_defaults_are_the_designs():
+    """design.md: `baltazar learn ... [--samples 5000 --burn-in 500 --chains 2 --ess 1]`."""
+    defaults = LearnSettings()
+    assert (defaults.method, defaults.samples, defaults.burn_in, defaults.chains,
+            defaults.ess) == ("auto", 5000, 500, 2, 1.0)

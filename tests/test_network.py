@@ -48,6 +48,17 @@ def test_sampling_reproduces_the_cpts():
                                net.cpts[hv][1], atol=0.02)
 
 
+def test_a_cycle_is_named_by_the_variables_on_it():
+    from baltazar_drake.affordances.network import find_cycle, topological_order
+    parents = [[1], [0], [0]]               # 0 <-> 1, and 2 a child of 0
+    with pytest.raises(BaltazarError, match=r"cycle among variables \[0, 1, 2\]"):
+        topological_order(parents)
+    with pytest.raises(BaltazarError, match=r"cycle among variables \[0, 1\]$"):
+        topological_order([[1], [0], []])
+    assert find_cycle(parents) == [0, 1, 0]
+    assert find_cycle([[], [0], [1]]) is None
+
+
 def test_bad_structures():
     data = playground_trials(50)
     with pytest.raises(BaltazarError, match="cycle"):
