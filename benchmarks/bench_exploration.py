@@ -26,6 +26,7 @@ same table both times: checked), and reports
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import statistics
 import sys
@@ -76,9 +77,9 @@ def run(trials: int, seed: int, workers: int, out: Path, config=None) -> dict:
 def camera_rate_touch_config():
     """The default exploration, but touch sampled with the camera frames."""
     from baltazar_drake.experiments.exploration import make_config
-    from systems.playground import PlaygroundParams
-    defaults = PlaygroundParams()
-    return make_config(params=PlaygroundParams(tactile_hz=defaults.perception_hz))
+    from systems.playground import load_playground_params
+    defaults = load_playground_params()
+    return make_config(params=dataclasses.replace(defaults, tactile_hz=defaults.perception_hz))
 
 
 def main(argv=None) -> int:
@@ -165,8 +166,8 @@ def main(argv=None) -> int:
     print(f"  per perception frame (10 Hz): render both eyes {render:.1f} ms, perceive "
           f"{perceive:.1f} ms; frames take {100 * frame_share:.0f}% of a trial's wall time")
     if peer is not None:
-        from systems.playground import PlaygroundParams
-        print(f"  touch at {PlaygroundParams().tactile_hz:.0f} Hz against touch with the "
+        from systems.playground import load_playground_params
+        print(f"  touch at {load_playground_params().tactile_hz:.0f} Hz against touch with the "
               f"frames (2 workers): "
               f"{cpu_per_trial:.3f} vs {result['cpu_sec_per_trial_touch_at_camera_rate']:.3f}"
               f" CPU s per trial ({result['tactile_rate_cost_ratio']:.3f}x)")

@@ -139,14 +139,14 @@ def _agree(a, b):
 def station_check(repeats: int, poses: int) -> dict:
     """Segmentation, descriptors and stereo positions on the Drake station's own renders
     (one object each, `poses` random placements of each)."""
-    from systems.playground import baltazar_perception_params
+    from systems.playground import load_playground_params
     from systems.scenario import DEFAULT_SCENARIO, load_scenario
     from systems.station import MakeBaltazarStation
     from baltazar_drake.perception.synthetic import iou
 
     station = MakeBaltazarStation(load_scenario(DEFAULT_SCENARIO))
     table_z = station.X_WT().translation()[2]
-    hand = baltazar_perception_params().hand
+    hand = load_playground_params().perception.hand
     rng = np.random.default_rng(1)
     rows, frames, stereo = [], [], {"ball": [], "box": []}
     for name in [n for _ in range(poses) for n in station.object_names()]:

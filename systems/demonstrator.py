@@ -73,8 +73,6 @@ The glove's hue is GLOVE_HUE_DEG; a blob is the glove when `GLOVE` (a HandMarker
 its hue histogram within 25 degrees of that hue) marks it.
 """
 
-from __future__ import annotations
-
 import copy
 import dataclasses
 import math
@@ -93,11 +91,13 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.pipeline import HandMarker
 from systems.applied_forces import min_jerk, spatial_force
 from systems.loop import AddBaltazarLoop, LoopDiagram
+from systems.playground import PlaygroundParams, load_playground_params
 from systems.primitives import (ACT, ACTIONS, APPROACH, APPROACH_PRE, APPROACH_VIA, DONE,
                                 GRASP, GRASP_CLOSE, GRASP_HOLD, GRASP_LIFT, IDLE, INIT,
                                 INIT_MOVE, INIT_SETTLE, OBSERVE, RETURN, RETURN_HOME,
                                 RETURN_RAISE, STOP, TAP, TAP_PAUSE, TAP_SWIPE, TOUCH,
                                 TOUCH_DESCEND, TOUCH_LIFT, TOUCH_REST, WINDOW_PHASES)
+from systems.scenario import DEMONSTRATION_SCENARIO, EYES, load_settings
 
 # ------------------------------------------------------------------------- the hand
 DEMONSTRATOR_URL = "package://baltazar/demonstrator/hand.sdf"
@@ -607,14 +607,23 @@ class WatchTarget(LeafSystem):
 # ------------------------------------------------------------------------- diagram
 @dataclasses.dataclass
 class DemonstrationParams:
-    """What the demonstration diagram is tuned with (picklable)."""
+    """What the demonstration diagram is tuned with (picklable); a scene's are its scenario
+    file's `demonstration:` section (`load_demonstration_params`)."""
 
-    playground: typing.Any = None        # systems.playground.PlaygroundParams
+    playground: PlaygroundParams = dataclasses.field(default_factory=PlaygroundParams)
     demonstrator: DemonstratorParams = dataclasses.field(default_factory=DemonstratorParams)
     # Effect variables Baltazar can see in someone else's action: all but Contact (felt
     # only). Its eyes follow its own hand by the palm's colour as they follow the
     # demonstrator's by the glove's, so the object-hand velocity means the same for both.
-    observed_effects: tuple = ("ObjVel", "HandVel", "ObjHandVel")
+    observed_effects: list[str] = dataclasses.field(
+        default_factory=lambda: ["ObjVel", "HandVel", "ObjHandVel"])
+
+
+def load_demonstration_params(path=DEMONSTRATION_SCENARIO) -> DemonstrationParams:
+    """The demonstration's settings of a scenario file: its `demonstration:` section, over
+    the playground's loop (`load_playground_params`)."""
+    return load_settings(path, "demonstration", DemonstrationParams,
+                         DemonstrationParams(playground=load_playground_params()))
 
 
 def MakeDemonstrationDiagram(scenario, model, discretizer=None, meshcat=None,
@@ -649,13 +658,9 @@ class DemonstrationDiagram(LoopDiagram):
                  params: DemonstrationParams = None):
         super().__init__()
         from systems.affordance_block import AffordanceNetworkSystem
-        from systems.playground import PlaygroundParams
-        from systems.scenario import EYES
         from systems.station import MakeBaltazarStation
 
-        self.params = params = copy.deepcopy(params or DemonstrationParams())
-        if params.playground is None:
-            params.playground = PlaygroundParams()
+        self.params = params = copy.deepcopy(params or load_demonstration_params())
         builder = DiagramBuilder()
         station = builder.AddNamedSystem("station", MakeBaltazarStation(scenario, meshcat))
         demonstrator = builder.AddNamedSystem(

@@ -39,8 +39,6 @@ removed], updated by a periodic discrete update (`period`) and a forced update; 
 forces are a function of that state, the time and the ball's measured pose.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 import typing

@@ -3,7 +3,7 @@ DiagramBuilder, `AddBaltazarLoop` adds the action systems, stereo perception, th
 the effect monitor and the feature recorder, and wires them to each other.
 
     station = builder.AddNamedSystem("station", MakeBaltazarStation(scenario, meshcat))
-    loop = AddBaltazarLoop(builder, station, PlaygroundParams())
+    loop = AddBaltazarLoop(builder, station, load_playground_params())
 
 Systems (named, so `diagram.GetSubsystemByName(...)` finds them): "primitives", "servo",
 "tactile", "hand_tracker" (`primitives.AddActionSystems`), "perception"

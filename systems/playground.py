@@ -22,12 +22,10 @@ Ports
                                when read)
 
 `PlaygroundParams` tunes the loop (perception and touch rates, servo, primitives, the
-palm's colour); its defaults are the exploration's, chosen by the measurements in the
-README. All state is in the Context: a trial is a deterministic function of its context
+palm's colour); the playground's are the `loop:` section of playground.yaml, chosen by
+the measurements in the README. All state is in the Context: a trial is a deterministic function of its context
 and command.
 """
-
-from __future__ import annotations
 
 import copy
 import dataclasses
@@ -37,64 +35,31 @@ from pydrake.systems.framework import DiagramBuilder
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
-from baltazar_drake.perception.pipeline import HandMarker, PerceptionParams
+from baltazar_drake.perception.pipeline import PerceptionParams
 from systems.effects import EffectMonitor, whole_steps
 from systems.loop import AddBaltazarLoop, LoopDiagram
 from systems.primitives import PrimitiveParams
-from systems.scenario import EYES, HAND_HUE_DEG, Scenario
+from systems.scenario import DEFAULT_SCENARIO, EYES, Scenario, load_settings
 from systems.servo import ServoParams
 from systems.station import MakeBaltazarStation
 
 
-def exploration_primitive_params() -> PrimitiveParams:
-    """The primitives' timings for exploration: PrimitiveParams' defaults but
-    - approach_timeout 2 s per stage (not 4): an unobstructed approach takes 1-1.5 s
-      in all (via stage ~1 s, pre-action stage ~0.3 s); a stage that has not
-      converged by 2 s is blocked (the hand on a big object, or a pre-action pose
-      inside the object for a low λ) and waiting longer only costs time;
-    - via_height 0.12 m (not 0.08): the hand passes over the biggest objects (10 cm)
-      on its way to the via point instead of knocking them over before the action;
-    - approach_speed 0.3 m/s (not 0.2);
-    - hand_touch wide open ([-0.5, -0.3, -0.5, -0.3], not [-0.3, 0, -0.3, 0]): the
-      palm's pad comes down on the object between the spread fingers and presses it,
-      where the default posture lands the fingertips on the big boxes' tops (measured
-      when only the pads were tactile, on the 10 sizes x shapes at λ = 3 cm: pad
-      contact on 7 of them, against 6); the smallest objects fit between the spread
-      fingers untouched.
-    """
-    return dataclasses.replace(PrimitiveParams(), approach_timeout=2.0, via_height=0.12,
-                               approach_speed=0.3,
-                               hand_touch=[-0.5, -0.3, -0.5, -0.3])
-
-
-def exploration_servo_params() -> ServoParams:
-    """The servo for exploration: ServoParams' defaults but a gain of 8/s (not 4/s),
-    so that the hand's exponential approach of its goal ends in half the time (a
-    stage converges on a 1 cm tolerance 0.3 s sooner); measured stable on the
-    station (no overshoot beyond the tolerance, same grasp / tap / touch outcomes)."""
-    return dataclasses.replace(ServoParams(), gain=8.0)
-
-
-def baltazar_perception_params() -> PerceptionParams:
-    """PerceptionParams' defaults, told the colour of Baltazar's palm: its hand is not an
-    object, and its effects follow the hand as the eyes see it, as they follow a
-    demonstrator's glove (the same measurement of the same effects, whoever acts)."""
-    return PerceptionParams(hand=HandMarker(HAND_HUE_DEG))
-
-
 @dataclasses.dataclass
 class PlaygroundParams:
-    """What the closed loop is tuned with (plain values, so it pickles to workers)."""
+    """What the closed loop is tuned with (plain values, so it pickles to workers); a
+    scene's are its scenario file's `loop:` section (`load_playground_params`)."""
 
     perception_hz: float = 10.0
     tactile_hz: float = 100.0             # a whole multiple of perception_hz
     tactile_threshold: float = 0.05
-    servo: ServoParams = dataclasses.field(default_factory=exploration_servo_params)
-    primitives: PrimitiveParams = dataclasses.field(
-        default_factory=exploration_primitive_params)
-    perception: PerceptionParams = dataclasses.field(default_factory=baltazar_perception_params)
+    servo: ServoParams = dataclasses.field(default_factory=ServoParams)
+    primitives: PrimitiveParams = dataclasses.field(default_factory=PrimitiveParams)
+    perception: PerceptionParams = dataclasses.field(default_factory=PerceptionParams)
 
     def __post_init__(self):
+        self.check()
+
+    def check(self) -> None:
         if not self.perception_hz > 0:
             raise BaltazarError(f"perception_hz must be > 0, got {self.perception_hz}")
         if whole_steps(self.tactile_hz, self.perception_hz) is None:
@@ -105,6 +70,11 @@ class PlaygroundParams:
         """An EffectMonitor sampling images at perception_hz and touch at tactile_hz."""
         return EffectMonitor(1.0 / self.perception_hz,
                              contact_period_sec=1.0 / self.tactile_hz)
+
+
+def load_playground_params(path=DEFAULT_SCENARIO) -> PlaygroundParams:
+    """The loop's settings of a scenario file: its `loop:` section over the playground's."""
+    return load_settings(path, "loop", PlaygroundParams)
 
 
 # ------------------------------------------------------------------------- diagram
@@ -121,7 +91,7 @@ class Playground(LoopDiagram):
 
     def __init__(self, scenario: Scenario, meshcat=None, params: PlaygroundParams = None):
         super().__init__()
-        self.params = params = copy.deepcopy(params or PlaygroundParams())
+        self.params = params = copy.deepcopy(params or load_playground_params())
         self.meshcat = meshcat
         builder = DiagramBuilder()
         station = builder.AddNamedSystem("station", MakeBaltazarStation(scenario, meshcat))

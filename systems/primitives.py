@@ -63,8 +63,6 @@ State: one discrete vector [phase, stage, phase start, stage start, action, λ,
 sequence], updated by a periodic discrete update (`period`), also a forced update.
 """
 
-from __future__ import annotations
-
 import copy
 import dataclasses
 import math
@@ -111,11 +109,16 @@ class PrimitiveParams:
     posture_tolerance: float = 0.03   # rad, POSTURE converged
     hand_tolerance: float = 0.01      # m, SERVO converged
     # Hand postures (HAND_JOINTS order; positive closes).
-    hand_grasp_open: list = dataclasses.field(default_factory=lambda: [-0.5, -0.3, -0.5, -0.3])
-    hand_closed: list = dataclasses.field(default_factory=lambda: [0.9, 0.5, 0.9, 0.5])
-    hand_tap: list = dataclasses.field(default_factory=lambda: [0.3, 0.3, 0.3, 0.3])
-    hand_touch: list = dataclasses.field(default_factory=lambda: [-0.3, 0.0, -0.3, 0.0])
-    hand_release: list = dataclasses.field(default_factory=lambda: [-0.5, -0.3, -0.5, -0.3])
+    hand_grasp_open: list[float] = dataclasses.field(
+        default_factory=lambda: [-0.5, -0.3, -0.5, -0.3])
+    hand_closed: list[float] = dataclasses.field(
+        default_factory=lambda: [0.9, 0.5, 0.9, 0.5])
+    hand_tap: list[float] = dataclasses.field(
+        default_factory=lambda: [0.3, 0.3, 0.3, 0.3])
+    hand_touch: list[float] = dataclasses.field(
+        default_factory=lambda: [-0.3, 0.0, -0.3, 0.0])
+    hand_release: list[float] = dataclasses.field(
+        default_factory=lambda: [-0.5, -0.3, -0.5, -0.3])
     # Init.
     init_timeout: float = 3.0
     record_sec: float = 0.3
@@ -139,7 +142,7 @@ class PrimitiveParams:
     # Carry (the recycling game, §5.5.3: a grasped box goes into the bin): the arm posture
     # (ARM_JOINTS) a grasp carries the object to before the hand opens. Empty (the
     # default, exploration): no carry, the hand opens where it lifted the object.
-    carry_posture: list = dataclasses.field(default_factory=list)
+    carry_posture: list[float] = dataclasses.field(default_factory=list)
     carry_timeout: float = 3.0
     release_sec: float = 0.6
     # Tap.

@@ -26,8 +26,6 @@ PolicySystem's), "phase" (the primitives'), "agent.mode", "agent.ball", "agent.r
 game with a fresh context.
 """
 
-from __future__ import annotations
-
 import copy
 import dataclasses
 import typing
@@ -40,41 +38,25 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.imitation.taskspec import TaskSpec
 from systems.external_agent import AgentParams, BigBallRemover
 from systems.loop import AddBaltazarLoop, LoopDiagram
-from systems.playground import PlaygroundParams, exploration_primitive_params
+from systems.playground import PlaygroundParams, load_playground_params
 from systems.policy_block import PolicySystem
 from systems.referee import BIN_MODEL
-from systems.scenario import EYES
+from systems.scenario import EYES, RECYCLING_SCENARIO, load_settings
 from systems.station import MakeBaltazarStation
 
 REMOVED_KIND = "big_ball"    # the kind the external agent takes away once touched
 
 
-def recycling_primitive_params():
-    """The primitives for the game: the exploration's (`exploration_primitive_params`) but
-    - via_height 0.18 m (not 0.12): with two slots 19 cm apart, the way from home to the
-      far (left) slot passes over the near one. Measured on the 15 start states (seed 0,
-      the optimal policy of the exploration-300 model): 0.12 m cleared 13 (in big_ball|box
-      the box left the right slot while the left ball was touched, in
-      small_ball|small_ball the left ball was knocked out of its slot), 0.18 m all 15;
-      0.25 m is too high: a tap's pre-action stage then times out above the ball and the
-      swipe only pushes it;
-    - lift_height 0.20 m (not 0.10): a grasp carries the box to the bin in joint space
-      (open loop), whose path dips; lifted 10 cm, the carried box swept the right slot's
-      box into the bin with it.
-    The carry posture itself is the game's (RecyclingGame computes it from the bin)."""
-    return dataclasses.replace(exploration_primitive_params(), via_height=0.18,
-                               lift_height=0.20)
-
-
 @dataclasses.dataclass
 class RecyclingParams:
-    """What the game is tuned with (plain values: it pickles to workers)."""
+    """What the game is tuned with (plain values: it pickles to workers); the game's are
+    recycling.yaml's `recycling:` section (`load_recycling_params`)."""
 
-    playground: PlaygroundParams = dataclasses.field(
-        default_factory=lambda: PlaygroundParams(primitives=recycling_primitive_params()))
+    playground: PlaygroundParams = dataclasses.field(default_factory=PlaygroundParams)
     # The hand point (world offsets from the bin's origin, the centre of its bottom) where a
     # grasp opens the hand: 2 cm from the centre towards the table, 30 cm above the rim.
-    carry_above_bin: list = dataclasses.field(default_factory=lambda: [0.0, 0.02, 0.90])
+    carry_above_bin: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.02, 0.90])
     agent: AgentParams = dataclasses.field(default_factory=AgentParams)
     settle_sec: float = 0.5          # PolicySystem: the scene unchanged this long
     # PolicySystem: and no slot object moving faster in the image (px/s; perceived still
@@ -83,6 +65,13 @@ class RecyclingParams:
     still_speed: float = 20.0
     radius: float = 0.06             # PolicySystem: an object within this of a slot
     max_steps: int = 6               # PolicySystem: actions per game at most
+
+
+def load_recycling_params(path=RECYCLING_SCENARIO) -> RecyclingParams:
+    """The game's settings of a scenario file: its `recycling:` section, over the
+    playground's loop (`load_playground_params`)."""
+    return load_settings(path, "recycling", RecyclingParams,
+                         RecyclingParams(playground=load_playground_params()))
 
 
 def carry_posture(station, p_W) -> np.ndarray:
@@ -139,7 +128,7 @@ class RecyclingGame(LoopDiagram):
     def __init__(self, scenario, policy, spec: TaskSpec, discretizer, kinds, meshcat=None,
                  params: RecyclingParams = None, heights=None):
         super().__init__()
-        self.params = params = copy.deepcopy(params or RecyclingParams())
+        self.params = params = copy.deepcopy(params or load_recycling_params())
         self.spec = spec
         self.meshcat = meshcat
         builder = DiagramBuilder()

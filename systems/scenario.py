@@ -28,7 +28,7 @@ import typing
 from pathlib import Path
 
 from pydrake.common.schema import Rotation, Transform
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load_typed
 from pydrake.geometry import RenderEngineVtkParams, LightParameter, Rgba
 from pydrake.multibody.parsing import ModelDirective, AddDirectives
 from pydrake.multibody.plant import MultibodyPlantConfig
@@ -44,6 +44,11 @@ PACKAGE_XML = MODELS_DIR / "package.xml"
 SCENARIOS_DIR = MODELS_DIR / "scenarios"
 DEFAULT_SCENARIO = SCENARIOS_DIR / "playground.yaml"
 RECYCLING_SCENARIO = SCENARIOS_DIR / "recycling.yaml"
+DEMONSTRATION_SCENARIO = SCENARIOS_DIR / "demonstration.yaml"
+# The top-level sections of a scenario file that are not the station's: the scenes'
+# settings (Baltazar's loop, the exploration, the games), each read into its own dataclass
+# by `load_settings`, so that the Scenario and its dump are the station's alone.
+SETTINGS_SECTIONS = ("loop", "exploration", "recycling", "demonstration")
 
 HEAD_JOINTS: tuple = ROBOT_DESCRIPTION.HEAD_JOINTS
 ARM_JOINTS: tuple = ROBOT_DESCRIPTION.ARM_JOINTS
@@ -230,26 +235,92 @@ def load_scenario(path=None, *, data: str = None, child_name: str = None) -> Sce
     """Loads a Scenario from a YAML file (or a YAML string `data`) and checks it.
 
     Fields missing from the YAML keep the defaults of `Scenario()`; a mapping given in
-    the YAML (cameras, slots) replaces the default mapping as a whole.
+    the YAML (cameras, slots) replaces the default mapping as a whole. The scenes'
+    settings (SETTINGS_SECTIONS) are not the Scenario's: `load_settings` reads them.
     """
     if (path is None) == (data is None):
         raise BaltazarError("load_scenario needs exactly one of a path or data")
-    kwargs = dict(schema=Scenario, child_name=child_name, retain_map_defaults=False)
-    try:
-        if path is not None:
-            path = Path(path)
-            if not path.is_file():
-                raise BaltazarError(f"scenario file {str(path)!r} does not exist")
-            scenario = yaml_load_typed(filename=str(path), **kwargs)
-        else:
-            scenario = yaml_load_typed(data=data, **kwargs)
-    except BaltazarError:
-        raise
-    except Exception as e:  # yaml / schema errors from pydrake, as one message
-        where = f"scenario {str(path)!r}" if path is not None else "scenario"
-        raise BaltazarError(f"{where}: {e}") from e
+    where = f"scenario {str(path)!r}" if path is not None else "scenario"
+    document = _document(where, path, data)
+    if child_name is not None and isinstance(document, dict):
+        document = document.get(child_name)
+    if isinstance(document, dict):
+        document = {k: v for k, v in document.items() if k not in SETTINGS_SECTIONS}
+    scenario = _typed(Scenario, document, where)
     check_scenario(scenario)
     return scenario
+
+
+def load_settings(path, section: str, schema, defaults=None):
+    """Section `section` of the scenario file `path` as a `schema` dataclass: the file's
+    values over the playground's (DEFAULT_SCENARIO's section, when it has one) over
+    `defaults` (default `schema()`), so that a scene names only what it changes; then the
+    `check()` of each dataclass in it. Errors name the file, the key and the value."""
+    settings = defaults if defaults is not None else schema()
+    for file in dict.fromkeys((DEFAULT_SCENARIO, Path(path).resolve())):
+        where = f"scenario {str(file)!r}"
+        document = _document(where, file)
+        if isinstance(document, dict) and section in document:
+            settings = _typed(schema, document[section], where, settings, f"{section}.")
+            try:
+                _check_settings(settings, section)
+            except BaltazarError as e:
+                raise BaltazarError(f"{where}: {e}") from e
+    return settings
+
+
+def _document(where: str, path=None, data: str = None) -> dict:
+    """The YAML document of a scenario file (or string), untyped."""
+    if path is not None and not Path(path).is_file():
+        raise BaltazarError(f"scenario file {str(path)!r} does not exist")
+    try:
+        return yaml_load(filename=None if path is None else str(path), data=data)
+    except Exception as e:  # yaml syntax errors from pydrake, as one message
+        raise BaltazarError(f"{where}: {' '.join(str(e).split())}") from e
+
+
+def _typed(schema, raw, where: str, defaults=None, prefix: str = ""):
+    """YAML data `raw` read into a `schema` dataclass over `defaults`; an error names the
+    key and the value that the schema rejects."""
+    try:
+        return yaml_load_typed(schema=schema, data=yaml_dump(raw), defaults=defaults,
+                               retain_map_defaults=False)
+    except Exception as e:  # yaml / schema errors from pydrake, as one message
+        key, value = _rejected(schema, raw, prefix)
+        raise BaltazarError(f"{where}: {key or '(root)'}: {value!r}: "
+                            f"{' '.join(str(e).split())}") from e
+
+
+def _rejected(schema, raw, prefix: str) -> tuple[str, typing.Any]:
+    """(dotted key, value) of the first entry of `raw` that `schema` rejects, down into
+    nested dataclasses (pydrake's messages name the last key at most)."""
+    if not isinstance(raw, dict):
+        return prefix.rstrip("."), raw
+    types = {f.name: f.type for f in dataclasses.fields(schema)}
+    for key, value in raw.items():
+        try:
+            yaml_load_typed(schema=schema, data=yaml_dump({key: value}))
+        except Exception:
+            sub = types.get(key)
+            sub = next((t for t in typing.get_args(sub) if dataclasses.is_dataclass(t)), sub)
+            if dataclasses.is_dataclass(sub):
+                return _rejected(sub, value, f"{prefix}{key}.")
+            return f"{prefix}{key}", value
+    return prefix.rstrip("."), raw
+
+
+def _check_settings(settings, key: str) -> None:
+    """Runs the `check()` of `settings` and of the dataclasses in it, the message prefixed
+    with the dotted key of the one that failed."""
+    for field in dataclasses.fields(settings):
+        value = getattr(settings, field.name)
+        if dataclasses.is_dataclass(value):
+            _check_settings(value, f"{key}.{field.name}")
+    if hasattr(settings, "check"):
+        try:
+            settings.check()
+        except BaltazarError as e:
+            raise BaltazarError(f"{key}.{e}") from e
 
 
 def save_scenario(scenario: Scenario, path) -> None:

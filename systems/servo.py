@@ -48,8 +48,6 @@ world z, above the table) and the arm command is kept within `leash` rad of the
 measured posture (a blocked arm does not wind up).
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 

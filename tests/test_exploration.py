@@ -7,6 +7,7 @@ share the module's worker diagram)."""
 
 import colorsys
 import csv
+import dataclasses
 import json
 import math
 import shutil
@@ -60,8 +61,8 @@ def _hue_bin(color):
     ("box_blue_small", "grasp", 0.02),
     ("ball_yellow_small", "tap", 0.01),
     ("box_green2_medium", "touch", 0.05)])
-def test_one_trial_of_each_action(playground, name, action, height):
-    result = run_trial(playground, _spec(1, name, action, height))
+def test_one_trial_of_each_action(playground, config, name, action, height):
+    result = run_trial(playground, _spec(1, name, action, height), config.settings.timeout)
     row = result.row
     assert row["status"] == "ok", row["status"]
     assert set(row) == set(TRIAL_COLUMNS)
@@ -92,9 +93,9 @@ def test_one_trial_of_each_action(playground, name, action, height):
     assert result.frames == pytest.approx((result.sim_time - resting) * 10, abs=2)
 
 
-def test_an_object_off_the_table_is_a_failed_trial(playground):
+def test_an_object_off_the_table_is_a_failed_trial(playground, config):
     spec = _spec(2, "ball_blue_medium", "touch", 0.03, xy=(-0.13, 0.45))   # beyond the edge
-    result = run_trial(playground, spec)
+    result = run_trial(playground, spec, config.settings.timeout)
     row = result.row
     assert row["status"] in ("not_seen", "object_fell"), row["status"]
     assert row["action"] == "touch" and row["true_shape"] == "ball"
@@ -104,15 +105,16 @@ def test_an_object_off_the_table_is_a_failed_trial(playground):
 
 def test_draws_depend_only_on_the_seed_and_the_trial(playground, config):
     station = playground.station
-    a = draw_trial(station, 7, 3, config.lambda_range)
-    assert a == draw_trial(station, 7, 3, config.lambda_range)
-    assert a != draw_trial(station, 7, 4, config.lambda_range)
+    wide = dataclasses.replace(config.settings, action_lambda_ranges={})
+    a = draw_trial(station, 7, 3, wide)
+    assert a == draw_trial(station, 7, 3, wide)
+    assert a != draw_trial(station, 7, 4, wide)
     assert a.seed == trial_seed(7, 3)
-    heights = [draw_trial(station, 7, t).height for t in range(200)]
+    heights = [draw_trial(station, 7, t, wide).height for t in range(200)]
     assert 0.0 <= min(heights) < 0.01 and 0.07 < max(heights) <= 0.08
-    actions = [draw_trial(station, 7, t).action for t in range(300)]
+    actions = [draw_trial(station, 7, t, wide).action for t in range(300)]
     assert all(60 < actions.count(a) < 140 for a in ("grasp", "tap", "touch"))
-    names = {draw_trial(station, 7, t).object for t in range(300)}
+    names = {draw_trial(station, 7, t, wide).object for t in range(300)}
     assert len(names) > 30                  # any object of the pool
 
 
@@ -121,8 +123,9 @@ def test_each_action_draws_its_heights(playground, config):
     range; the same seeds give the same actions and, for tap and touch, the same λ."""
     station = playground.station
     draws = [config.draw(station, 7, t) for t in range(300)]
-    wide = [draw_trial(station, 7, t, config.lambda_range) for t in range(300)]
-    grasp_low, grasp_high = dict(config.action_lambda_ranges)["grasp"]
+    everywhere = dataclasses.replace(config.settings, action_lambda_ranges={})
+    wide = [draw_trial(station, 7, t, everywhere) for t in range(300)]
+    grasp_low, grasp_high = config.settings.action_lambda_ranges["grasp"]
     assert (grasp_low, grasp_high) == (0.0, 0.04)
     for d, w in zip(draws, wide):
         assert d.action == w.action and d.object == w.object

@@ -12,13 +12,13 @@ from baltazar_drake.perception.segmentation import segment
 from baltazar_drake.perception.stereo import lit_face, resting_centre, triangulate_midpoint
 from baltazar_drake.perception.tracking import TrackerState
 from systems import objects as catalogue
-from systems.playground import baltazar_perception_params
+from systems.playground import load_playground_params
 from systems.scenario import DEFAULT_SCENARIO, EYES, load_scenario
 from systems.station import MakeBaltazarStation
 
 COLOURS = ("yellow", "green1", "green2", "blue")
 RANDOM_POSES = 2          # per object kind, besides the fixed pose
-HAND = baltazar_perception_params().hand     # Baltazar's violet palm, in view at home
+HAND = load_playground_params().perception.hand     # Baltazar's violet palm, in view at home
 
 
 def object_blobs(image):

@@ -14,7 +14,8 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.pipeline import HandMarker, PerceivedObject
 from systems.features import FeatureRecorder, target_object
-from systems.playground import MakePlaygroundDiagram, PlaygroundParams
+from systems.playground import (MakePlaygroundDiagram, PlaygroundParams,
+                                load_playground_params)
 from systems.scenario import DEFAULT_SCENARIO, HAND_HUE_DEG, load_scenario
 
 OUTPUTS = {"objects": None, "target_position": 3, "effects": 4,
@@ -69,6 +70,7 @@ def test_systems_and_the_loop(playground):
     # The hand is the one the eyes see (the palm's colour), as a demonstrator's glove is.
     assert wires[("effects", "hand_image_position")] == ("perception", "hand_image_position")
     assert playground.params.perception.hand == HandMarker(HAND_HUE_DEG)
+    assert playground.params == load_playground_params()     # playground.yaml's `loop:`
     assert playground.loop.perception.period_sec == pytest.approx(
         1.0 / playground.params.perception_hz)
 

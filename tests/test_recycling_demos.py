@@ -18,6 +18,7 @@ from baltazar_drake.cli import main
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.experiments import demonstration as dm
 from baltazar_drake.experiments import recycling_demos as rd
+from baltazar_drake.experiments.exploration import load_exploration_settings
 from baltazar_drake.experiments.workers import worker_scene
 from baltazar_drake.imitation.experiments import demo1, demo2
 from baltazar_drake.imitation.mdp import load_demonstration
@@ -25,6 +26,7 @@ from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
 from systems.scenario import RECYCLING_SCENARIO, SCENARIOS_DIR, load_scenario
 
 pytestmark = pytest.mark.slow          # whole-diagram tests
+YAWS = load_exploration_settings().yaw_range_deg    # as recycling_demonstrations draws
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +51,7 @@ def diagram(config):
 
 @pytest.fixture(scope="module")
 def steps(spec, mdp, diagram, config):
-    return rd.draw_steps(spec, mdp, diagram.station.objects, 0, config.lambda_range)
+    return rd.draw_steps(spec, mdp, diagram.station.objects, 0, config.lambda_range, YAWS)
 
 
 def test_the_scenario_holds_the_recycling_objects():
@@ -82,11 +84,11 @@ def test_steps_are_the_chapters_pairs_staged(spec, mdp, steps, diagram, config):
         assert s.object == placed[s.slot]
         assert spec.actions[s.action] == (s.net_action, s.slot)
         assert config.lambda_range[0] <= s.height <= config.lambda_range[1]
-    again = rd.draw_steps(spec, mdp, objects, 0, config.lambda_range, limit=2)
+    again = rd.draw_steps(spec, mdp, objects, 0, config.lambda_range, YAWS, limit=2)
     assert again == [s for s in steps if s.step < 2]              # seeded per step
     with pytest.raises(BaltazarError, match="needs 2 object"):
         one_box = {k: v for k, v in objects.items() if k != "box_2"}
-        rd.draw_steps(spec, mdp, one_box, 0, config.lambda_range)
+        rd.draw_steps(spec, mdp, one_box, 0, config.lambda_range, YAWS)
 
 
 def test_one_step_perceived_and_recognised(steps, diagram, config):

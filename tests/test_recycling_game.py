@@ -115,7 +115,7 @@ def test_optimal_policy_and_staging(spec, policy):
     assert placed["x1"][0] == "left" and placed["x2"][0] == "right"
     assert -40.0 <= placed["x2"][1] <= -20.0
     with pytest.raises(BaltazarError, match="not a start state"):
-        rc.stage(spec, kinds, "empty|empty", np.random.default_rng(0))
+        rc.stage(spec, kinds, "empty|empty", np.random.default_rng(0), ranges)
     assert rc.belongs("box", ["table", "air", "bin"])
     assert not rc.belongs("small_ball", ["table", "air", "bin"])
     assert rc.belongs("small_ball", ["table", "air", "floor", "lost"])

@@ -62,7 +62,7 @@ import numpy as np
 from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.executor import parallel_map
-from baltazar_drake.experiments.exploration import DEFAULT_LAMBDA_RANGE, TrialSpec
+from baltazar_drake.experiments.exploration import TrialSpec, load_exploration_settings
 from baltazar_drake.experiments.workers import init_worker, worker_scene
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
@@ -87,7 +87,7 @@ class DemonstrationConfig:
     model: typing.Any                      # AffordanceModel
     discretizer: typing.Any = None         # its JSON dict, when the model has none
     params: typing.Any = None              # systems.demonstrator.DemonstrationParams
-    lambda_range: tuple = DEFAULT_LAMBDA_RANGE
+    lambda_range: tuple = ()               # m (make_config: the exploration's range)
     timeout: float = DEFAULT_TIMEOUT
     objects: tuple = ()                    # object names to draw from; () = all
     digest: str = ""                       # of the above (make_config fills it)
@@ -97,7 +97,8 @@ class DemonstrationConfig:
         if self.digest:
             return self.digest
         import json
-        text = (self.scenario_yaml + repr(self.params)
+        from pydrake.common.yaml import yaml_dump_typed
+        text = (self.scenario_yaml + yaml_dump_typed(self.params)
                 + json.dumps(self.model.to_json(), sort_keys=True, default=str)
                 + json.dumps(self.discretizer, sort_keys=True, default=str))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -111,10 +112,10 @@ class DemonstrationConfig:
 
 
 def make_config(model, discretizer=None, scenario_path=None, params=None,
-                lambda_range=DEFAULT_LAMBDA_RANGE, timeout: float = DEFAULT_TIMEOUT,
+                lambda_range=None, timeout: float = DEFAULT_TIMEOUT,
                 objects=()) -> DemonstrationConfig:
-    from systems.demonstrator import DemonstrationParams
-    from systems.scenario import SCENARIOS_DIR, load_scenario, scenario_to_yaml
+    from systems.demonstrator import load_demonstration_params
+    from systems.scenario import DEMONSTRATION_SCENARIO, load_scenario, scenario_to_yaml
     from baltazar_drake.affordances.discretize import Discretizer
     from baltazar_drake.affordances.model import AffordanceModel
     if not isinstance(model, AffordanceModel):
@@ -125,21 +126,24 @@ def make_config(model, discretizer=None, scenario_path=None, params=None,
     if discretizer is None and model.discretizer is None:
         raise BaltazarError("the model carries no discretizer: pass the discretizer its "
                             "discrete table was made with")
-    path = Path(scenario_path) if scenario_path else SCENARIOS_DIR / "demonstration.yaml"
+    path = Path(scenario_path) if scenario_path else DEMONSTRATION_SCENARIO
+    if lambda_range is None:
+        lambda_range = load_exploration_settings().lambda_range
     low, high = (float(v) for v in lambda_range)
     if not (math.isfinite(low) and math.isfinite(high) and low <= high):
         raise BaltazarError(f"lambda_range must be two heights low <= high, got {lambda_range}")
     if not timeout > 0:
         raise BaltazarError(f"timeout must be > 0 s, got {timeout}")
     config = DemonstrationConfig(scenario_to_yaml(load_scenario(path)), model, discretizer,
-                                 params if params is not None else DemonstrationParams(),
+                                 params if params is not None
+                                 else load_demonstration_params(path),
                                  (low, high), float(timeout), tuple(objects))
     return dataclasses.replace(config, digest=config.key())
 
 
 # ------------------------------------------------------------------------- one demonstration
 def draw_demonstration(names: typing.Sequence[str], run_seed: int, index: int,
-                       action: str, lambda_range=DEFAULT_LAMBDA_RANGE) -> TrialSpec:
+                       action: str, lambda_range) -> TrialSpec:
     """The demonstration's object (one of `names`), place and λ, from
     `trial_seed(run_seed, index)` only."""
     seed = trial_seed(run_seed, index)

@@ -36,8 +36,6 @@ skips the finished trials, and the table is sorted at the end, so the same seed 
 the same file whatever the number of workers.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import hashlib
 import json
@@ -59,21 +57,6 @@ from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import (TRIAL_COLUMNS, TrialTableWriter, failed_row, pending,
                                    sidecar_path, trial_scenario, trial_seed)
 
-DEFAULT_LAMBDA_RANGE = (0.0, 0.08)     # m
-# Per-action λ ranges over DEFAULT_LAMBDA_RANGE. A grasp explores the heights at which the
-# hand can close on an object of the set (up to its largest graspable half-size, 3.75 cm,
-# and a margin): the chapter freezes λ at a working value for the first learning (§5.4.1)
-# and tunes it on its own (§5.5.1.1, the controller stage, which sweeps the whole range).
-# Over the whole range about half the grasps close above the object, and the grasp the
-# task MDP models succeeds half as often as the one the robot makes at its tuned height.
-DEFAULT_ACTION_LAMBDA_RANGES = (("grasp", (0.0, 0.04)),)
-# Yaw of the object on the table (degrees, table frame): the boxes are presented facing
-# the eyes, within 15 degrees of face-on (the eyes look at the region along ~-15 deg).
-# Over the scenario's whole +-45 deg, a cube shows one face or two depending on its
-# yaw, and the shape descriptors of boxes form two clusters (measured on 300 trials:
-# yaw in (-30, 0] -> one, (0, 45] -> the other), where the chapter finds one.
-DEFAULT_YAW_RANGE = (-30.0, 0.0)
-DEFAULT_TIMEOUT = 25.0                 # s of simulated time per trial
 TABLE_MARGIN = 0.02                    # m: "on the table" = centre above top - margin
 
 
@@ -91,27 +74,74 @@ class TrialSpec:
 
 
 @dataclasses.dataclass
+class ExplorationSettings:
+    """What the trials draw and how long one may run: a scenario file's `exploration:`
+    section (`load_exploration_settings`); the ranges and the timeout have no defaults
+    here, playground.yaml's section gives them."""
+
+    lambda_range: list[float] = dataclasses.field(default_factory=list)   # m, [low, high]
+    # action -> [low, high] (m): that action's λ range instead of lambda_range
+    action_lambda_ranges: dict[str, list[float]] = dataclasses.field(default_factory=dict)
+    yaw_range_deg: list[float] = dataclasses.field(default_factory=list)  # table frame
+    timeout: float = 0.0                   # s of simulated time per trial
+    objects: list[str] = dataclasses.field(default_factory=list)   # to draw from; [] = all
+    # actions to draw from (Fig. 5.8b: grasps only)
+    actions: list[str] = dataclasses.field(default_factory=lambda: list(ACTION_NAMES))
+
+    def __post_init__(self):
+        """Sequences and pairs given in code (tuples, ((action, range), ...)) as the YAML
+        types, so that the typed dump (and so the cache key) is the same."""
+        self.lambda_range = [float(v) for v in self.lambda_range]
+        self.action_lambda_ranges = {str(a): [float(v) for v in r]
+                                     for a, r in dict(self.action_lambda_ranges).items()}
+        self.yaw_range_deg = [float(v) for v in self.yaw_range_deg]
+        self.timeout = float(self.timeout)
+        self.objects, self.actions = list(self.objects), list(self.actions)
+
+    def check(self) -> None:
+        _height_range(self.lambda_range, "lambda_range")
+        for a, r in self.action_lambda_ranges.items():
+            _height_range(r, f"action_lambda_ranges[{a!r}]")
+        if not self.timeout > 0:
+            raise BaltazarError(f"timeout must be > 0 s, got {self.timeout}")
+        unknown = [a for a in self.actions if a not in ACTION_NAMES]
+        if unknown or not self.actions:
+            raise BaltazarError(f"actions must be some of {list(ACTION_NAMES)}, got "
+                                f"{self.actions}")
+        unknown = [a for a in self.action_lambda_ranges if a not in ACTION_NAMES]
+        if unknown:
+            raise BaltazarError(f"action_lambda_ranges: {unknown[0]!r} is not an action; "
+                                f"the actions are {list(ACTION_NAMES)}")
+        yaw = self.yaw_range_deg
+        if len(yaw) != 2 or not yaw[0] <= yaw[1]:
+            raise BaltazarError(f"yaw_range_deg must be [low, high], got {yaw}")
+
+
+def load_exploration_settings(scenario_path=None) -> ExplorationSettings:
+    """The exploration's settings of a scenario file (default: the playground): its
+    `exploration:` section over the playground's."""
+    from systems.scenario import DEFAULT_SCENARIO, load_settings
+    return load_settings(scenario_path or DEFAULT_SCENARIO, "exploration",
+                         ExplorationSettings)
+
+
+@dataclasses.dataclass
 class ExplorationConfig:
     """Everything a worker needs to build its diagram and run trials (picklable)."""
 
     scenario_yaml: str
+    settings: ExplorationSettings
     scenario_name: str = "playground.yaml"
     params: typing.Any = None              # systems.playground.PlaygroundParams
-    lambda_range: tuple = DEFAULT_LAMBDA_RANGE
-    action_lambda_ranges: tuple = DEFAULT_ACTION_LAMBDA_RANGES   # ((action, (lo, hi)), ...)
-    yaw_range_deg: tuple = DEFAULT_YAW_RANGE
-    timeout: float = DEFAULT_TIMEOUT
-    objects: tuple = ()                    # object names to draw from; () = all
-    actions: tuple = ACTION_NAMES          # actions to draw from (Fig. 5.8b: grasps only)
 
     def draw(self, station, run_seed: int, trial: int) -> TrialSpec:
         """Trial `trial` of run `run_seed` under this configuration (`draw_trial`)."""
-        return draw_trial(station, run_seed, trial, self.lambda_range, self.objects,
-                          self.yaw_range_deg, self.actions, self.action_lambda_ranges)
+        return draw_trial(station, run_seed, trial, self.settings)
 
     def key(self) -> str:
         """Identifies the diagram a worker must hold for this configuration."""
-        text = self.scenario_yaml + repr(self.params)
+        from pydrake.common.yaml import yaml_dump_typed
+        text = self.scenario_yaml + yaml_dump_typed(self.params)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def build(self, meshcat=None):
@@ -123,25 +153,23 @@ class ExplorationConfig:
 
 
 # ------------------------------------------------------------------------- one trial
-def draw_trial(station, run_seed: int, trial: int, lambda_range=DEFAULT_LAMBDA_RANGE,
-               objects: typing.Sequence[str] = (),
-               yaw_range_deg=DEFAULT_YAW_RANGE,
-               actions: typing.Sequence[str] = ACTION_NAMES,
-               action_lambda_ranges=()) -> TrialSpec:
+def draw_trial(station, run_seed: int, trial: int,
+               settings: ExplorationSettings) -> TrialSpec:
     """The trial's object, place, action and λ, from `trial_seed(run_seed, trial)` only:
-    the object uniformly among `objects` (default: the station's whole pool), its
-    place uniformly in the scenario's table_region, its yaw uniformly in
+    the object uniformly among the settings' `objects` (default: the station's whole
+    pool), its place uniformly in the scenario's table_region, its yaw uniformly in
     `yaw_range_deg`, the action uniformly among `actions`, λ uniformly in the action's
     range of `action_lambda_ranges`, else in `lambda_range`."""
     seed = trial_seed(run_seed, trial)
     rng = np.random.default_rng(seed)
-    names = list(objects) or station.object_names()
+    names = settings.objects or station.object_names()
     name = names[int(rng.integers(len(names)))]
     region = station.scenario.table_region
     xy = np.asarray(region.center) + rng.uniform(-1, 1, 2) * np.asarray(region.half_extents)
-    yaw = rng.uniform(*yaw_range_deg)
+    yaw = rng.uniform(*settings.yaw_range_deg)
+    actions = settings.actions
     action = actions[int(rng.integers(len(actions)))]
-    low, high = dict(action_lambda_ranges).get(action, lambda_range)
+    low, high = settings.action_lambda_ranges.get(action, settings.lambda_range)
     height = float(rng.uniform(low, high))
     return TrialSpec(trial, seed, name, tuple(float(v) for v in xy), float(yaw), action,
                      height)
@@ -164,9 +192,8 @@ class TrialResult:
     cpu_time: float = 0.0        # CPU time of this process during the trial
 
 
-def run_trial(playground, spec: TrialSpec, timeout: float = DEFAULT_TIMEOUT,
-              place: typing.Callable = None, start_time: float = 0.0,
-              on_step: typing.Callable = None) -> TrialResult:
+def run_trial(playground, spec: TrialSpec, timeout: float, place: typing.Callable = None,
+              start_time: float = 0.0, on_step: typing.Callable = None) -> TrialResult:
     """Runs one trial on `playground` in a fresh context and returns its row.
 
     `place(playground, context, spec)` puts the objects (default:
@@ -256,48 +283,28 @@ def explore_trial(item) -> dict:
     trial, run_seed, config = item
     playground = worker_scene(config)
     spec = config.draw(playground.station, run_seed, trial)
-    result = run_trial(playground, spec, config.timeout)
+    result = run_trial(playground, spec, config.settings.timeout)
     return {"row": result.row, "sim_time": result.sim_time, "wall_time": result.wall_time,
             "cpu_time": result.cpu_time, "frames": result.frames, "phases": result.phases}
 
 
 # ------------------------------------------------------------------------- exploration
-def make_config(scenario_path=None, params=None, lambda_range=DEFAULT_LAMBDA_RANGE,
-                timeout: float = DEFAULT_TIMEOUT, objects=(),
-                yaw_range_deg=DEFAULT_YAW_RANGE, actions=ACTION_NAMES,
-                action_lambda_ranges=DEFAULT_ACTION_LAMBDA_RANGES) -> ExplorationConfig:
-    """The exploration configuration of a scenario file (default: the playground).
-    `action_lambda_ranges`: {action: (low, high)} (or pairs) narrowing λ per action."""
-    from systems.playground import PlaygroundParams
+def make_config(scenario_path=None, params=None, **settings) -> ExplorationConfig:
+    """The exploration configuration of a scenario file (default: the playground): its
+    loop (`params`, default `load_playground_params`) and its exploration settings with
+    the fields `settings` gives instead (ExplorationSettings'; e.g. actions=["grasp"])."""
+    from systems.playground import load_playground_params
     from systems.scenario import DEFAULT_SCENARIO, load_scenario, scenario_to_yaml
     path = Path(scenario_path) if scenario_path else DEFAULT_SCENARIO
-    scenario = load_scenario(path)
-    low, high = _height_range(lambda_range, "lambda_range")
-    ranges = tuple((str(a), _height_range(r, f"action_lambda_ranges[{a!r}]"))
-                   for a, r in dict(action_lambda_ranges).items())
-    if not timeout > 0:
-        raise BaltazarError(f"timeout must be > 0 s, got {timeout}")
-    unknown = [a for a in actions if a not in ACTION_NAMES]
-    if unknown or not actions:
-        raise BaltazarError(f"actions must be some of {list(ACTION_NAMES)}, got {list(actions)}")
-    unknown = [a for a, _ in ranges if a not in ACTION_NAMES]
-    if unknown:
-        raise BaltazarError(f"action_lambda_ranges: {unknown[0]!r} is not an action; the "
-                            f"actions are {list(ACTION_NAMES)}")
-    yaw_low, yaw_high = (float(v) for v in yaw_range_deg)
-    if not yaw_low <= yaw_high:
-        raise BaltazarError(f"yaw_range_deg must be (low, high), got {yaw_range_deg}")
-    return ExplorationConfig(scenario_to_yaml(scenario), path.name,
-                             params if params is not None else PlaygroundParams(),
-                             (low, high), ranges, (yaw_low, yaw_high), float(timeout),
-                             tuple(objects), tuple(actions))
+    chosen = dataclasses.replace(load_exploration_settings(path), **settings)
+    chosen.check()
+    return ExplorationConfig(scenario_to_yaml(load_scenario(path)), chosen, path.name,
+                             params if params is not None else load_playground_params(path))
 
 
-def _height_range(value, name: str) -> tuple[float, float]:
-    low, high = (float(v) for v in value)
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+def _height_range(value, name: str) -> None:
+    if not (len(value) == 2 and all(map(math.isfinite, value)) and value[0] < value[1]):
         raise BaltazarError(f"{name} must be two finite heights low < high (m), got {value}")
-    return low, high
 
 
 def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
@@ -311,15 +318,16 @@ def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
             return "unknown"
 
     digest = hashlib.sha256(trial_scenario(config.scenario_yaml).encode()).hexdigest()[:16]
-    params = config.params
+    params, settings = config.params, config.settings
     return {
         "kind": "baltazar-drake/exploration", "seed": int(seed), "trials": int(trials),
         "scenario": f"{config.scenario_name}@sha256:{digest}",
         "scenario_yaml": config.scenario_yaml,
-        "lambda_range_m": list(config.lambda_range),
-        "action_lambda_ranges_m": {a: list(r) for a, r in config.action_lambda_ranges},
-        "yaw_range_deg": list(config.yaw_range_deg), "timeout_sec": config.timeout,
-        "objects": list(config.objects) or "all", "actions": list(config.actions),
+        "lambda_range_m": list(settings.lambda_range),
+        "action_lambda_ranges_m": {a: list(r)
+                                   for a, r in settings.action_lambda_ranges.items()},
+        "yaw_range_deg": list(settings.yaw_range_deg), "timeout_sec": settings.timeout,
+        "objects": list(settings.objects) or "all", "actions": list(settings.actions),
         "params": json.loads(json.dumps(dataclasses.asdict(params), default=repr)),
         "versions": {"drake": installed("drake"),
                      "numpy": np.__version__, "baltazar_drake": version,
@@ -500,7 +508,7 @@ def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_pa
         # its frames go `offset` later on the recording's timeline: the animation's
         # start time only maps times to frames, it is not sent to Meshcat.
         recording.set_start_time(-offset)
-        result = run_trial(playground, spec, config.timeout, on_step=grabber)
+        result = run_trial(playground, spec, config.settings.timeout, on_step=grabber)
         segments.append({"trial": spec.trial, "action": spec.action, "object": spec.object,
                          "height": spec.height, "status": result.row["status"],
                          "start_sec": offset, "end_sec": offset + result.sim_time})

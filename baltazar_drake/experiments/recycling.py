@@ -57,7 +57,7 @@ import numpy as np
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.jsonfile import read_json
 from baltazar_drake.executor import parallel_map
-from baltazar_drake.experiments.exploration import DEFAULT_YAW_RANGE
+from baltazar_drake.experiments.exploration import load_exploration_settings
 from baltazar_drake.experiments.workers import init_worker, worker_scene
 from baltazar_drake.imitation.taskspec import EMPTY, INVALID, SLOT_SEPARATOR
 from baltazar_drake.trials import trial_seed
@@ -117,7 +117,8 @@ class RecyclingConfig:
         """Identifies the diagram a worker must hold for this configuration."""
         if self.digest:
             return self.digest
-        text = (self.scenario_yaml + self.spec_source + repr(self.params)
+        from pydrake.common.yaml import yaml_dump_typed
+        text = (self.scenario_yaml + self.spec_source + yaml_dump_typed(self.params)
                 + json.dumps([self.policy, self.discretizer, self.kinds], sort_keys=True,
                              default=str) + repr(self.heights))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -147,7 +148,7 @@ def make_config(policy, discretizer=None, model=None, spec="recycling", scenario
     from baltazar_drake.imitation.taskspec import load_task_spec
     from baltazar_drake.affordances.discretize import as_discretizer
     from baltazar_drake.imitation.policy_execution import check_policy, heights_from_model
-    from systems.recycling import RecyclingParams
+    from systems.recycling import load_recycling_params
     from systems.scenario import (RECYCLING_SCENARIO, expand_objects, load_scenario,
                                   scenario_to_yaml)
     task = load_task_spec(spec)
@@ -161,7 +162,8 @@ def make_config(policy, discretizer=None, model=None, spec="recycling", scenario
     if not timeout > 0 or not linger_sec >= 0:
         raise BaltazarError(f"timeout must be > 0 and linger_sec >= 0 s, got {timeout}, "
                             f"{linger_sec}")
-    scenario = load_scenario(Path(scenario_path) if scenario_path else RECYCLING_SCENARIO)
+    path = Path(scenario_path) if scenario_path else RECYCLING_SCENARIO
+    scenario = load_scenario(path)
     kinds = kind_objects(task, {o.name: o for o in expand_objects(scenario)})
     short = {k: len(v) for k, v in kinds.items() if len(v) < len(task.slots)}
     if short:
@@ -176,30 +178,34 @@ def make_config(policy, discretizer=None, model=None, spec="recycling", scenario
     config = RecyclingConfig(scenario_to_yaml(scenario), str(spec), policy,
                              discretizer.to_json(),
                              kinds, tuple(sorted(heights.items(), key=repr)),
-                             params if params is not None else RecyclingParams(),
+                             params if params is not None else load_recycling_params(path),
                              float(timeout), float(linger_sec))
     return dataclasses.replace(config, digest=config.key())
 
 
 # ------------------------------------------------------------------------- one game
-def stage(spec, kinds: typing.Mapping, start: str, rng: np.random.Generator,
-          yaw_ranges: typing.Mapping = None) -> dict:
-    """The placements of start state `start`: object name -> (slot, yaw_deg), the yaw
-    uniform in the slot's range of `yaw_ranges` (default: DEFAULT_YAW_RANGE)."""
+def start_contents(spec, start: str) -> list[str]:
+    """The kind in each slot (or EMPTY) of start state `start`, which must be one."""
     contents = start.split(SLOT_SEPARATOR)
     if start not in start_states(spec) or len(contents) != len(spec.slots):
         raise BaltazarError(f"{start!r} is not a start state of task {spec.name!r}: give "
                             f"the content of each slot {list(spec.slots)} ({EMPTY} or one "
                             f"of {list(spec.objects)}) joined by {SLOT_SEPARATOR!r}, at "
                             "least one object")
+    return contents
+
+
+def stage(spec, kinds: typing.Mapping, start: str, rng: np.random.Generator,
+          yaw_ranges: typing.Mapping) -> dict:
+    """The placements of start state `start`: object name -> (slot, yaw_deg), the yaw
+    uniform in the slot's range of `yaw_ranges` (slot -> (low, high), degrees)."""
     used, placements = {}, {}
-    for slot, kind in zip(spec.slots, contents):
+    for slot, kind in zip(spec.slots, start_contents(spec, start)):
         if kind == EMPTY:
             continue
         k = used.get(kind, 0)
         used[kind] = k + 1
-        yaws = (yaw_ranges or {}).get(slot, DEFAULT_YAW_RANGE)
-        placements[kinds[kind][k]] = (slot, float(rng.uniform(*yaws)))
+        placements[kinds[kind][k]] = (slot, float(rng.uniform(*yaw_ranges[slot])))
     return placements
 
 
@@ -230,7 +236,8 @@ def play_game(game, start: str, seed: int = 0, timeout: float = DEFAULT_TIMEOUT,
     spec = game.spec
     referee = Referee(game.station, spec, game.kinds, game.params.radius)
     region = game.station.scenario.table_region.center
-    yaws = {s: game.facing_yaw_range(s, DEFAULT_YAW_RANGE, region) for s in spec.slots}
+    explored = load_exploration_settings().yaw_range_deg
+    yaws = {s: game.facing_yaw_range(s, explored, region) for s in spec.slots}
     placements = stage(spec, game.kinds, start, np.random.default_rng(seed), yaws)
     kind_of = {n: k for k, names in game.kinds.items() for n in names}
     body = {n: int(game.station.objects[n].body_index) for n in placements}
@@ -359,7 +366,7 @@ def play_recycling(policy, discretizer=None, model=None, seed: int = 0, workers:
     spec = config.spec()
     starts = list(starts) if starts is not None else start_states(spec)
     for start in starts:
-        stage(spec, config.kinds, start, np.random.default_rng(0))     # checks the name
+        start_contents(spec, start)                                   # checks the name
     if mdp is None and model is not None:
         from baltazar_drake.imitation.taskspec import build_task_mdp
         from baltazar_drake.imitation.policy_execution import height_parameters

@@ -54,7 +54,7 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.executor import parallel_map, worker_cached
 from baltazar_drake.experiments.demonstration import (
     DemonstrationConfig, make_config, summarize_recognition, watch_demonstration)
-from baltazar_drake.experiments.exploration import DEFAULT_YAW_RANGE
+from baltazar_drake.experiments.exploration import load_exploration_settings
 from baltazar_drake.experiments.workers import init_worker, worker_scene
 from baltazar_drake.imitation.birl import DEFAULT_CHAINS, DEFAULT_ETA, DEFAULT_STEPS
 from baltazar_drake.trials import trial_seed
@@ -99,8 +99,8 @@ def kind_objects(spec, objects: typing.Mapping) -> dict[str, list[str]]:
     return out
 
 
-def draw_steps(spec, mdp, objects: typing.Mapping, seed: int,
-               lambda_range: tuple, limit: int | None = None) -> list[DemoStep]:
+def draw_steps(spec, mdp, objects: typing.Mapping, seed: int, lambda_range: tuple,
+               yaw_range_deg: tuple, limit: int | None = None) -> list[DemoStep]:
     """The steps of Demo1 then Demo2 (`limit`: only the first steps of each); step k of
     the whole sequence (Demo1's 21, then Demo2's) draws from `trial_seed(seed, k)`, with or
     without a limit."""
@@ -126,7 +126,7 @@ def draw_steps(spec, mdp, objects: typing.Mapping, seed: int,
                                         f"{kind!r}; the scenario has {by_kind[kind]}")
                 used[kind] = k + 1
                 placements.append((by_kind[kind][k], slot,
-                                   float(rng.uniform(*DEFAULT_YAW_RANGE))))
+                                   float(rng.uniform(*yaw_range_deg))))
             net_action, slot = spec.actions[action]
             acted = next((name for name, s, _ in placements if s == slot), None)
             if acted is None:
@@ -247,7 +247,9 @@ def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 
     # kinds' variables, ...) fail here, in one line, before any worker starts.
     diagram = worker_scene(config)
     worker_reader(diagram, config)
-    steps = draw_steps(spec, mdp, diagram.station.objects, seed, config.lambda_range, limit)
+    yaw_range = load_exploration_settings().yaw_range_deg
+    steps = draw_steps(spec, mdp, diagram.station.objects, seed, config.lambda_range,
+                       yaw_range, limit)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         if out.exists() and not out.is_dir():
@@ -288,7 +290,7 @@ def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 
         wall_time_per_step=float(np.mean([r["wall_time"] for r in rows])),
         settings={"seed": seed, "limit": limit, "look_sec": look_sec,
                   "lambda_range": list(config.lambda_range), "timeout": config.timeout,
-                  "yaw_range_deg": list(DEFAULT_YAW_RANGE), "eta": eta,
+                  "yaw_range_deg": list(yaw_range), "eta": eta,
                   "birl_steps": birl_steps, "chains": chains})
     return result
 

@@ -7,8 +7,6 @@ Given the table's height (`table_z`), a box standing on it is placed by its top 
 (`stereo.resting_centre`); every other object by its two centroids.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,13 +19,13 @@ from baltazar_drake.perception.stereo import (StereoParams, match_stereo, restin
 from baltazar_drake.perception.tracking import TrackerParams, TrackerState, update_tracks
 
 
-@dataclass(frozen=True)
+@dataclass
 class HandMarker:
     """A hand told from the objects by the colour it wears (a glove, a painted palm): a blob
     is the hand when at least `min_share` of its hue histogram lies within `tolerance_deg`
     (plus half a bin) of `hue_deg`."""
 
-    hue_deg: float
+    hue_deg: float = float("nan")     # NaN (no colour given): marks nothing
     tolerance_deg: float = 25.0
     min_share: float = 0.5
 
@@ -58,7 +56,7 @@ class HandMarker:
                 max(hands, key=lambda o: o.area) if hands else None)
 
 
-@dataclass(frozen=True)
+@dataclass
 class PerceptionParams:
     segmentation: SegmentationParams = field(default_factory=SegmentationParams)
     stereo: StereoParams = field(default_factory=StereoParams)

@@ -21,8 +21,6 @@ The colour descriptor is its 16-bin histogram, bin i = [22.5 i, 22.5 (i + 1)) de
 normalised to sum to one, over the chromatic pixels of the blob (filled holes excluded).
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -37,7 +35,7 @@ _FINE_BINS = int(round(360.0 / _FINE_BIN_DEG))
 _CROSS = ndimage.generate_binary_structure(2, 1)
 
 
-@dataclass(frozen=True)
+@dataclass
 class SegmentationParams:
     """Thresholds of the colour segmentation (defaults suit Drake's VTK renderings and the
     synthetic scenes of `perception.synthetic`)."""

@@ -32,8 +32,6 @@ median 2.3 mm, at most 5.2 mm off, where their centroids are up to 3.5 cm off; b
 such face: their brightest pixels are a small cap) keep the centroids' point, within 4 mm.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +42,7 @@ from baltazar_drake.perception.camera import PinholeCamera
 from baltazar_drake.perception.segmentation import Blob
 
 
-@dataclass(frozen=True)
+@dataclass
 class StereoParams:
     max_hue_distance: float = 0.5
     max_epipolar_px: float = 8.0

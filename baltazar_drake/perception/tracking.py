@@ -21,8 +21,6 @@ divided by the elapsed time, in pixels per unit of `dt` (pixels/s when dt is in 
 pixels/frame with dt = 1); a new track has velocity 0.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -31,7 +29,7 @@ from scipy.optimize import linear_sum_assignment
 from baltazar_drake.perception.stereo import hellinger_distance
 
 
-@dataclass(frozen=True)
+@dataclass
 class TrackerParams:
     gate_px: float = 60.0
     max_hue_distance: float = 0.5

@@ -35,3 +35,8 @@ object_pool:
   colors: [yellow, green1, green2, blue]
   sizes: [tiny, small, medium, large, big]
   copies: 1
+
+# The demonstration's settings (systems.demonstrator.DemonstrationParams: the demonstrator's
+# script and gains, the effects Baltazar sees in another's action) over the dataclasses'
+# defaults, Baltazar's loop over the playground's (playground.yaml's `loop:`): none differ.
+demonstration: {}

@@ -22,3 +22,20 @@ objects:
 - {name: small_ball_2, shape: ball, color: yellow, size: small}
 - {name: box_1, shape: box, color: green1, size: small}
 - {name: box_2, shape: box, color: green1, size: small}
+
+# The game's settings (systems.recycling.RecyclingParams) over the dataclasses' defaults,
+# Baltazar's loop over the playground's (playground.yaml's `loop:`). The grasp's carry
+# posture is the game's own (RecyclingGame computes it from the bin).
+recycling:
+  playground:
+    primitives:
+      # With two slots 19 cm apart, the way from home to the far (left) slot passes over
+      # the near one. Measured on the 15 start states (seed 0, the optimal policy of the
+      # exploration-300 model): 0.12 m cleared 13 (in big_ball|box the box left the right
+      # slot while the left ball was touched, in small_ball|small_ball the left ball was
+      # knocked out of its slot), 0.18 m all 15; at 0.25 m a tap's pre-action stage times
+      # out above the ball and the swipe only pushes it.
+      via_height: 0.18
+      # A grasp carries the box to the bin in joint space (open loop), whose path dips;
+      # lifted 10 cm, the carried box swept the right slot's box into the bin with it.
+      lift_height: 0.20

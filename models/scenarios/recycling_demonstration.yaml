@@ -42,3 +42,8 @@ objects:
 - {name: small_ball_2, shape: ball, color: yellow, size: small}
 - {name: box_1, shape: box, color: green1, size: small}
 - {name: box_2, shape: box, color: green1, size: small}
+
+# The demonstration's settings (systems.demonstrator.DemonstrationParams: the demonstrator's
+# script and gains, the effects Baltazar sees in another's action) over the dataclasses'
+# defaults, Baltazar's loop over the playground's (playground.yaml's `loop:`): none differ.
+demonstration: {}
