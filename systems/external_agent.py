@@ -8,8 +8,6 @@ forces along a min-jerk path) rather than parking the ball: the robot's eyes see
 go, as they would see a person take it, and nothing in the scene jumps between two steps.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 import typing

@@ -7,10 +7,9 @@ table, commanded from outside, one trial per fresh context.
     playground.GetInputPort("command").FixValue(context, [GRASP, 0.04, trial])
     Simulator(playground, context).AdvanceTo(...)        # until "done"
 
-`PlaygroundParams` tunes the loop; its defaults are the exploration's.
+`PlaygroundParams` tunes the loop; the playground's are the `loop:` section of
+playground.yaml (`load_playground_params`).
 """
-
-from __future__ import annotations
 
 import copy
 import dataclasses
@@ -20,59 +19,31 @@ from pydrake.systems.framework import DiagramBuilder
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
-from baltazar_drake.perception.pipeline import HandMarker, PerceptionParams
+from baltazar_drake.perception.pipeline import PerceptionParams
 from systems.effects import EffectMonitor, whole_steps
 from systems.loop import AddBaltazarLoop, LoopDiagram
 from systems.primitives import PrimitiveParams
-from systems.scenario import EYES, HAND_HUE_DEG, Scenario
+from systems.scenario import DEFAULT_SCENARIO, EYES, Scenario, load_settings
 from systems.servo import ServoParams
 from systems.station import MakeBaltazarStation
 
 
-def exploration_primitive_params() -> PrimitiveParams:
-    """The primitives' timings for exploration: PrimitiveParams' defaults but
-    - approach_timeout 2 s per stage (not 4): an unobstructed approach takes well under
-      that, and a stage not converged by then is blocked (the hand on a big object, or
-      a pre-action pose inside the object for a low λ): waiting longer only costs time;
-    - via_height 0.12 m (not 0.08): the hand passes over the biggest objects (10 cm)
-      on its way to the via point instead of knocking them over before the action;
-    - approach_speed 0.3 m/s (not 0.2);
-    - hand_touch wide open: the palm comes down on the object between the spread
-      fingers and presses it, where the default posture lands the fingertips on the
-      big boxes' tops.
-    """
-    return dataclasses.replace(PrimitiveParams(), approach_timeout=2.0, via_height=0.12,
-                               approach_speed=0.3,
-                               hand_touch=[-0.5, -0.3, -0.5, -0.3])
-
-
-def exploration_servo_params() -> ServoParams:
-    """The servo for exploration: ServoParams' defaults but a gain of 8/s (not 4/s),
-    so that the hand's exponential approach of its goal ends in half the time, still
-    without overshoot beyond the tolerance on the station."""
-    return dataclasses.replace(ServoParams(), gain=8.0)
-
-
-def baltazar_perception_params() -> PerceptionParams:
-    """PerceptionParams' defaults, told the colour of Baltazar's palm: its hand is not an
-    object, and its effects follow the hand as the eyes see it, as they follow a
-    demonstrator's glove (the same measurement of the same effects, whoever acts)."""
-    return PerceptionParams(hand=HandMarker(HAND_HUE_DEG))
-
-
 @dataclasses.dataclass
 class PlaygroundParams:
-    """What the closed loop is tuned with (plain values, so it pickles to workers)."""
+    """What the closed loop is tuned with (plain values, so it pickles to workers); a
+    scene's are its scenario file's `loop:` section (`load_playground_params`)."""
 
     perception_hz: float = 10.0
     tactile_hz: float = 100.0             # a whole multiple of perception_hz
     tactile_threshold: float = 0.05
-    servo: ServoParams = dataclasses.field(default_factory=exploration_servo_params)
-    primitives: PrimitiveParams = dataclasses.field(
-        default_factory=exploration_primitive_params)
-    perception: PerceptionParams = dataclasses.field(default_factory=baltazar_perception_params)
+    servo: ServoParams = dataclasses.field(default_factory=ServoParams)
+    primitives: PrimitiveParams = dataclasses.field(default_factory=PrimitiveParams)
+    perception: PerceptionParams = dataclasses.field(default_factory=PerceptionParams)
 
     def __post_init__(self):
+        self.check()
+
+    def check(self) -> None:
         if not self.perception_hz > 0:
             raise BaltazarError(f"perception_hz must be > 0, got {self.perception_hz}")
         if whole_steps(self.tactile_hz, self.perception_hz) is None:
@@ -83,6 +54,11 @@ class PlaygroundParams:
         """An EffectMonitor sampling images at perception_hz and touch at tactile_hz."""
         return EffectMonitor(1.0 / self.perception_hz,
                              contact_period_sec=1.0 / self.tactile_hz)
+
+
+def load_playground_params(path=DEFAULT_SCENARIO) -> PlaygroundParams:
+    """The loop's settings of a scenario file: its `loop:` section over the playground's."""
+    return load_settings(path, "loop", PlaygroundParams)
 
 
 # ------------------------------------------------------------------------- diagram
@@ -111,7 +87,7 @@ class Playground(LoopDiagram):
 
     def __init__(self, scenario: Scenario, meshcat=None, params: PlaygroundParams = None):
         super().__init__()
-        self.params = params = copy.deepcopy(params or PlaygroundParams())
+        self.params = params = copy.deepcopy(params or load_playground_params())
         self.meshcat = meshcat
         builder = DiagramBuilder()
         station = builder.AddNamedSystem("station", MakeBaltazarStation(scenario, meshcat))

@@ -12,8 +12,6 @@ A grasped box is carried into the bin, a tapped small ball rolls off the table, 
 touched big ball is carried away by the agent. The referee judges from outside.
 """
 
-from __future__ import annotations
-
 import copy
 import dataclasses
 import typing
@@ -26,36 +24,25 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.imitation.taskspec import TaskSpec
 from systems.external_agent import AgentParams, BigBallRemover
 from systems.loop import AddBaltazarLoop, LoopDiagram
-from systems.playground import PlaygroundParams, exploration_primitive_params
+from systems.playground import PlaygroundParams, load_playground_params
 from systems.policy_block import PolicySystem
 from systems.referee import BIN_MODEL
-from systems.scenario import EYES
+from systems.scenario import EYES, RECYCLING_SCENARIO, load_settings
 from systems.station import MakeBaltazarStation
 
 REMOVED_KIND = "big_ball"    # the kind the external agent takes away once touched
 
 
-def recycling_primitive_params():
-    """The primitives for the game: the exploration's (`exploration_primitive_params`) but
-    - via_height 0.18 m (not 0.12): the way from home to the far (left) slot passes
-      over the near slot's object; much higher, a tap's pre-action stage times out
-      above the ball (README, "The closed loop in simulation");
-    - lift_height 0.20 m (not 0.10): the carry to the bin is open loop in joint space and
-      its path dips; lifted less, the carried box can sweep the right slot's box along.
-    The carry posture itself is the game's (RecyclingGame computes it from the bin)."""
-    return dataclasses.replace(exploration_primitive_params(), via_height=0.18,
-                               lift_height=0.20)
-
-
 @dataclasses.dataclass
 class RecyclingParams:
-    """What the game is tuned with (plain values: it pickles to workers)."""
+    """What the game is tuned with (plain values: it pickles to workers); the game's are
+    recycling.yaml's `recycling:` section (`load_recycling_params`)."""
 
-    playground: PlaygroundParams = dataclasses.field(
-        default_factory=lambda: PlaygroundParams(primitives=recycling_primitive_params()))
+    playground: PlaygroundParams = dataclasses.field(default_factory=PlaygroundParams)
     # The hand point (world offsets from the bin's origin, the centre of its bottom) where a
     # grasp opens the hand: 2 cm from the centre towards the table, 30 cm above the rim.
-    carry_above_bin: list = dataclasses.field(default_factory=lambda: [0.0, 0.02, 0.90])
+    carry_above_bin: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.02, 0.90])
     agent: AgentParams = dataclasses.field(default_factory=AgentParams)
     settle_sec: float = 0.5          # PolicySystem: the scene unchanged this long
     # PolicySystem: and no slot object moving faster in the image (px/s; still objects
@@ -63,6 +50,13 @@ class RecyclingParams:
     still_speed: float = 20.0
     radius: float = 0.06             # PolicySystem: an object within this of a slot
     max_steps: int = 6               # PolicySystem: actions per game at most
+
+
+def load_recycling_params(path=RECYCLING_SCENARIO) -> RecyclingParams:
+    """The game's settings of a scenario file: its `recycling:` section, over the
+    playground's loop (`load_playground_params`)."""
+    return load_settings(path, "recycling", RecyclingParams,
+                         RecyclingParams(playground=load_playground_params()))
 
 
 def carry_posture(station, p_W) -> np.ndarray:
@@ -127,7 +121,7 @@ class RecyclingGame(LoopDiagram):
     def __init__(self, scenario, policy, spec: TaskSpec, discretizer, kinds, meshcat=None,
                  params: RecyclingParams = None, heights=None):
         super().__init__()
-        self.params = params = copy.deepcopy(params or RecyclingParams())
+        self.params = params = copy.deepcopy(params or load_recycling_params())
         self.spec = spec
         self.meshcat = meshcat
         builder = DiagramBuilder()

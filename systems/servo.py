@@ -10,8 +10,6 @@ DoDifferentialInverseKinematics into joint velocities within the joint limits, a
 are integrated into the joint command.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 

@@ -7,8 +7,6 @@ rays meet. A box standing on the table is placed by its lit top face instead
 centres of the top face seen by both eyes are.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +17,7 @@ from baltazar_drake.perception.camera import PinholeCamera
 from baltazar_drake.perception.segmentation import Blob
 
 
-@dataclass(frozen=True)
+@dataclass
 class StereoParams:
     max_hue_distance: float = 0.5
     max_epipolar_px: float = 8.0
