@@ -94,6 +94,11 @@ def test_unobserved_and_given_states(discretizer):
         coder.code({"size": "big"})
     with pytest.raises(BaltazarError, match="Action is not coded from numbers"):
         coder.code({"action": 1.0})
+    # A variable given a number is an error; given NaN, it is coded from its raw columns.
+    with pytest.raises(BaltazarError, match=r"Size is given as 3; give a state name, or the "
+                                            r"raw columns \['size'\]"):
+        coder.code({"Size": 3})
+    assert coder.code({**ball, "Size": float("nan")}) == coder.code(ball)
 
 
 def test_object_values():
