@@ -53,19 +53,19 @@ def test_chapter_games_on_the_simulated_playground():
     tap = results[0]["effects"]
     assert tap == {"ObjVel": "fast", "ObjHandVel": "fast", "HandVel": "fast"}
     assert results[0]["choice"]["action"] == "tap"
-    assert list(results[3]["table"]) == ["blue_small_box"]       # the shape must match
+    assert list(results[3]["table"]) == ["box_blue_small"]       # the shape must match
     text = format_games(results)
-    assert "Fig. 5.12b (Table 5.3)" in text and "-> tap the yellow_small_ball" in text
+    assert "Fig. 5.12b (Table 5.3)" in text and "-> tap the ball_green1_small" in text
 
 
 def test_chapter_games_on_the_real_trials(real_trials):
     results = interaction_games(BayesNet.from_edges(real_trials, PUBLISHED_EDGES))
     choices = [(r["choice"]["action"], r["choice"]["object"]) for r in results]
-    assert choices[0] == ("tap", "yellow_small_ball")
+    assert choices[0] == ("tap", "ball_green1_small")
     # Fig. 5.12c: the small ball beats the demonstrated box on the grasp's effects; with the
     # shape matched (Fig. 5.12d) the robot grasps the box.
-    assert choices[2] == ("grasp", "yellow_small_ball")
-    assert choices[3] == ("grasp", "blue_small_box")
+    assert choices[2] == ("grasp", "ball_yellow_small")
+    assert choices[3] == ("grasp", "box_blue_small")
 
 
 def test_effects_given_with_a_demonstration_are_used_as_seen():

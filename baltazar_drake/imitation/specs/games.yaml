@@ -8,35 +8,37 @@
 # the network, P(observe | A = action, object); an `effects:` mapping given with a
 # demonstration is used as seen instead.
 #
-# Objects are named by colour for the reader; colour is left out of the evidence, since the
+# Objects are named as the simulation's objects are (shape_colour_size) and are the ones the
+# simulated games put in front of Baltazar; colour is left out of the evidence, since the
 # network finds it irrelevant (§5.5.1.3) and colour names differ between data sources.
 observe: [ObjVel, ObjHandVel, HandVel]
 demonstrations:
   tap_small_ball: {action: tap, object: {Shape: ball, Size: small}}
   grasp_small_box: {action: grasp, object: {Shape: box, Size: small}}
 objects:
-  yellow_small_ball: {Shape: ball, Size: small}
-  blue_big_ball: {Shape: ball, Size: big}
-  yellow_small_box: {Shape: box, Size: small}
-  yellow_big_ball: {Shape: ball, Size: big}
-  blue_small_box: {Shape: box, Size: small}
+  ball_green1_small: {Shape: ball, Size: small}
+  ball_yellow_small: {Shape: ball, Size: small}
+  ball_blue_big: {Shape: ball, Size: big}
+  box_yellow_small: {Shape: box, Size: small}
+  ball_yellow_big: {Shape: ball, Size: big}
+  box_blue_small: {Shape: box, Size: small}
 games:
   - name: Fig. 5.12a
     description: one object; the tap's effects
     demonstration: tap_small_ball
-    objects: [yellow_small_ball]
+    objects: [ball_green1_small]
   - name: Fig. 5.12b (Table 5.3)
     description: two objects; the tap's effects
     demonstration: tap_small_ball
-    objects: [blue_big_ball, yellow_small_box]
+    objects: [ball_blue_big, box_yellow_small]
   - name: Fig. 5.12c
     description: three objects; the grasp's effects
     demonstration: grasp_small_box
-    objects: [yellow_big_ball, yellow_small_ball, blue_small_box]
+    objects: [ball_yellow_big, ball_yellow_small, box_blue_small]
   - name: Fig. 5.12d
     description: three objects; the grasp's effects and the demonstrated object's shape
     demonstration: grasp_small_box
-    objects: [yellow_big_ball, yellow_small_ball, blue_small_box]
+    objects: [ball_yellow_big, ball_yellow_small, box_blue_small]
     match: [Shape]
 action_variable: Action
 # baltazar-affdata.tsv (the real robot's trials) calls a ball a circle.
