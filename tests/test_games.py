@@ -90,3 +90,15 @@ def test_bad_games_specs(change, message):
     change(data)
     with pytest.raises(BaltazarError, match=message):
         parse_games_spec(data, "games.yaml")
+
+
+def test_games_must_be_a_non_empty_list_and_unnamed_games_are_numbered():
+    data, _ = read_spec("games")
+    for games in ([], {"a": 1}):
+        with pytest.raises(BaltazarError, match="games: must be a non-empty list of games"):
+            parse_games_spec({**copy.deepcopy(data), "games": games})
+    unnamed = copy.deepcopy(data)
+    for game in unnamed["games"]:
+        del game["name"]
+    names = [g.name for g in parse_games_spec(unnamed).games]
+    assert names == [f"game {k}" for k in range(1, len(names) + 1)]

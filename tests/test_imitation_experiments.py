@@ -112,3 +112,9 @@ def test_figure_5_16_error_bars_stay_within_0_and_100(tmp_path):
     (bars,) = fig.axes[0].containers[0].lines[2]
     assert [(low, high) for (_, low), (_, high) in bars.get_segments()] == \
         [(0.0, 4.0), (40.0, 60.0), (85.0, 100.0)]
+
+
+def test_figure_5_16_sweeps_the_chapters_error_rates():
+    """Fig. 5.16's x axis: recognition errors from 0 to 50% in steps of 5%."""
+    from baltazar_drake.imitation.experiments import ERROR_RATES
+    assert ERROR_RATES == (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5)

@@ -352,3 +352,10 @@ def test_an_eye_that_sees_nothing_gives_no_stereo_position():
     assert len(objects) == 1 and np.isnan(objects[0].p_W).all()
     objects, _ = perceive_stereo(empty, empty, left, right, TrackerState(), 1 / 30)
     assert objects == ()
+
+
+@pytest.mark.parametrize("fx, fy", [(0.0, 250.0), (250.0, 0.0), (-1.0, 250.0)])
+def test_a_camera_needs_positive_focal_lengths(fx, fy):
+    with pytest.raises(BaltazarError, match="focal lengths must be positive"):
+        CameraIntrinsics(fx, fy, 160.0, 120.0, 320, 240)
+    assert CameraIntrinsics(1e-3, 1e-3, 160.0, 120.0, 320, 240).fx == 1e-3
