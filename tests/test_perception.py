@@ -285,6 +285,8 @@ def test_stereo_pipeline_on_rendered_balls():
     assert select_target(objects, -1) == max(objects, key=lambda o: o.area).track_id
     assert select_target(objects, objects[1].track_id) == objects[1].track_id
     assert select_target(objects, 99, requested_id=7) == 7
+    # Track ids start at 0: a request for track 0 holds even when it is out of view.
+    assert select_target([o for o in objects if o.track_id != 0], 99, requested_id=0) == 0
     assert select_target((), -1) == -1
     # an occluded target (not in view, track alive) stays the target
     assert select_target(objects[:1], objects[2].track_id,

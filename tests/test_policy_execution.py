@@ -90,6 +90,8 @@ def test_scene_to_task_state(reader, spec, discretizer):
     watchful = SceneReader(spec, SLOTS, discretizer, still_speed=5.0)
     fast = dataclasses.replace(obj(8, "box", "left"), velocity=np.array([6.0, 0.0]))
     assert watchful.scene((fast,)).moving and not watchful.scene((obj(9, "box", "left"),)).moving
+    at_limit = dataclasses.replace(obj(10, "box", "left"), velocity=np.array([3.0, 4.0]))
+    assert not watchful.scene((at_limit,)).moving           # faster than, not as fast as
 
 
 def test_bad_readers(spec, discretizer):
