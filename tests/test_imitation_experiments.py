@@ -59,7 +59,9 @@ def test_table_5_4_on_the_real_trials(real_mdp, seed):
 
 
 def test_table_5_4_on_the_learned_structure(learned_mdp):
-    _check_table(table_5_4(learned_mdp, seed=0))
+    result = table_5_4(learned_mdp)
+    assert result["settings"]["seed"] == 0            # unseeded, as `--seed`'s default
+    _check_table(result)
 
 
 def test_table_5_4_on_the_simulated_playground(playground_mdp):
