@@ -151,6 +151,15 @@ def test_descriptors_of_ideal_shapes():
     line[2, 3:30] = True                     # collinear centres
     d = shape_descriptors(line)
     assert d["eccentricity"] > 0.99 and d["convexity"] == pytest.approx(1.0)
+    # Its hull is the 26 px segment between the end pixels' centres, taken twice round, so
+    # H1 (that segment grown by a 1 px disc) has area 26 + pi/4 and perimeter 52 + pi.
+    assert d["compactness"] == pytest.approx(4 * np.pi * (26 + np.pi / 4) / (52 + np.pi) ** 2,
+                                             rel=1e-3)
+    yy2, xx2 = np.mgrid[:300, :300] - 150.0
+    along, across = (xx2 + yy2) / np.sqrt(2), (yy2 - xx2) / np.sqrt(2)
+    turned = (np.abs(along) <= 100) & (np.abs(across) <= 50)          # 2:1 turned 45 deg
+    assert shape_descriptors(turned)["eccentricity"] == pytest.approx(np.sqrt(1 - 0.25),
+                                                                      abs=0.01)
     ring = disc & ~((xx - 100) ** 2 + (yy - 100) ** 2 <= 40 ** 2)
     cshape = ring & (xx < 120)              # concave
     assert shape_descriptors(cshape)["convexity"] < 0.8
