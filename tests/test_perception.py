@@ -11,7 +11,7 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.perception.camera import CameraIntrinsics, PinholeCamera, look_at
 from baltazar_drake.perception.descriptors import (DESCRIPTOR_NAMES, blob_descriptors,
                                                    shape_descriptors)
-from baltazar_drake.perception.pipeline import perceive_stereo, select_target
+from baltazar_drake.perception.pipeline import HandMarker, perceive_stereo, select_target
 from baltazar_drake.perception.segmentation import (SegmentationParams, chromatic_mask,
                                                     hue_degrees, segment)
 from baltazar_drake.perception.stereo import (epipolar_distances, fundamental_matrix,
@@ -370,3 +370,13 @@ def test_a_camera_needs_positive_focal_lengths(fx, fy):
     with pytest.raises(BaltazarError, match="focal lengths must be positive"):
         CameraIntrinsics(fx, fy, 160.0, 120.0, 320, 240)
     assert CameraIntrinsics(1e-3, 1e-3, 160.0, 120.0, 320, 240).fx == 1e-3
+
+
+def test_a_hand_marker_counts_the_bins_within_its_tolerance_and_half_a_bin():
+    width = 360.0 / 16
+    marker = HandMarker(hue_deg=5.5 * width, tolerance_deg=25.0)    # bin 5's centre
+    for k, inside in [(5, True), (6, True), (4, True), (7, False), (3, False)]:
+        hist = np.zeros(16)
+        hist[k] = 3.0                  # 1, 2 bins away: 22.5 and 45 degrees from the hue
+        assert marker.share(hist) == (1.0 if inside else 0.0), k
+    assert HandMarker().share(np.ones(16)) == 0.0                   # no hue: marks nothing
