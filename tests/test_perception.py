@@ -15,7 +15,8 @@ from baltazar_drake.perception.pipeline import HandMarker, perceive_stereo, sele
 from baltazar_drake.perception.segmentation import (SegmentationParams, chromatic_mask,
                                                     hue_degrees, segment)
 from baltazar_drake.perception.stereo import (epipolar_distances, fundamental_matrix,
-                                              match_stereo, triangulate_midpoint)
+                                              hellinger_distance, match_stereo,
+                                              triangulate_midpoint)
 from baltazar_drake.perception.synthetic import (COLOURS, Scene, SceneObject, iou,
                                                  project_ball, render)
 from baltazar_drake.perception.tracking import TrackerState, update_tracks
@@ -380,3 +381,36 @@ def test_a_hand_marker_counts_the_bins_within_its_tolerance_and_half_a_bin():
         hist[k] = 3.0                  # 1, 2 bins away: 22.5 and 45 degrees from the hue
         assert marker.share(hist) == (1.0 if inside else 0.0), k
     assert HandMarker().share(np.ones(16)) == 0.0                   # no hue: marks nothing
+
+
+def test_epipolar_distance_is_the_mean_of_the_two_point_line_distances():
+    left, right = _eyes()
+    F = fundamental_matrix(left, right)
+    uv_l, _ = left.project(np.array([[0.45, 0.05, 0.03]]))
+    uv_r, _ = right.project(np.array([[0.45, 0.05, 0.03]]))
+    line_r = F @ np.append(uv_l[0], 1.0)                 # uv_l's epipolar line in the right eye
+    normal = line_r[:2] / np.hypot(*line_r[:2])
+    off = uv_r[0] + 2.0 * normal                         # 2 px off that line
+    line_l = F.T @ np.append(off, 1.0)                   # off's epipolar line in the left eye
+    to_line_l = abs(line_l @ np.append(uv_l[0], 1.0)) / np.hypot(*line_l[:2])
+    assert epipolar_distances(F, uv_l, off[None])[0, 0] == pytest.approx(
+        0.5 * (2.0 + to_line_l), rel=1e-6)
+
+
+def test_matching_weighs_colour_and_epipolar_distance_by_their_limits():
+    """One left blob, two right candidates: the same colour 2 px off the epipolar line
+    (cost 2/8) beats an exact epipolar match of a colour 0.2 away (cost 0.2/0.5)."""
+    left, right = _eyes()
+    p = np.array([[0.45, 0.05, 0.03]])
+    uv_l, _ = left.project(p)
+    uv_r, _ = right.project(p)
+    line_r = fundamental_matrix(left, right) @ np.append(uv_l[0], 1.0)
+    off = uv_r[0] + 2.0 * line_r[:2] / np.hypot(*line_r[:2])
+    colour = np.eye(16)[2]
+    for mix in np.linspace(0, 1, 2001):                  # a colour at Hellinger distance 0.2
+        other = (1 - mix) * colour + mix * np.eye(16)[9]
+        if hellinger_distance(colour, other)[0, 0] >= 0.2:
+            break
+    pairs = match_stereo(uv_l, colour[None], np.array([off, uv_r[0]]),
+                         np.array([colour, other]), left, right)
+    assert pairs == [(0, 0)]
