@@ -414,3 +414,15 @@ def test_matching_weighs_colour_and_epipolar_distance_by_their_limits():
     pairs = match_stereo(uv_l, colour[None], np.array([off, uv_r[0]]),
                          np.array([colour, other]), left, right)
     assert pairs == [(0, 0)]
+
+
+@pytest.mark.parametrize("colours", [("green1", "green2"), ("yellow", "green1"),
+                                     ("blue", "green2")])
+def test_touching_objects_of_two_colours_are_two_blobs(colours):
+    """One connected region whose hues form two modes is split at them."""
+    objs = [SceneObject("ball", colours[0], (150, 100), 12),
+            SceneObject("box", colours[1], (174, 100), 12)]
+    img, masks = render(Scene(objects=objs), rng=5)
+    blobs = segment(img)
+    assert len(blobs) == 2
+    assert all(_best_iou(b, masks) >= 0.85 for b in blobs)
