@@ -102,6 +102,14 @@ def test_reduced_figure_5_16(real_mdp, tmp_path):
     assert wrong[1] <= 2.0 < wrong[2]
     assert out.is_file() and out.stat().st_size > 0
     assert "error %" in format_figure_5_16(result)
+    # The figures are percentages of the per-trial shares of wrong actions (rate 50%'s
+    # trials, each seeded by (seed, rate index, trial), rerun here as one job).
+    from baltazar_drake.imitation.experiments import _run_sweep_job, _SweepJob
+    shares = _run_sweep_job(_SweepJob(real_mdp, 2, 0.5, range(20), 0, result["settings"]["eta"],
+                                      2500, 2))
+    assert result["wrong_percent"][2] == pytest.approx(100 * shares[:, 0].mean())
+    assert result["wrong_percent_std"][2] == pytest.approx(100 * shares[:, 0].std())
+    assert result["wrong_percent_map"][2] == pytest.approx(100 * shares[:, 1].mean())
 
 
 def test_figure_5_16_error_bars_stay_within_0_and_100(tmp_path):
