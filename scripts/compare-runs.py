@@ -48,7 +48,15 @@ def main(argv=None) -> int:
     if len(args) != 2:
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
-    old, new = (stage_results(Path(p)) for p in args)
+    runs = []
+    for path in map(Path, args):
+        try:
+            runs.append(stage_results(path))
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            print(f"compare-runs: {path}: cannot read the run ({type(e).__name__}: {e})",
+                  file=sys.stderr)
+            return 2
+    old, new = runs
     changed = False
     for stage in [s for s in old if s in new]:
         found = differences(old[stage], new[stage])

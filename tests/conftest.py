@@ -2,6 +2,7 @@
 under CI (CI set in the environment) they fail instead, so that a missing data set cannot
 turn the suite green by skipping."""
 
+import importlib.util
 import os
 from pathlib import Path
 
@@ -25,3 +26,21 @@ def real_trials_path() -> Path:
 def real_trials(real_trials_path):
     from baltazar_drake.affordances.variables import load_table
     return load_table(real_trials_path, roots=list(REAL_ROOTS))
+
+
+@pytest.fixture(scope="session")
+def stored_run() -> Path:
+    """The stored default run's results (tests/data/reproduce-results.json)."""
+    return Path(__file__).parent / "data" / "reproduce-results.json"
+
+
+@pytest.fixture(scope="session")
+def script():
+    """Loads scripts/NAME.py as a module, for its `main(argv)`."""
+    def load(name: str):
+        path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name.replace("-", "_"), path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+    return load

@@ -1,41 +1,32 @@
 """scripts/check-chapter.py passes the stored default run and names each shortfall."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
 from baltazar_drake.experiments.reproduce import headline
 
-ROOT = Path(__file__).resolve().parents[1]
-STORED = ROOT / "tests" / "data" / "reproduce-results.json"
-
-
-def load_script():
-    spec = importlib.util.spec_from_file_location("check_chapter",
-                                                  ROOT / "scripts" / "check-chapter.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
 
 @pytest.fixture()
-def results(tmp_path):
-    stored = json.loads(STORED.read_text())
+def results(stored_run):
+    stored = json.loads(stored_run.read_text())
     return headline(stored["results"], stored["walls"], 300)
 
 
-def run(tmp_path, results, capsys):
-    path = tmp_path / "results.json"
-    path.write_text(json.dumps(results))
-    code = load_script().main([str(path)])
-    out, err = capsys.readouterr()
-    return code, out, err
+@pytest.fixture()
+def run(tmp_path, capsys, script):
+    """check-chapter on `results` written to a file: (exit code, stdout, stderr)."""
+    def check(results):
+        path = tmp_path / "results.json"
+        path.write_text(json.dumps(results))
+        code = script("check-chapter").main([str(path)])
+        out, err = capsys.readouterr()
+        return code, out, err
+    return check
 
 
-def test_the_stored_default_run_meets_the_chapter(tmp_path, results, capsys):
-    code, out, _ = run(tmp_path, results, capsys)
+def test_the_stored_default_run_meets_the_chapter(results, run):
+    code, out, _ = run(results)
     assert code == 0 and "all 8 checks of the chapter met" in out
 
 
@@ -49,8 +40,8 @@ def test_the_stored_default_run_meets_the_chapter(tmp_path, results, capsys):
     (lambda r: r.update(recycling_cleared=14), "recycling game cleared"),
     (lambda r: r["demonstrator_recognition"].update(tap=0.8), "demonstrator's actions"),
 ])
-def test_each_shortfall_fails_and_is_named(tmp_path, results, capsys, change, named):
+def test_each_shortfall_fails_and_is_named(results, run, change, named):
     change(results)
-    code, out, err = run(tmp_path, results, capsys)
+    code, out, err = run(results)
     assert code == 1 and named in err and "FAIL" in out
     assert out.count("FAIL") == 1

@@ -1,25 +1,18 @@
 """scripts/compare-runs.py: two runs' stage results compared, timings left out."""
 
 import copy
-import importlib.util
 import json
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-STORED = ROOT / "tests" / "data" / "reproduce-results.json"
+import pytest
 
 
-def load_script():
-    spec = importlib.util.spec_from_file_location("compare_runs",
-                                                  ROOT / "scripts" / "compare-runs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+@pytest.fixture()
+def compare(script):
+    return script("compare-runs")
 
 
-def test_a_run_is_the_same_as_itself_whatever_its_timings(tmp_path, capsys):
-    script = load_script()
-    results = json.loads(STORED.read_text())["results"]
+def test_a_run_is_the_same_as_itself_whatever_its_timings(tmp_path, capsys, compare, stored_run):
+    results = json.loads(stored_run.read_text())["results"]
     report = tmp_path / "report"
     (report / "stages").mkdir(parents=True)
     for stage, result in results.items():
@@ -27,21 +20,30 @@ def test_a_run_is_the_same_as_itself_whatever_its_timings(tmp_path, capsys):
         if isinstance(slower, dict):
             slower["wall_sec"] = 1e6
         (report / "stages" / f"{stage}.json").write_text(json.dumps({"result": slower}))
-    assert script.main([str(STORED), str(report)]) == 0
+    assert compare.main([str(stored_run), str(report)]) == 0
     out = capsys.readouterr().out
     assert "explore: SAME" in out and "differences" not in out
 
 
-def test_a_changed_number_is_named_with_its_path(tmp_path, capsys):
-    script = load_script()
-    stored = json.loads(STORED.read_text())
+def test_a_changed_number_is_named_with_its_path(tmp_path, capsys, compare, stored_run):
+    stored = json.loads(stored_run.read_text())
     stored["results"]["evaluate"]["loo_with_contact"]["accuracy"] = 0.5
     stored["results"]["play"]["games"][0]["steps"] = float("nan")
     changed = tmp_path / "changed.json"
     changed.write_text(json.dumps(stored))
-    assert script.main([str(STORED), str(changed)]) == 1
+    assert compare.main([str(stored_run), str(changed)]) == 1
     out = capsys.readouterr().out
     assert "evaluate: 1 differences" in out
     assert "/loo_with_contact/accuracy: 0.9766666666666667 != 0.5" in out
     assert "/games[0]/steps: 1 != nan" in out
-    assert script.differences(float("nan"), float("nan")) == []
+    assert compare.differences(float("nan"), float("nan")) == []
+
+
+def test_a_run_that_cannot_be_read_is_named_in_one_line(tmp_path, capsys, compare, stored_run):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"x": 1}')
+    assert compare.main([str(stored_run), str(tmp_path / "missing")]) == 2
+    assert compare.main([str(bad), str(stored_run)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith(f"compare-runs: {tmp_path / 'missing'}: cannot read the run")
+    assert err[1] == f"compare-runs: {bad}: cannot read the run (KeyError: 'results')"

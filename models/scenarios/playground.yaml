@@ -94,23 +94,21 @@ visualization:
 # dataclasses' defaults; every scene's loop starts from these (systems.scenario.load_settings).
 loop:
   # A gain of 8/s (not 4): the hand's exponential approach of its goal ends in half the
-  # time (a stage converges on its 1 cm tolerance 0.3 s sooner); measured stable on the
-  # station (no overshoot beyond the tolerance, the same grasp / tap / touch outcomes).
+  # time, still without overshoot beyond the tolerance on the station.
   servo:
     gain: 8.0
   primitives:
-    # An unobstructed approach takes 1-1.5 s in all (via stage ~1 s, pre-action ~0.3 s); a
-    # stage not converged by 2 s is blocked (the hand on a big object, or a pre-action pose
-    # inside the object for a low λ), and waiting longer only costs time.
+    # An unobstructed approach takes well under 2 s per stage; a stage not converged by
+    # then is blocked (the hand on a big object, or a pre-action pose inside the object for
+    # a low λ), and waiting longer only costs time.
     approach_timeout: 2.0
     # The hand passes over the biggest objects (10 cm) on its way to the via point
     # instead of knocking them over before the action.
     via_height: 0.12
     approach_speed: 0.3
     # Touch wide open: the palm's pad comes down on the object between the spread fingers
-    # and presses it, where the default posture lands the fingertips on the big boxes' tops
-    # (measured when only the pads were tactile, on the 10 sizes x shapes at λ = 3 cm: pad
-    # contact on 7 of them, against 6); the smallest objects fit between the fingers.
+    # and presses it, where the default posture lands the fingertips on the big boxes'
+    # tops; the smallest objects fit between the fingers.
     hand_touch: [-0.5, -0.3, -0.5, -0.3]
   # Baltazar's palm by its violet (HAND_HUE_DEG of models/baltazar/make_baltazar.py): its
   # hand is not an object, and its effects follow the hand as the eyes see it, as they
@@ -125,14 +123,12 @@ exploration:
   # A grasp explores the heights at which the hand can close on an object of the set (up to
   # its largest graspable half-size, 3.75 cm, and a margin): the chapter freezes λ at a
   # working value for the first learning (§5.4.1) and tunes it on its own (§5.5.1.1, the
-  # controller stage, which sweeps the whole range). Over the whole range about half the
-  # grasps close above the object, and the grasp the task MDP models succeeds half as often
-  # as the one the robot makes at its tuned height.
+  # controller stage, which sweeps the whole range).
   action_lambda_ranges:
     grasp: [0.0, 0.04]
   # The boxes face the eyes, within 15 degrees of face-on (the eyes look at the region
   # along ~-15 deg). Over the table region's whole +-45 deg, a cube shows one face or two
-  # depending on its yaw, and the shape descriptors of boxes form two clusters (measured on
-  # 300 trials: yaw in (-30, 0] -> one, (0, 45] -> the other), where the chapter finds one.
+  # depending on its yaw, and the shape descriptors of boxes would form two clusters by
+  # yaw, where the chapter finds one.
   yaw_range_deg: [-30.0, 0.0]
   timeout: 25.0                 # s of simulated time per trial

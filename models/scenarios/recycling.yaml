@@ -8,7 +8,7 @@ random_seed: 0
 # playground's, with the hand point 4.5 cm further right and 7 cm higher ((0.387, -0.297,
 # 0.847) in world instead of (0.384, -0.255, 0.777)). From the playground's home, 5.5 cm from
 # the edge of a big ball in the right slot, the arm's way to the left slot and back knocks
-# that ball out of its slot (measured); this home is the nearest posture (inverse
+# that ball out of its slot; this home is the nearest posture (inverse
 # kinematics, hand within 0.25 rad of pointing down) clear of it.
 robot:
   initial_arm: [0.447, 0.223, -0.042, 1.584, -0.027, -1.852]
@@ -30,11 +30,8 @@ recycling:
   playground:
     primitives:
       # With two slots 19 cm apart, the way from home to the far (left) slot passes over
-      # the near one. Measured on the 15 start states (seed 0, the optimal policy of the
-      # exploration-300 model): 0.12 m cleared 13 (in big_ball|box the box left the right
-      # slot while the left ball was touched, in small_ball|small_ball the left ball was
-      # knocked out of its slot), 0.18 m all 15; at 0.25 m a tap's pre-action stage times
-      # out above the ball and the swipe only pushes it.
+      # the near one; 0.12 m knocks the near object out of its slot, and much higher a
+      # tap's pre-action stage times out above the ball.
       via_height: 0.18
       # A grasp carries the box to the bin in joint space (open loop), whose path dips;
       # lifted 10 cm, the carried box swept the right slot's box into the bin with it.
