@@ -222,13 +222,17 @@ def cmd_games(args) -> None:
 
 
 def cmd_imitation_experiments(args) -> None:
-    from baltazar_drake.imitation.experiments import (
+    from baltazar_drake.imitation.chapter import (
         figure_5_16, format_figure_5_16, format_table_5_4, table_5_4)
     from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
     mdp = build_task_mdp(load_task_spec("recycling"), _network(args.model))
     table = table_5_4(mdp, seed=args.seed)
     figure = figure_5_16(mdp, trials=args.trials, seed=args.seed, workers=args.workers,
-                         scheduler=args.scheduler, out=args.plot)
+                         scheduler=args.scheduler)
+    if args.plot:
+        from baltazar_drake.experiments.figures import plot_figure_5_16
+        plot_figure_5_16(figure, args.plot)
+        figure["figure"] = str(args.plot)
     _emit(args, {"table54": table, "fig516": figure},
           lambda r: format_table_5_4(r["table54"]) + "\n\n" + format_figure_5_16(r["fig516"]))
 

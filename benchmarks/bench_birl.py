@@ -13,8 +13,9 @@ import time
 
 from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.variables import load_table
+from baltazar_drake.experiments.figures import plot_figure_5_16
 from baltazar_drake.imitation.birl import DEFAULT_CHAINS, DEFAULT_STEPS, birl_batch
-from baltazar_drake.imitation.experiments import (demo1, figure_5_16, format_figure_5_16,
+from baltazar_drake.imitation.chapter import (demo1, figure_5_16, format_figure_5_16,
                                                   format_table_5_4, table_5_4)
 from baltazar_drake.affordances.reference import PUBLISHED_EDGES as EDGES
 from baltazar_drake.affordances.reference import REAL_ROOTS as ROOTS
@@ -53,8 +54,9 @@ def main() -> None:
     print(format_table_5_4(table))
 
     start = time.perf_counter()
-    fig = figure_5_16(mdp, workers=args.workers, out=args.out)
+    fig = figure_5_16(mdp, workers=args.workers)
     seconds = time.perf_counter() - start
+    plot_figure_5_16(fig, args.out)
     settings = fig["settings"]
     print(f"\nFig. 5.16, {fig['trials']} trials per rate ({settings['steps']} steps x "
           f"{settings['chains']} chains each), {args.workers} workers: {seconds:.1f} s "

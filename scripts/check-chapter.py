@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from baltazar_drake.imitation.experiments import TABLE_5_4
+from baltazar_drake.imitation.chapter import TABLE_5_4
 
 STARTS = len(TABLE_5_4)      # the 15 states with an object
 

@@ -117,7 +117,7 @@ def test_discretize_then_learn_keeps_the_discretizer(capsys, tmp_path):
 
 
 def test_task_imitate_and_games_on_the_real_trials(capsys, tmp_path, real_trials_path):
-    from baltazar_drake.imitation.experiments import demo2
+    from baltazar_drake.imitation.chapter import demo2
     from baltazar_drake.imitation.mdp import MDP
     model, mdp_path, demo = tmp_path / "m.json", tmp_path / "mdp.json", tmp_path / "demo.csv"
     assert main(["learn", str(real_trials_path), "--roots", "Action,Color,Shape,Size",

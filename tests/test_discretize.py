@@ -12,11 +12,12 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from baltazar_drake.affordances.discretize import (
-    Discretizer, colour_names, colour_word, discretize_file, magnitude_names, plot_clusters,
+    Discretizer, colour_names, colour_word, discretize_file, magnitude_names,
     read_raw_table, xmeans)
 from baltazar_drake.affordances.variables import (
     CATALOGUE, HEIGHT_GRID, HUE_BINS, SHAPE_COLUMNS, Role, load_table, order_states)
 from baltazar_drake.errors import BaltazarError
+from baltazar_drake.experiments.figures import plot_clusters
 
 HUE_PEAKS = {"yellow": 2, "green1": 4, "green2": 6, "blue": 10}
 SIZES_M = (0.040, 0.045, 0.070, 0.075, 0.110)     # five sizes, three size classes

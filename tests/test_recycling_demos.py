@@ -20,7 +20,7 @@ from baltazar_drake.experiments import demonstration as dm
 from baltazar_drake.experiments import recycling_demos as rd
 from baltazar_drake.experiments.exploration import load_exploration_settings
 from baltazar_drake.experiments.workers import worker_scene
-from baltazar_drake.imitation.experiments import demo1, demo2
+from baltazar_drake.imitation.chapter import demo1, demo2
 from baltazar_drake.imitation.mdp import load_demonstration
 from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
 from systems.scenario import RECYCLING_SCENARIO, SCENARIOS_DIR, load_scenario

@@ -302,7 +302,7 @@ def _cluster_names(centres: np.ndarray, entry: CatalogueEntry) -> list[str]:
 
 # --------------------------------------------------------------------------- reading the table
 
-def _ok_positions(frame, source: str) -> np.ndarray:
+def ok_positions(frame, source: str) -> np.ndarray:
     """Positions of the rows to learn from: status "ok" (every row if there is no status)."""
     if frame.shape[0] == 0:
         raise BaltazarError(f"{source}: the table has no rows")
@@ -320,7 +320,8 @@ def _where(source: str, column: str, position: int) -> str:
     return f"{source}: column {column!r}, row {position + 1} (data row)"
 
 
-def _numeric(frame, columns: Sequence[str], positions: np.ndarray, source: str) -> np.ndarray:
+def numeric_columns(frame, columns: Sequence[str], positions: np.ndarray,
+                    source: str) -> np.ndarray:
     """The columns at `positions` as floats; the first bad cell is an error naming it."""
     import pandas as pd
     out = np.empty((len(positions), len(columns)))
@@ -345,7 +346,7 @@ def check_ranges(frame, source: str) -> None:
     must hold a value in its range. Failed rows (their measurements are empty) are not
     looked at; an empty or non-numeric cell is left to the group that reads it (`_numeric`)."""
     import pandas as pd
-    positions = _ok_positions(frame, source)
+    positions = ok_positions(frame, source)
     for column, valid in COLUMN_RANGES.items():
         if column not in frame.columns:
             continue
@@ -369,7 +370,7 @@ def read_raw_table(path: str | Path):
     return frame
 
 
-def _strings(frame, column: str, positions, source: str) -> np.ndarray:
+def string_column(frame, column: str, positions, source: str) -> np.ndarray:
     raw = frame[column].iloc[positions]
     values = raw.fillna("").astype(str).str.strip().to_numpy(dtype=object)
     bad = np.flatnonzero(values == "")
@@ -388,7 +389,7 @@ def _check_histograms(values: np.ndarray, column: str, positions, source: str) -
                             "needs a positive total")
 
 
-def _normalised_rows(values: np.ndarray, column: str, positions, source: str) -> np.ndarray:
+def normalised_rows(values: np.ndarray, column: str, positions, source: str) -> np.ndarray:
     _check_histograms(values, column, positions, source)
     return values / values.sum(1)[:, None]
 
@@ -426,7 +427,7 @@ class _Categories(_Group):
     @staticmethod
     def fit(entry: CatalogueEntry, frame, positions, source: str) -> "_Categories":
         column = entry.raw_columns[0]
-        values = _strings(frame, column, positions, source)
+        values = string_column(frame, column, positions, source)
         seen = set(values)
         states = entry.state_names if seen <= set(entry.state_names) else order_states(seen)
         if len(states) < 2:
@@ -436,7 +437,7 @@ class _Categories(_Group):
 
     def encode(self, frame, positions, source: str) -> np.ndarray:
         column = self.columns[0]
-        values = _strings(frame, column, positions, source)
+        values = string_column(frame, column, positions, source)
         lookup = {s: i for i, s in enumerate(self.variable.states)}
         codes = np.array([lookup.get(v, -1) for v in values], dtype=np.int64)
         bad = np.flatnonzero(codes < 0)
@@ -467,7 +468,7 @@ class _Grid(_Group):
     @staticmethod
     def fit(entry: CatalogueEntry, frame, positions, source: str) -> "_Grid":
         column = entry.raw_columns[0]
-        values = _numeric(frame, (column,), positions, source)[:, 0]
+        values = numeric_columns(frame, (column,), positions, source)[:, 0]
         low, high = values.min(), values.max()
         if low == high:
             raise BaltazarError(f"{source}: column {column!r} has the single value {low:g} in "
@@ -476,7 +477,7 @@ class _Grid(_Group):
         return _Grid(Variable(entry.name, entry.state_names, entry.role), (column,), edges)
 
     def encode(self, frame, positions, source: str) -> np.ndarray:
-        return self.codes(_numeric(frame, self.columns, positions, source)[:, 0])
+        return self.codes(numeric_columns(frame, self.columns, positions, source)[:, 0])
 
     def codes(self, values) -> np.ndarray:
         """The bin of each value (values outside the range in the end bins)."""
@@ -536,10 +537,10 @@ class _Clusters(_Group):
     def fit(entry: CatalogueEntry, frame, positions, source: str, seed: int, k_min: int,
             k_max: int, n_init: int, covariance: str) -> "_Clusters":
         columns = entry.raw_columns
-        values = _numeric(frame, columns, positions, source)
+        values = numeric_columns(frame, columns, positions, source)
         histogram = entry.name == "Color"
         if histogram:
-            values = _normalised_rows(values, columns[0], positions, source)
+            values = normalised_rows(values, columns[0], positions, source)
         log_unit = None
         if entry.log_scale:
             log_unit = np.median(np.abs(values), axis=0) * LOG_FLOOR_FRACTION
@@ -568,7 +569,7 @@ class _Clusters(_Group):
                          result.refused)
 
     def encode(self, frame, positions, source: str) -> np.ndarray:
-        values = _numeric(frame, self.columns, positions, source)
+        values = numeric_columns(frame, self.columns, positions, source)
         if self.normalize_rows:
             _check_histograms(values, self.columns[0], positions, source)
         return self.codes(values)
@@ -828,7 +829,7 @@ class Discretizer:
         it (Size 3, velocities 3, Contact 3, Shape 2), DEFAULT_K_MAX where it names none
         (Color). Without the bound, X-means splits the simulation's crisp sizes and speeds
         far finer than the chapter's categories; an explicit `k_max` applies to all groups."""
-        positions = _ok_positions(frame, source)
+        positions = ok_positions(frame, source)
         groups = []
         for entry in CATALOGUE:
             present = [c for c in entry.raw_columns if c in frame.columns]
@@ -863,7 +864,7 @@ class Discretizer:
             if missing:
                 raise BaltazarError(f"{source}: missing column {missing[0]!r} needed by the "
                                     f"fitted variable {g.variable.name}")
-        positions = _ok_positions(frame, source)
+        positions = ok_positions(frame, source)
         codes = np.column_stack([g.encode(frame, positions, source) for g in self.groups])
         return Dataset(self.variables, codes, source)
 
@@ -931,8 +932,8 @@ def as_discretizer(discretizer) -> Discretizer | None:
 def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,
                     seed: int = 0, k_min: int = 2, k_max: int | None = None,
                     covariance: str = "full") -> dict:
-    """The whole `baltazar discretize` job: fit on a raw trial table (`read_raw_table`), write the discrete table and the discretizer, and return the summary the
-    CLI prints."""
+    """The whole `baltazar discretize` job: fit on a raw trial table (`read_raw_table`), write
+    the discrete table and the discretizer, and return the summary the CLI prints."""
     frame = read_raw_table(raw_path)
     source = str(raw_path)
     discretizer = Discretizer.fit(frame, seed, k_min, k_max, covariance=covariance,
@@ -944,117 +945,3 @@ def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str 
     return {"raw": source, "out": str(out_path), "model": str(model_path), "seed": seed,
             "rows": int(frame.shape[0]), "ok_rows": data.n_rows,
             "variables": discretizer.summary(data)}
-
-
-# --------------------------------------------------------------------------- Fig. 5.7
-
-_ACTION_MARKERS = {"grasp": "x", "tap": "^", "touch": "o"}
-_CLUSTER_MARKERS = "o+s^vDx*"
-_EFFECT_LABELS = {"ObjVel": "object velocity", "HandVel": "hand velocity",
-                  "ObjHandVel": "object-hand velocity", "Contact": "contact (bias, s)"}
-
-
-def _effect_axis(frame, positions, source, discretizer, name):
-    """A 1-D effect's values to plot, its cluster boundaries, its label and whether the axis
-    is logarithmic (a group clustered by magnitude: |x| + u, the floor u at the origin)."""
-    group = discretizer.group(name)
-    values = _numeric(frame, group.columns, positions, source)[:, 0]
-    cuts = group.boundaries()
-    label = _EFFECT_LABELS.get(name, name)
-    if group.log_unit is None:
-        return values, cuts, label, False
-    unit = group.log_unit[0]
-    return np.abs(values) + unit, cuts + unit, f"|{label}| + u (px/s, log scale)", True
-
-
-def _effect_panel(ax, frame, positions, source, discretizer, x_name, y_name, title):
-    """Two effects against each other, markers by action, the cluster boundaries as lines."""
-    x, x_cuts, x_label, x_log = _effect_axis(frame, positions, source, discretizer, x_name)
-    y, y_cuts, y_label, y_log = _effect_axis(frame, positions, source, discretizer, y_name)
-    actions = (_strings(frame, "action", positions, source) if "action" in frame.columns
-               else np.full(len(positions), "trial", dtype=object))
-    for action in sorted(set(actions)):
-        chosen = actions == action
-        ax.scatter(x[chosen], y[chosen], label=action, marker=_ACTION_MARKERS.get(action, "."))
-    for cut in x_cuts:
-        ax.axvline(cut, color="k", linestyle="--")
-    for cut in y_cuts:
-        ax.axhline(cut, color="k", linestyle=":")
-    if x_log:
-        ax.set_xscale("log")
-    if y_log:
-        ax.set_yscale("log")
-    ax.set(xlabel=x_label, ylabel=y_label, title=title)
-    ax.legend()
-
-
-def plot_clusters(frame, discretizer: Discretizer, path: str | Path,
-                  source: str = "<frame>") -> Path:
-    """Fig. 5.7: (a) shape descriptors by Shape cluster, (b) hue histograms by Color cluster,
-    (c) object velocity vs contact with the cluster boundaries, markers by action, (d) sizes;
-    and (e) the other two effects, hand velocity vs object-hand velocity, alike."""
-    from matplotlib.figure import Figure
-    data = discretizer.transform(frame, source)
-    positions = _ok_positions(frame, source)
-    fig = Figure(figsize=(12, 13), layout="constrained")
-    panels = fig.subplot_mosaic([["shape", "hue"], ["effect", "size"], ["hand", "hand"]],
-                                height_ratios=[1, 1, 0.9])
-    ax_shape, ax_hue, ax_effect, ax_size, ax_hand = (
-        panels[k] for k in ("shape", "hue", "effect", "size", "hand"))
-
-    def states(name):
-        i = data.index(name)
-        return data.variables[i].states, data.codes[:, i]
-
-    def unavailable(ax, *names):
-        absent = [n for n in names if discretizer.group(n) is None]
-        if absent:
-            ax.text(0.5, 0.5, f"no {', '.join(absent)} variable", ha="center",
-                    transform=ax.transAxes)
-            ax.set_axis_off()
-        return bool(absent)
-
-    if not unavailable(ax_shape, "Shape"):
-        x = _numeric(frame, ("roundness", "eccentricity"), positions, source)
-        names, codes = states("Shape")
-        for s, name in enumerate(names):
-            ax_shape.scatter(*x[codes == s].T, marker=_CLUSTER_MARKERS[s % 8], label=name)
-        ax_shape.set(xlabel="roundness", ylabel="eccentricity", title="(a) Shape")
-        ax_shape.legend()
-
-    if not unavailable(ax_hue, "Color"):
-        group = discretizer.group("Color")
-        hist = _normalised_rows(_numeric(frame, group.columns, positions, source),
-                                group.columns[0], positions, source)
-        names, codes = states("Color")
-        for s, name in enumerate(names):
-            colour = name.rstrip("0123456789")
-            lines = ax_hue.plot(hist[codes == s].T, color=colour, alpha=0.3,
-                                linestyle=("-", "--", ":", "-.")[s % 4])
-            if lines:
-                lines[0].set_label(name)
-        ax_hue.set(xlabel="hue bin", ylabel="fraction of pixels", title="(b) Color")
-        ax_hue.legend()
-
-    if not unavailable(ax_effect, "ObjVel", "Contact"):
-        _effect_panel(ax_effect, frame, positions, source, discretizer, "ObjVel", "Contact",
-                      "(c) ObjVel and Contact")
-
-    if not unavailable(ax_size, "Size"):
-        x = _numeric(frame, ("size",), positions, source)[:, 0]
-        names, codes = states("Size")
-        ax_size.hist([x[codes == s] for s in range(len(names))], bins=30, stacked=True,
-                     label=list(names))
-        for cut in discretizer.group("Size").boundaries():
-            ax_size.axvline(cut, color="k", linestyle="--")
-        ax_size.set(xlabel="size", ylabel="trials", title="(d) Size")
-        ax_size.legend()
-
-    if not unavailable(ax_hand, "HandVel", "ObjHandVel"):
-        _effect_panel(ax_hand, frame, positions, source, discretizer, "HandVel", "ObjHandVel",
-                      "(e) HandVel and ObjHandVel")
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path

@@ -1,10 +1,12 @@
-"""Figures of the affordance experiments (matplotlib, Agg): Fig. 5.8b, 5.9 a-d, 5.10, 5.11."""
+"""Figures of the experiments (matplotlib, Agg): Fig. 5.7, 5.8b, 5.9 a-d, 5.10, 5.11, 5.16."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+
+from baltazar_drake.affordances import discretize
 
 
 def _pyplot():
@@ -159,3 +161,145 @@ def plot_cpds(panels: list[tuple[str, str, str, dict]], path: str | Path) -> Non
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+_ACTION_MARKERS = {"grasp": "x", "tap": "^", "touch": "o"}
+_CLUSTER_MARKERS = "o+s^vDx*"
+_EFFECT_LABELS = {"ObjVel": "object velocity", "HandVel": "hand velocity",
+                  "ObjHandVel": "object-hand velocity", "Contact": "contact (bias, s)"}
+
+
+def _effect_axis(frame, positions, source, discretizer, name):
+    """A 1-D effect's values to plot, its cluster boundaries, its label and whether the axis
+    is logarithmic (a group clustered by magnitude: |x| + u, the floor u at the origin)."""
+    group = discretizer.group(name)
+    values = discretize.numeric_columns(frame, group.columns, positions, source)[:, 0]
+    cuts = group.boundaries()
+    label = _EFFECT_LABELS.get(name, name)
+    if group.log_unit is None:
+        return values, cuts, label, False
+    unit = group.log_unit[0]
+    return np.abs(values) + unit, cuts + unit, f"|{label}| + u (px/s, log scale)", True
+
+
+def _effect_panel(ax, frame, positions, source, discretizer, x_name, y_name, title):
+    """Two effects against each other, markers by action, the cluster boundaries as lines."""
+    x, x_cuts, x_label, x_log = _effect_axis(frame, positions, source, discretizer, x_name)
+    y, y_cuts, y_label, y_log = _effect_axis(frame, positions, source, discretizer, y_name)
+    actions = (discretize.string_column(frame, "action", positions, source)
+               if "action" in frame.columns
+               else np.full(len(positions), "trial", dtype=object))
+    for action in sorted(set(actions)):
+        chosen = actions == action
+        ax.scatter(x[chosen], y[chosen], label=action, marker=_ACTION_MARKERS.get(action, "."))
+    for cut in x_cuts:
+        ax.axvline(cut, color="k", linestyle="--")
+    for cut in y_cuts:
+        ax.axhline(cut, color="k", linestyle=":")
+    if x_log:
+        ax.set_xscale("log")
+    if y_log:
+        ax.set_yscale("log")
+    ax.set(xlabel=x_label, ylabel=y_label, title=title)
+    ax.legend()
+
+
+def plot_clusters(frame, discretizer: discretize.Discretizer, path: str | Path,
+                  source: str = "<frame>") -> Path:
+    """Fig. 5.7: (a) shape descriptors by Shape cluster, (b) hue histograms by Color cluster,
+    (c) object velocity vs contact with the cluster boundaries, markers by action, (d) sizes;
+    and (e) the other two effects, hand velocity vs object-hand velocity, alike."""
+    from matplotlib.figure import Figure
+    data = discretizer.transform(frame, source)
+    positions = discretize.ok_positions(frame, source)
+    fig = Figure(figsize=(12, 13), layout="constrained")
+    panels = fig.subplot_mosaic([["shape", "hue"], ["effect", "size"], ["hand", "hand"]],
+                                height_ratios=[1, 1, 0.9])
+    ax_shape, ax_hue, ax_effect, ax_size, ax_hand = (
+        panels[k] for k in ("shape", "hue", "effect", "size", "hand"))
+
+    def states(name):
+        i = data.index(name)
+        return data.variables[i].states, data.codes[:, i]
+
+    def unavailable(ax, *names):
+        absent = [n for n in names if discretizer.group(n) is None]
+        if absent:
+            ax.text(0.5, 0.5, f"no {', '.join(absent)} variable", ha="center",
+                    transform=ax.transAxes)
+            ax.set_axis_off()
+        return bool(absent)
+
+    if not unavailable(ax_shape, "Shape"):
+        x = discretize.numeric_columns(frame, ("roundness", "eccentricity"), positions, source)
+        names, codes = states("Shape")
+        for s, name in enumerate(names):
+            ax_shape.scatter(*x[codes == s].T, marker=_CLUSTER_MARKERS[s % 8], label=name)
+        ax_shape.set(xlabel="roundness", ylabel="eccentricity", title="(a) Shape")
+        ax_shape.legend()
+
+    if not unavailable(ax_hue, "Color"):
+        group = discretizer.group("Color")
+        values = discretize.numeric_columns(frame, group.columns, positions, source)
+        hist = discretize.normalised_rows(values, group.columns[0], positions, source)
+        names, codes = states("Color")
+        for s, name in enumerate(names):
+            colour = name.rstrip("0123456789")
+            lines = ax_hue.plot(hist[codes == s].T, color=colour, alpha=0.3,
+                                linestyle=("-", "--", ":", "-.")[s % 4])
+            if lines:
+                lines[0].set_label(name)
+        ax_hue.set(xlabel="hue bin", ylabel="fraction of pixels", title="(b) Color")
+        ax_hue.legend()
+
+    if not unavailable(ax_effect, "ObjVel", "Contact"):
+        _effect_panel(ax_effect, frame, positions, source, discretizer, "ObjVel", "Contact",
+                      "(c) ObjVel and Contact")
+
+    if not unavailable(ax_size, "Size"):
+        x = discretize.numeric_columns(frame, ("size",), positions, source)[:, 0]
+        names, codes = states("Size")
+        ax_size.hist([x[codes == s] for s in range(len(names))], bins=30, stacked=True,
+                     label=list(names))
+        for cut in discretizer.group("Size").boundaries():
+            ax_size.axvline(cut, color="k", linestyle="--")
+        ax_size.set(xlabel="size", ylabel="trials", title="(d) Size")
+        ax_size.legend()
+
+    if not unavailable(ax_hand, "HandVel", "ObjHandVel"):
+        _effect_panel(ax_hand, frame, positions, source, discretizer, "HandVel", "ObjHandVel",
+                      "(e) HandVel and ObjHandVel")
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _percent_error_bars(mean, std) -> np.ndarray:
+    """`errorbar`'s yerr (2 x n: below, above) for mean ± std cut to [0, 100]: a share of
+    wrong actions is never negative, so a spread larger than the mean stops at 0%."""
+    mean, std = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
+    return np.array([np.minimum(std, mean), np.minimum(std, 100 - mean)])
+
+
+def plot_figure_5_16(result: dict, path: str | Path):
+    """The curve as a PNG (a bare matplotlib Figure renders with Agg, no pyplot state), the
+    standard deviation over trials as error bars within [0, 100]. Returns the figure."""
+    from matplotlib.figure import Figure
+
+    rates = 100 * np.asarray(result["error_rates"])
+    fig = Figure(figsize=(5, 3.5))
+    ax = fig.subplots()
+    ax.errorbar(rates, result["wrong_percent"],
+                yerr=_percent_error_bars(result["wrong_percent"], result["wrong_percent_std"]),
+                marker="o", capsize=3, label="posterior-mean reward")
+    ax.plot(rates, result["wrong_percent_map"], marker="s", linestyle="--", label="MAP reward")
+    ax.set_xlabel("action recognition error (%)")
+    ax.set_ylabel("wrong actions in learned policy (%)")
+    ax.set_title(f"Fig. 5.16 ({result['trials']} trials per rate)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return fig

@@ -2,7 +2,7 @@
 plays the recycling game's Demo1 and Demo2 step by step, and Baltazar turns what it sees
 into the demonstration BIRL learns the task from.
 
-Each (state, intended action) pair of the chapter's demonstrations (`imitation.experiments`
+Each (state, intended action) pair of the chapter's demonstrations (`imitation.chapter`
 `demo1`, `demo2`) is one step on the demonstration scene with the recycling objects
 (models/scenarios/recycling_demonstration.yaml), in a fresh context: Baltazar names the
 state from its own perception (`SceneReader`), watches the demonstrator act on the object
@@ -74,7 +74,7 @@ def draw_steps(spec, mdp, objects: typing.Mapping, seed: int, lambda_range: tupl
     """The steps of Demo1 then Demo2 (`limit`: only the first steps of each); step k of
     the whole sequence (Demo1's 21, then Demo2's) draws from `trial_seed(seed, k)`, with or
     without a limit."""
-    from baltazar_drake.imitation.experiments import demo1, demo2
+    from baltazar_drake.imitation.chapter import demo1, demo2
     from baltazar_drake.imitation.taskspec import EMPTY, SLOT_SEPARATOR
     by_kind = kind_objects(spec, objects)
     steps, offset = [], 0
@@ -204,7 +204,7 @@ def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 
     first steps of each demonstration (a quick check). Returns a JSON-able dict: per demo
     its steps, accuracies, CSV and learned policy against the chapter's, and `table54`
     (`table_5_4` on the recognised demonstrations) and `table54_labels` (on the chapter's)."""
-    from baltazar_drake.imitation.experiments import table_5_4
+    from baltazar_drake.imitation.chapter import table_5_4
     from baltazar_drake.imitation.mdp import Demonstration, save_demonstration
     from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
     from systems.scenario import SCENARIOS_DIR

@@ -192,8 +192,8 @@ def _explore(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
 
 def _discretize(s: ReproduceSettings) -> dict:
     import pandas as pd
-    from baltazar_drake.affordances.discretize import (Discretizer, discretize_file,
-                                                        plot_clusters)
+    from baltazar_drake.affordances.discretize import Discretizer, discretize_file
+    from baltazar_drake.experiments.figures import plot_clusters
     discretize_file(s.out / "raw.csv", s.out / "discrete.csv", s.out / "discretizer.json",
                     seed=s.seed)
     discretizer = Discretizer.load(s.out / "discretizer.json")
@@ -349,11 +349,13 @@ def _imitation(s: ReproduceSettings, controller: dict, progress: bool) -> dict:
 
 
 def _fig516(s: ReproduceSettings, controller: dict) -> dict:
-    from baltazar_drake.imitation.experiments import figure_5_16
-    return _relative(s.out, figure_5_16(task_mdp(s, controller), trials=s.fig516_trials,
-                                        seed=s.seed, steps=s.birl_steps,
-                                        workers=s.workers, scheduler=s.scheduler,
-                                        out=s.out / "fig-5-16.png"))
+    from baltazar_drake.experiments.figures import plot_figure_5_16
+    from baltazar_drake.imitation.chapter import figure_5_16
+    figure = figure_5_16(task_mdp(s, controller), trials=s.fig516_trials, seed=s.seed,
+                         steps=s.birl_steps, workers=s.workers, scheduler=s.scheduler)
+    plot_figure_5_16(figure, s.out / "fig-5-16.png")
+    figure["figure"] = str(s.out / "fig-5-16.png")
+    return _relative(s.out, figure)
 
 
 def learned_policies(imitation: dict) -> tuple[dict, dict]:

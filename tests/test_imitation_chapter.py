@@ -7,10 +7,11 @@ import pytest
 
 from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.synthetic import playground_network
-from baltazar_drake.imitation.experiments import (OPTIMAL_ACTIONS, TABLE_5_4, figure_5_16,
-                                                  format_figure_5_16, format_table_5_4,
-                                                  noisy_demonstration, plot_figure_5_16,
-                                                  table_5_4, wrong_action_share)
+from baltazar_drake.experiments.figures import plot_figure_5_16
+from baltazar_drake.imitation.chapter import (OPTIMAL_ACTIONS, TABLE_5_4, figure_5_16,
+                                              format_figure_5_16, format_table_5_4,
+                                              noisy_demonstration, table_5_4,
+                                              wrong_action_share)
 from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
 from test_taskspec import PUBLISHED_EDGES
 
@@ -93,18 +94,16 @@ def test_wrong_action_share(playground_mdp):
     assert mdp.named_policy(touch_left)["box|box"] == "TcL"
 
 
-def test_reduced_figure_5_16(real_mdp, tmp_path):
-    out = tmp_path / "fig516.png"
+def test_reduced_figure_5_16(real_mdp):
     result = figure_5_16(real_mdp, error_rates=(0.0, 0.15, 0.5), trials=20, steps=2500,
-                         chains=2, workers=1, out=out)
+                         chains=2, workers=1)
     wrong = result["wrong_percent"]
     assert wrong[0] == 0.0
     assert wrong[1] <= 2.0 < wrong[2]
-    assert out.is_file() and out.stat().st_size > 0
     assert "error %" in format_figure_5_16(result)
     # The figures are percentages of the per-trial shares of wrong actions (rate 50%'s
     # trials, each seeded by (seed, rate index, trial), rerun here as one job).
-    from baltazar_drake.imitation.experiments import _run_sweep_job, _SweepJob
+    from baltazar_drake.imitation.chapter import _run_sweep_job, _SweepJob
     shares = _run_sweep_job(_SweepJob(real_mdp, 2, 0.5, range(20), 0, result["settings"]["eta"],
                                       2500, 2))
     assert result["wrong_percent"][2] == pytest.approx(100 * shares[:, 0].mean())
@@ -126,5 +125,5 @@ def test_figure_5_16_error_bars_stay_within_0_and_100(tmp_path):
 
 def test_figure_5_16_sweeps_the_chapters_error_rates():
     """Fig. 5.16's x axis: recognition errors from 0 to 50% in steps of 5%."""
-    from baltazar_drake.imitation.experiments import ERROR_RATES
+    from baltazar_drake.imitation.chapter import ERROR_RATES
     assert ERROR_RATES == (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45, 0.5)

@@ -12,7 +12,6 @@ the action for a big ball, so it is (ball, Ball) -- the one non-empty state othe
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -186,11 +185,10 @@ def _run_sweep_job(job: _SweepJob) -> np.ndarray:
 def figure_5_16(mdp: MDP, error_rates: Sequence[float] = ERROR_RATES, trials: int = 100,
                 seed: int = 0, eta: float = DEFAULT_ETA, steps: int = DEFAULT_STEPS,
                 chains: int = 2, workers: int | None = None,
-                scheduler: str | None = None, batch: int = 50, out: str | Path | None = None
-                ) -> dict:
+                scheduler: str | None = None, batch: int = 50) -> dict:
     """Percentage of wrong actions in the learned policy against the action recognition
     error rate, `trials` noisy 45-pair demonstrations per rate. Trials run as BIRL batches
-    of `batch`, spread over `workers` processes; with `out`, the plot is saved there (PNG)."""
+    of `batch`, spread over `workers` processes."""
     from baltazar_drake.executor import default_workers, parallel_map
     _check_states(mdp)
     jobs = [_SweepJob(mdp, k, float(rate), range(start, min(start + batch, trials)), seed, eta,
@@ -209,39 +207,7 @@ def figure_5_16(mdp: MDP, error_rates: Sequence[float] = ERROR_RATES, trials: in
         "trials": trials,
         "settings": {"eta": eta, "steps": steps, "chains": chains, "seed": seed},
     }
-    if out is not None:
-        plot_figure_5_16(result, out)
-        result["figure"] = str(out)
     return result
-
-
-def _percent_error_bars(mean, std) -> np.ndarray:
-    """`errorbar`'s yerr (2 x n: below, above) for mean ± std cut to [0, 100]: a share of
-    wrong actions is never negative, so a spread larger than the mean stops at 0%."""
-    mean, std = np.asarray(mean, dtype=float), np.asarray(std, dtype=float)
-    return np.array([np.minimum(std, mean), np.minimum(std, 100 - mean)])
-
-
-def plot_figure_5_16(result: dict, path: str | Path):
-    """The curve as a PNG (a bare matplotlib Figure renders with Agg, no pyplot state), the
-    standard deviation over trials as error bars within [0, 100]. Returns the figure."""
-    from matplotlib.figure import Figure
-
-    rates = 100 * np.asarray(result["error_rates"])
-    fig = Figure(figsize=(5, 3.5))
-    ax = fig.subplots()
-    ax.errorbar(rates, result["wrong_percent"],
-                yerr=_percent_error_bars(result["wrong_percent"], result["wrong_percent_std"]),
-                marker="o", capsize=3, label="posterior-mean reward")
-    ax.plot(rates, result["wrong_percent_map"], marker="s", linestyle="--", label="MAP reward")
-    ax.set_xlabel("action recognition error (%)")
-    ax.set_ylabel("wrong actions in learned policy (%)")
-    ax.set_title(f"Fig. 5.16 ({result['trials']} trials per rate)")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    return fig
 
 
 def format_figure_5_16(result: dict) -> str:
