@@ -25,6 +25,14 @@ def test_real_table_loads_as_it_is(real_trials):
         {"grasp": 105, "tap": 107, "touch": 42}
 
 
+def test_a_table_has_the_catalogues_roots_unless_told(real_trials_path):
+    """As `baltazar learn` without --roots: Action and the object features are roots."""
+    default = load_table(real_trials_path)
+    assert [v.name for v in default.variables if v.role.interventional] == \
+        ["Action", "Color", "Shape", "Size"]
+    assert not any(v.role.interventional for v in load_table(real_trials_path, roots=()).variables)
+
+
 def test_states_ordered_by_magnitude_else_alphabetically():
     assert order_states(["long", "short", "none"]) == ("none", "short", "long")
     assert order_states(["fast", "slow", "medium"]) == ("slow", "medium", "fast")

@@ -147,7 +147,8 @@ class Dataset:
 
     def with_roles(self, roots: Iterable[str] = (), roles: Mapping[str, Role] | None = None
                    ) -> "Dataset":
-        """Roles from explicit `roles`, else the catalogue's, with `roots` forced interventional."""
+        """The same table with `roots` as its interventional variables (their catalogue
+        role) and every other variable an effect, unless `roles` names its role."""
         roles = dict(roles or {})
         roots = list(roots)
         for name in roots + list(roles):
@@ -317,7 +318,7 @@ def _check_action_states(column: str, values, source: str) -> None:
                                 f"(the actions are {list(entry.state_names)})")
 
 
-def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] = (),
+def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] | None = None,
                        roles: Mapping[str, Role] | None = None,
                        variables: Sequence[Variable] | None = None,
                        index_columns: Sequence[str] | None = None) -> Dataset:
@@ -337,7 +338,7 @@ def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] = ()
         if index_columns is None:
             index_columns = [c for c in frame.columns if _is_row_identifier(frame[c])]
         columns = [c for c in frame.columns if c not in set(index_columns)]
-        for name in list(roots) + list(roles or {}):
+        for name in list(roots or ()) + list(roles or {}):
             if name not in columns:
                 raise BaltazarError(f"{source}: missing column {name!r}; the table has "
                                     f"{list(frame.columns)}")
@@ -370,15 +371,20 @@ def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] = ()
             codes[:, j] = [lookup[v] for v in values]
         out_vars.append(var)
     data = Dataset(tuple(out_vars), codes, source)
-    return data if variables is not None else data.with_roles(roots, roles)
+    if variables is not None:
+        return data
+    return data.with_roles(default_roots(data.names) if roots is None else roots, roles)
 
 
-def load_table(path: str | Path, roots: Sequence[str] = (), roles: Mapping[str, Role] | None = None,
+def load_table(path: str | Path, roots: Sequence[str] | None = None,
+               roles: Mapping[str, Role] | None = None,
                variables: Sequence[Variable] | None = None,
                index_columns: Sequence[str] | None = None) -> Dataset:
     """Load a discrete table (CSV / TSV / Parquet, one column per variable, state names as
-    values). `roots` are the interventional variables (no parents); integer columns that
-    number the rows (such as a trial index) are dropped unless `index_columns` says otherwise."""
+    values). `roots` are the interventional variables (no parents): by default the
+    catalogue's among the columns (`default_roots`, as `baltazar learn`), `()` for none.
+    Integer columns that number the rows (such as a trial index) are dropped unless
+    `index_columns` says otherwise."""
     return dataset_from_frame(read_frame(path), str(path), roots, roles, variables, index_columns)
 
 
