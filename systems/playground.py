@@ -3,7 +3,7 @@ table, commanded from outside, one trial per fresh context.
 
     playground = MakePlaygroundDiagram(load_scenario(DEFAULT_SCENARIO), meshcat=None)
     context = playground.CreateDefaultContext()          # a fresh trial
-    playground.set_up_trial(context, "box_blue_small", xy)
+    playground.station.place_alone_on_table(context, "box_blue_small", xy)
     playground.GetInputPort("command").FixValue(context, [GRASP, 0.04, trial])
     Simulator(playground, context).AdvanceTo(...)        # until "done"
 
@@ -105,14 +105,6 @@ class Playground(LoopDiagram):
                 builder.ExportOutput(station.GetOutputPort(f"{eye}.{what}"), f"{eye}.{what}")
         builder.BuildInto(self)
         self.set_name("baltazar_playground")
-
-    def set_up_trial(self, context, name: str, xy, yaw_deg: float = 0.0) -> None:
-        """In a fresh (root) `context`: every object parked but `name`, put at rest on
-        the table at `xy` (table-top frame) and `yaw_deg`, the parked ones hidden from
-        the eyes in this context (`station.hide_objects_from_eyes`)."""
-        self.station.park_all_objects(context)
-        self.station.place_object_on_table(context, name, xy, yaw_deg)
-        self.station.hide_objects_from_eyes(context, keep=(name,))
 
     def feature_dict(self, context) -> typing.Dict[str, float]:
         """The recorded mean descriptors as {DESCRIPTOR_NAMES: value}."""

@@ -419,6 +419,22 @@ class BaltazarStation(Diagram):
                 scene_graph.RemoveRole(sg_context, plant.get_source_id(), gid,
                                        Role.kPerception)
 
+    def place_alone_on_table(self, context, name: str, xy, yaw_deg: float = 0.0) -> None:
+        """One object on the table, as an exploration trial has it.
+
+        Every object but `name` is parked and hidden from the eyes in this context
+        (`hide_objects_from_eyes`); `name` is put at rest on the table.
+
+        Args:
+            context: a fresh root context of the diagram that holds this station.
+            name: the object (one of `object_names()`).
+            xy: its centre in the table-top frame (m).
+            yaw_deg: its yaw about the table's normal.
+        """
+        self.park_all_objects(context)
+        self.place_object_on_table(context, name, xy, yaw_deg)
+        self.hide_objects_from_eyes(context, keep=(name,))
+
     def objects_above_floor(self, context) -> typing.List[str]:
         """Objects not parked (above the floor's surface), e.g. to check a trial."""
         return [n for n in self._objects if self.object_pose(context, n).translation()[2]

@@ -84,11 +84,11 @@ def test_a_fresh_context_is_idle_with_no_features(playground):
     assert playground.port_value(context, "objects") == ()
 
 
-def test_set_up_trial_hides_parked_objects_in_that_context_only(playground):
+def test_one_object_alone_on_the_table_hides_the_others_in_that_context_only(playground):
     station = playground.station
     name = station.find_objects(shape="box", color="blue", size="small")[0]
     context = playground.CreateDefaultContext()
-    playground.set_up_trial(context, name, [-0.13, -0.16], 10.0)
+    station.place_alone_on_table(context, name, [-0.13, -0.16], 10.0)
     assert station.objects_above_floor(context) == [name]
     scene_graph, plant = station.scene_graph, station.plant
     inspector = scene_graph.get_query_output_port().Eval(

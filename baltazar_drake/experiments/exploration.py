@@ -178,7 +178,7 @@ def run_trial(playground, spec: TrialSpec, timeout: float, place: typing.Callabl
     error: ...   an exception of the solver or the simulator
 
     `place(playground, context, spec)` puts the objects (default:
-    `playground.set_up_trial`: only spec.object, on the table at spec.xy, spec.yaw_deg);
+    `station.place_alone_on_table`: only spec.object, on the table at spec.xy, spec.yaw_deg);
     `start_time` offsets the context's clock (recordings put several
     trials one after the other on one Meshcat timeline)."""
     from pydrake.systems.analysis import Simulator
@@ -201,7 +201,7 @@ def run_trial(playground, spec: TrialSpec, timeout: float, place: typing.Callabl
 
     try:
         if place is None:
-            playground.set_up_trial(context, spec.object, spec.xy, spec.yaw_deg)
+            station.place_alone_on_table(context, spec.object, spec.xy, spec.yaw_deg)
         else:
             place(playground, context, spec)
         playground.GetInputPort("command").FixValue(
