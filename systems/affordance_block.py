@@ -54,7 +54,22 @@ class AffordanceNetworkSystem(LeafSystem):
       "effect_prediction"  (abstract) effect -> Distribution, `queries.predict_effects`
       "best_choice"        (abstract) `queries.ChoiceResult`, or `NO_CHOICE` (an empty
                            tuple: newer Drakes' Value[object] refuses None)
-    Evidence of probability zero in the network is a BaltazarError."""
+    Evidence of probability zero in the network is a BaltazarError.
+
+    Args:
+        model: the learned AffordanceModel, or a bare BayesNet (no discretizer of its own).
+        discretizer: a Discretizer or its JSON, to code raw values into states; None:
+            the model's own (with a bare BayesNet, values must then be states).
+        action_variable: the network's action variable.
+        features: the feature variables objects are coded into; None: the network's
+            FEATURE variables.
+        effects: the effect variables; None: the network's EFFECT variables.
+        parameter: the controller parameter "commanded_height" is evidence on; skipped
+            when the network (or the discretizer's grid) does not have it.
+        effect_columns: the raw column of each entry of the "effects" vector.
+        observed_effects: the effect variables recognition may use; None: all `effects`.
+        action_ids: network action state -> primitives id; None: ACTIONS.
+    """
 
     def __init__(self, model: AffordanceModel | BayesNet, discretizer=None, *,
                  action_variable: str = "Action", features: Sequence[str] | None = None,
@@ -62,13 +77,6 @@ class AffordanceNetworkSystem(LeafSystem):
                  effect_columns: Sequence[str] = EFFECT_NAMES,
                  observed_effects: Sequence[str] | None = None,
                  action_ids: Mapping[str, int] | None = None):
-        """`model`: the learned model (its discretizer is used unless `discretizer` is
-        given: a Discretizer or its JSON). Variable names default to the network's roles:
-        `features` its FEATURE variables, `effects` its EFFECT variables, `parameter` the
-        controller parameter used with "commanded_height" (skipped when absent).
-        `effect_columns`: the raw column of each entry of the "effects" vector.
-        `observed_effects`: the effect variables recognition may use (default: all).
-        `action_ids`: network action state -> primitives id (default: ACTIONS)."""
         LeafSystem.__init__(self)
         if isinstance(model, AffordanceModel):
             net, own = model.network, model.discretizer
@@ -180,11 +188,26 @@ class AffordanceNetworkSystem(LeafSystem):
 
     # ------------------------------------------------------------------ reading inputs
     def object_states(self, context) -> dict[str, str]:
-        """The feature states of the perceived object (only the observed ones)."""
+        """The feature states of the perceived object at the inputs.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Feature variable -> state, only the observed ones.
+        """
         return self._coder.code(self._object_values(context), self._features)
 
     def effect_states(self, context) -> dict[str, str]:
-        """The observed effect states of the "effects" input (NaN entries left out)."""
+        """The observed effect states of the "effects" input.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Effect variable -> state; NaN entries are left out, and all of them when
+            the input is not connected.
+        """
         if not self._effects_port.HasValue(context):
             return {}
         raw = np.asarray(self._effects_port.Eval(context), float)
@@ -195,6 +218,14 @@ class AffordanceNetworkSystem(LeafSystem):
         return self._coder.code(values, [e for e, _ in self._effect_entries])
 
     def commanded_action(self, context) -> str | None:
+        """The network action state of the "commanded_action" input.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            The action state, or None for stop, NaN, an unknown id or no input.
+        """
         if not self._action_port.HasValue(context):
             return None
         value = float(self._action_port.Eval(context)[0])
@@ -259,7 +290,17 @@ class AffordanceNetworkSystem(LeafSystem):
         output.set_value(self.choose(goal, candidates))
 
     def choose(self, goal, candidates):
-        """The "best_choice" for a goal and candidates (`NO_CHOICE`: no choice to make)."""
+        """The "best_choice" for a goal and candidates.
+
+        Args:
+            goal: raw values or states of the wanted effects, and optionally of features
+                the chosen object must have.
+            candidates: the candidate objects (PerceivedObjects or values).
+
+        Returns:
+            The `queries.ChoiceResult`, or `NO_CHOICE` when there is no choice to make (no
+            goal effects, no candidates, or none meets the feature constraints).
+        """
         if not goal or candidates is None or len(candidates) == 0:
             return NO_CHOICE
         if not isinstance(goal, Mapping):

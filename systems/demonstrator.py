@@ -211,12 +211,17 @@ class Demonstrator(LeafSystem):
     saturated PD actuator between each finger and the palm, and gravity compensation.
     They are explicit in the plant's step, so the gains stay well inside the explicit
     stability limits at the 2 ms step.
+
+    Args:
+        hand: what it needs of the plant's demonstrator hand (`hand_model(plant)`).
+        objects: BodyIndex (as int) -> (shape, extent in m) of every object it may act
+            on.
+        table_z: world height of the table top (m).
+        params: its timing, geometry and gains (copied); None: `DemonstratorParams()`.
     """
 
     def __init__(self, hand: HandModel, objects: typing.Mapping[int, tuple],
                  table_z: float, params: DemonstratorParams = None):
-        """`hand`: `hand_model(plant)`; `objects`: BodyIndex -> (shape, extent m) of every
-        object it may act on; `table_z`: world height of the table top."""
         LeafSystem.__init__(self)
         self._p = p = copy.deepcopy(params or DemonstratorParams())
         if not p.period > 0:
@@ -268,7 +273,18 @@ class Demonstrator(LeafSystem):
 
     @staticmethod
     def FromStation(station, params: DemonstratorParams = None) -> "Demonstrator":
-        """A demonstrator for a BaltazarStation whose scenario adds its hand."""
+        """A demonstrator for a BaltazarStation whose scenario adds its hand.
+
+        Args:
+            station: the BaltazarStation; it may act on each of its objects.
+            params: as the constructor's; None: `DemonstratorParams()`.
+
+        Returns:
+            The Demonstrator.
+
+        Raises:
+            BaltazarError: the station's plant has no demonstrator hand.
+        """
         from systems.objects import object_extent
         objects = {int(o.body_index): (o.shape, object_extent(o.size))
                    for o in station.objects.values()}
@@ -288,11 +304,26 @@ class Demonstrator(LeafSystem):
         return context.get_discrete_state(self._xd).get_value()
 
     def phase(self, context) -> int:
+        """The script's phase at the context's time.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Its code (`systems.primitives.PHASES`).
+        """
         return self.reference(context).phase
 
     # ------------------------------------------------------------------ the script
     def plan(self, x) -> list[Segment]:
-        """The segments of the command latched in state x (empty: idle at home)."""
+        """The script of the command latched in a state.
+
+        Args:
+            x: the system's discrete state vector.
+
+        Returns:
+            Its Segments, in order; empty: idle at home.
+        """
         p = self._p
         action = int(x[_ACTION])
         if action == STOP or not np.isfinite(x[_T0]):
@@ -356,12 +387,27 @@ class Demonstrator(LeafSystem):
         return segs
 
     def duration(self, context) -> float:
-        """Length (s) of the command being run, NaN when idle."""
+        """Length of the command being run.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Its whole script's duration (s); NaN when idle.
+        """
         segs = self.plan(self._state(context))
         return sum(s.duration for s in segs) if segs else float("nan")
 
     def reference(self, context) -> Reference:
-        """Where the script wants the hand at the context's time."""
+        """Where the script wants the hand at the context's time.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            The Reference: phase, stage, the grip point's position, velocity and
+            acceleration (world), the yaw and the fingers' goal.
+        """
         x = self._state(context)
         segs = self.plan(x)
         zero = np.zeros(3)
@@ -583,17 +629,34 @@ class DemonstrationParams:
 
 
 def load_demonstration_params(path=DEMONSTRATION_SCENARIO) -> DemonstrationParams:
-    """The demonstration's settings of a scenario file: its `demonstration:` section, over
-    the playground's loop (`load_playground_params`)."""
+    """The demonstration's settings of a scenario file.
+
+    Args:
+        path: the scenario file (default: DEMONSTRATION_SCENARIO).
+
+    Returns:
+        Its `demonstration:` section over the playground's loop
+        (`load_playground_params`), as DemonstrationParams.
+    """
     return load_settings(path, "demonstration", DemonstrationParams,
                          DemonstrationParams(playground=load_playground_params()))
 
 
 def MakeDemonstrationDiagram(scenario, model, discretizer=None, meshcat=None,
                              params: DemonstrationParams = None) -> "DemonstrationDiagram":
-    """The demonstration scene for `scenario` (its directives must add the demonstrator's
-    hand, e.g. models/scenarios/demonstration.yaml) around the learned affordance `model`
-    (an AffordanceModel; `discretizer` when the model does not carry its own)."""
+    """Builds the demonstration scene for `scenario` around a learned affordance model.
+
+    Args:
+        scenario: the station's scenario; its directives must add the demonstrator's
+            hand (e.g. models/scenarios/demonstration.yaml).
+        model: the learned affordance model (an AffordanceModel) of the affordance block.
+        discretizer: the model's discretizer, when the model does not carry its own.
+        meshcat: a Meshcat for the station; None: none.
+        params: what the scene is tuned with; None: `load_demonstration_params()`.
+
+    Returns:
+        The DemonstrationDiagram.
+    """
     return DemonstrationDiagram(scenario, model, discretizer, meshcat, params)
 
 
@@ -615,6 +678,14 @@ class DemonstrationDiagram(LoopDiagram):
              "best_choice" (abstract), "demonstrator.phase" / ".window" / ".done" /
              ".record_features" / ".reference", "phase", "done", "window" (Baltazar's),
              "left_eye.rgb", "right_eye.rgb".
+
+    Args:
+        scenario: the station's scenario (with the demonstrator's hand).
+        model: the learned affordance model of the block (`AffordanceNetworkSystem`).
+        discretizer: the model's discretizer, when the model does not carry its own.
+        meshcat: a Meshcat for the station; None: none.
+        params: what the scene is tuned with (copied); None:
+            `load_demonstration_params()`.
     """
 
     def __init__(self, scenario, model, discretizer=None, meshcat=None,
@@ -695,10 +766,17 @@ class DemonstrationDiagram(LoopDiagram):
 
     # ------------------------------------------------------------------ helpers
     def set_up(self, context, placements: typing.Mapping[str, tuple]) -> None:
-        """In a fresh (root) context: every object parked but those of `placements`
-        (name -> (where, yaw_deg); where: xy in the table-top frame, or the name of one of
-        the scenario's slots), put at rest on the table, the parked ones hidden from the
-        eyes in this context (`station.hide_objects_from_eyes`)."""
+        """Sets up a demonstration in a fresh (root) context.
+
+        Every object is parked but those of `placements`, put at rest on the table; the
+        parked ones are hidden from the eyes in this context
+        (`station.hide_objects_from_eyes`).
+
+        Args:
+            context: a fresh root context of this diagram.
+            placements: object name -> (where, yaw_deg); where: xy in the table-top frame
+                (m), or the name of one of the scenario's slots; yaw in degrees.
+        """
         station = self.station
         station.park_all_objects(context)
         for name, (where, yaw) in placements.items():
@@ -709,7 +787,14 @@ class DemonstrationDiagram(LoopDiagram):
         station.hide_objects_from_eyes(context, keep=tuple(placements))
 
     def hand_pose(self, context) -> RigidTransform:
-        """The demonstrator's palm pose (ground truth, for tests and checks)."""
+        """The demonstrator's palm pose (ground truth, for tests and checks).
+
+        Args:
+            context: a root context of this diagram.
+
+        Returns:
+            The palm's pose in world.
+        """
         plant = self.station.plant
         body = plant.get_body(_body_index(self.demonstrator.hand.palm))
         return RigidTransform(plant.EvalBodyPoseInWorld(

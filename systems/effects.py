@@ -67,12 +67,18 @@ class EffectMonitor(LeafSystem):
     every `contact_period_sec` and the image positions every `period_sec` (a whole multiple
     of it); a forced update samples everything. The record restarts when the window opens
     and is kept while it is closed, so "effects" describes the last window until the next.
+
+    Args:
+        period_sec: the image sampling period (s, > 0).
+        contact_threshold: when given, a "contact" above it is sampled as 1, else 0;
+            None: "contact" is sampled as it is.
+        max_samples: the most tactile samples of one window; more is a BaltazarError.
+        contact_period_sec: the tactile sampling period (s), which must divide
+            `period_sec` into whole steps; None: `period_sec`.
     """
 
     def __init__(self, period_sec: float = 1.0 / 30.0, contact_threshold: float | None = None,
                  max_samples: int = 10_000, contact_period_sec: float | None = None):
-        """`period_sec`: the image sampling period; `contact_period_sec`: the tactile one
-        (default: the same), which must divide `period_sec` into whole steps."""
         LeafSystem.__init__(self)
         if not period_sec > 0:
             raise BaltazarError(f"period_sec must be positive, got {period_sec}")
@@ -110,7 +116,14 @@ class EffectMonitor(LeafSystem):
         return self._contact_period
 
     def record(self, context) -> EffectRecord:
-        """The EffectRecord in a context of this system."""
+        """The samples of the current (or last) window.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Its EffectRecord.
+        """
         return context.get_abstract_state(self._state_index).get_value()
 
     def _eval(self, port, context, size):

@@ -79,12 +79,16 @@ class BigBallRemover(LeafSystem):
              "removed" 1             how many balls it has carried away
     State: [mode, ball, carry start time, ball start position (3), removed], a periodic
     (`period`) and a forced discrete update.
+
+    Args:
+        balls: the big balls it removes.
+        gravity: the world's gravity vector (m/s²).
+        floor_z: the world height of the floor's surface (m).
+        params: where and how fast it carries a ball (copied); None: `AgentParams()`.
     """
 
     def __init__(self, balls: typing.Sequence[Ball], gravity, floor_z: float = 0.0,
                  params: AgentParams = None):
-        """`balls`: the big balls it removes; `gravity`: the world's gravity vector;
-        `floor_z`: the world height of the floor's surface."""
         LeafSystem.__init__(self)
         self._p = p = dataclasses.replace(params or AgentParams())
         if not p.period > 0 or min(p.lift_sec, p.carry_sec, p.lower_sec) <= 0:
@@ -123,8 +127,18 @@ class BigBallRemover(LeafSystem):
     @staticmethod
     def FromStation(station, names: typing.Iterable[str],
                     params: AgentParams = None) -> "BigBallRemover":
-        """An agent for the station's objects `names` (the recycling game's big balls);
-        the floor is the world's z = 0 (models/playground/floor.sdf)."""
+        """An agent for some of a station's objects.
+
+        The floor is the world's z = 0 (models/playground/floor.sdf).
+
+        Args:
+            station: the BaltazarStation the balls are in.
+            names: the objects it removes (the recycling game's big balls).
+            params: as the constructor's; None: `AgentParams()`.
+
+        Returns:
+            The BigBallRemover.
+        """
         from systems.objects import object_extent, object_mass
         balls = []
         for name in names:
@@ -147,9 +161,25 @@ class BigBallRemover(LeafSystem):
         return context.get_discrete_state(self._xd).get_value()
 
     def mode(self, context) -> int:
+        """What the agent is doing.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            WAITING 0, NOTED 1 or CARRYING 2.
+        """
         return int(self._state(context)[_MODE])
 
     def removed(self, context) -> int:
+        """How many balls the agent has carried away.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            The number of balls removed so far.
+        """
         return int(self._state(context)[_REMOVED])
 
     def _scalar(self, port, context) -> float:
@@ -199,11 +229,20 @@ class BigBallRemover(LeafSystem):
 
     # ------------------------------------------------------------------ the carry
     def carry_duration(self) -> float:
+        """How long one carry takes: up, across, down (s)."""
         p = self._p
         return p.lift_sec + p.carry_sec + p.lower_sec
 
     def waypoints(self, p0, radius: float) -> list[tuple[np.ndarray, float]]:
-        """(point, duration) of the carry from the ball's start p0: up, across, down."""
+        """The carry of a ball from its start: up, across, down.
+
+        Args:
+            p0: the ball centre's start position in world (m).
+            radius: the ball's radius (m).
+
+        Returns:
+            (point, duration) of each segment: its end point (world, m) and its length (s).
+        """
         p = self._p
         up = np.asarray(p0, float) + [0.0, 0.0, p.lift]
         across = np.array([p.away_x, up[1], up[2]])
@@ -211,8 +250,15 @@ class BigBallRemover(LeafSystem):
         return [(up, p.lift_sec), (across, p.carry_sec), (down, p.lower_sec)]
 
     def reference(self, context):
-        """The carried ball's desired (position, velocity, acceleration), None when the
-        agent carries nothing."""
+        """Where the carried ball should be at the context's time.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            (position, velocity, acceleration) of the ball's centre, desired (world); None
+            when the agent carries nothing.
+        """
         x = self._state(context)
         if int(x[_MODE]) != CARRYING:
             return None

@@ -49,6 +49,9 @@ class FeatureRecorder(LeafSystem):
     target is in view and does not touch the image border (its shape would be cut);
     the sums restart when a window opens after a closed one (a new trial on a reused
     context is still expected to start from a fresh context).
+
+    Args:
+        period_sec: the update period (s, > 0): the perception period.
     """
 
     def __init__(self, period_sec: float):
@@ -74,6 +77,14 @@ class FeatureRecorder(LeafSystem):
                 0, float(self.sums(context).missed)), prerequisites_of_calc=ticket)
 
     def sums(self, context) -> FeatureSums:
+        """The running sums of the current (or last) window.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Its FeatureSums.
+        """
         return context.get_abstract_state(self._state).get_value()
 
     def _update(self, context, state):

@@ -20,7 +20,13 @@ class Gaze(LeafSystem):
 
     Inputs  "target_position" 3, "track_target" 1, "phase" 1, "hold" 1 (optional)
     Outputs "target_position" 3, "track_target" 1
-    No state: a function of inputs that come from state, so no algebraic loop."""
+    No state: a function of inputs that come from state, so no algebraic loop.
+
+    Args:
+        workspace: the world point (m) the gaze rests on while the primitives wait;
+            None: the target, always.
+        waiting_phases: the "phase" codes (PHASES) in which the primitives wait.
+    """
 
     def __init__(self, workspace=None, waiting_phases=(IDLE, DONE)):
         LeafSystem.__init__(self)

@@ -34,6 +34,21 @@ from systems.scenario import EYES
 
 
 class BaltazarLoop(typing.NamedTuple):
+    """The systems of Baltazar's loop, as `AddBaltazarLoop` added them to a builder.
+
+    Attributes:
+        station: the BaltazarStation the loop is built around.
+        primitives: the ActionPrimitives ("primitives").
+        servo: the VisualServoController ("servo").
+        tactile: the TactileSensor ("tactile").
+        hand: the HandTracker ("hand_tracker").
+        perception: ObjectPerception on both eyes ("perception").
+        gaze: the Gaze between perception and the servo ("gaze").
+        effects: the EffectMonitor ("effects").
+        features: the FeatureRecorder ("features").
+        period: the perception (camera) period (s).
+    """
+
     station: typing.Any            # systems.station.BaltazarStation
     primitives: typing.Any         # systems.primitives.ActionPrimitives
     servo: typing.Any
@@ -48,10 +63,21 @@ class BaltazarLoop(typing.NamedTuple):
 
 def AddBaltazarLoop(builder, station, params, workspace=None,
                     record_features=None) -> BaltazarLoop:
-    """Adds Baltazar's loop around `station` (already in `builder`), tuned by `params`
-    (a systems.playground.PlaygroundParams). `workspace`: where the gaze rests between
-    actions (world point; None: on the target). `record_features`: the output port whose
-    window the features are recorded over (None: the primitives' "record_features")."""
+    """Adds Baltazar's loop around `station` (already in `builder`) and wires it.
+
+    Args:
+        builder: the DiagramBuilder that holds `station`.
+        station: the BaltazarStation, already added to `builder`.
+        params: what the loop is tuned with (a systems.playground.PlaygroundParams).
+        workspace: where the gaze rests between actions (world point, m); None: on the
+            target.
+        record_features: the output port whose window the features are recorded over;
+            None: the primitives' "record_features".
+
+    Returns:
+        The BaltazarLoop of the added systems (their free inputs are listed in the
+        module docstring).
+    """
     actions = AddActionSystems(builder, station, params.servo, params.primitives,
                                params.tactile_threshold)
     primitives = actions.primitives
@@ -92,16 +118,28 @@ def AddBaltazarLoop(builder, station, params, workspace=None,
 
 
 class LoopDiagram(Diagram):
-    """A Diagram built around `AddBaltazarLoop`: `self.loop` holds the loop's systems
-    (and `self.station` the station), no trial state."""
+    """A Diagram built around `AddBaltazarLoop`.
+
+    `self.loop` holds the loop's systems (and `self.station` the station); no trial
+    state. A subclass builds the loop in its constructor and sets `self.loop`.
+    """
 
     loop: BaltazarLoop
 
     @property
     def station(self):
+        """The loop's BaltazarStation."""
         return self.loop.station
 
     def port_value(self, context, name: str):
-        """An output port in the (root) context (a copy for vectors)."""
+        """The value of one of the diagram's output ports.
+
+        Args:
+            context: a root context of this diagram.
+            name: the output port's name.
+
+        Returns:
+            The port's value (a copy for vectors: a numpy array).
+        """
         value = self.GetOutputPort(name).Eval(context)
         return value.copy() if isinstance(value, np.ndarray) else value

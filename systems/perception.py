@@ -55,9 +55,21 @@ class ObjectPerception(LeafSystem):
                                 `PerceptionParams.hand` marks), NaN when not seen
     State: one abstract `PerceptionState`, a periodic (`period_sec`, the camera rate) and
     a forced unrestricted update (`ExecuteForcedEvents` processes one frame).
-    `table_z`: the table top's world height (`AddBaltazarLoop` passes it), so that a box
-    standing on it is placed by its top face (`stereo.resting_centre`); None: every
-    object by its centroids."""
+
+    Args:
+        fx: the left eye's focal length along x (px).
+        fy: the left eye's focal length along y (px).
+        cx: the left eye's principal point, x (px).
+        cy: the left eye's principal point, y (px).
+        width: the images' width (px); the "<eye>.rgb" inputs must have this size.
+        height: the images' height (px).
+        period_sec: the frame period (s, > 0).
+        params: the pipeline's parameters; None: `PerceptionParams()`.
+        right_intrinsics: the right eye's intrinsics; None: the left eye's.
+        table_z: the table top's world height (m; `AddBaltazarLoop` passes it), so that
+            a box standing on it is placed by its top face (`stereo.resting_centre`);
+            None: every object by its centroids.
+    """
 
     def __init__(self, fx: float, fy: float, cx: float, cy: float, width: int, height: int,
                  period_sec: float = 1.0 / 30.0, params: PerceptionParams | None = None,
@@ -103,7 +115,17 @@ class ObjectPerception(LeafSystem):
     def FromCameraInfo(info, period_sec: float = 1.0 / 30.0,
                        params: PerceptionParams | None = None,
                        table_z: float | None = None) -> "ObjectPerception":
-        """From a Drake `CameraInfo` (both eyes share it)."""
+        """Perception with a Drake `CameraInfo`'s intrinsics (both eyes share them).
+
+        Args:
+            info: the eyes' CameraInfo (e.g. `station.camera_info("left_eye")`).
+            period_sec: as the constructor's (s).
+            params: as the constructor's; None: `PerceptionParams()`.
+            table_z: as the constructor's (m); None: every object by its centroids.
+
+        Returns:
+            The ObjectPerception.
+        """
         return ObjectPerception(info.focal_x(), info.focal_y(), info.center_x(),
                                 info.center_y(), info.width(), info.height(),
                                 period_sec=period_sec, params=params, table_z=table_z)
@@ -113,7 +135,14 @@ class ObjectPerception(LeafSystem):
         return self._period
 
     def perception_state(self, context) -> PerceptionState:
-        """The PerceptionState in a context of this system."""
+        """What the system remembers between frames.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Its PerceptionState.
+        """
         return context.get_abstract_state(self._state_index).get_value()
 
     # ------------------------------------------------------------------ update

@@ -30,8 +30,20 @@ from systems.station import MakeBaltazarStation
 
 @dataclasses.dataclass
 class PlaygroundParams:
-    """What the closed loop is tuned with (plain values, so it pickles to workers); a
-    scene's are its scenario file's `loop:` section (`load_playground_params`)."""
+    """What the closed loop is tuned with (plain values, so it pickles to workers).
+
+    A scene's are its scenario file's `loop:` section (`load_playground_params`); the
+    values are checked on construction (`check`).
+
+    Attributes:
+        perception_hz: the perception rate (Hz): ObjectPerception's frames, the
+            FeatureRecorder's and the EffectMonitor's image samples.
+        tactile_hz: the rate the EffectMonitor samples touch at (Hz).
+        tactile_threshold: the TactileSensor's threshold (N).
+        servo: the VisualServoController's parameters.
+        primitives: the ActionPrimitives' parameters.
+        perception: ObjectPerception's parameters.
+    """
 
     perception_hz: float = 10.0
     tactile_hz: float = 100.0             # a whole multiple of perception_hz
@@ -44,6 +56,8 @@ class PlaygroundParams:
         self.check()
 
     def check(self) -> None:
+        """Raises BaltazarError unless perception_hz > 0 and tactile_hz is a whole
+        multiple of it."""
         if not self.perception_hz > 0:
             raise BaltazarError(f"perception_hz must be > 0, got {self.perception_hz}")
         if whole_steps(self.tactile_hz, self.perception_hz) is None:
@@ -57,15 +71,30 @@ class PlaygroundParams:
 
 
 def load_playground_params(path=DEFAULT_SCENARIO) -> PlaygroundParams:
-    """The loop's settings of a scenario file: its `loop:` section over the playground's."""
+    """The loop's settings of a scenario file: its `loop:` section over the playground's.
+
+    Args:
+        path: the scenario file (default: DEFAULT_SCENARIO, the playground).
+
+    Returns:
+        The checked PlaygroundParams.
+    """
     return load_settings(path, "loop", PlaygroundParams)
 
 
 # ------------------------------------------------------------------------- diagram
 def MakePlaygroundDiagram(scenario: Scenario, meshcat=None,
                           params: PlaygroundParams = None) -> "Playground":
-    """The closed-loop playground Diagram for `scenario`; the station gets the Meshcat,
-    when given, for live viewing and recordings."""
+    """Builds the closed-loop playground Diagram for `scenario`.
+
+    Args:
+        scenario: the station's scenario (e.g. `load_scenario(DEFAULT_SCENARIO)`).
+        meshcat: a Meshcat for the station, for live viewing and recordings; None: none.
+        params: what the loop is tuned with; None: `load_playground_params()`.
+
+    Returns:
+        The Playground.
+    """
     return Playground(scenario, meshcat, params)
 
 
@@ -83,6 +112,11 @@ class Playground(LoopDiagram):
              "feature_frames" 1    frames averaged into "features"
              "phase", "done", "record_features", "window", "sequence"  the primitives'
              "<eye>.rgb", "<eye>.X_WC"  the station's (rendered only when read)
+
+    Args:
+        scenario: the station's scenario.
+        meshcat: a Meshcat for the station (see `MakePlaygroundDiagram`); None: none.
+        params: what the loop is tuned with (copied); None: `load_playground_params()`.
     """
 
     def __init__(self, scenario: Scenario, meshcat=None, params: PlaygroundParams = None):
@@ -107,5 +141,12 @@ class Playground(LoopDiagram):
         self.set_name("baltazar_playground")
 
     def feature_dict(self, context) -> typing.Dict[str, float]:
-        """The recorded mean descriptors as {DESCRIPTOR_NAMES: value}."""
+        """The recorded mean descriptors of the target.
+
+        Args:
+            context: a root context of this diagram.
+
+        Returns:
+            Descriptor name (DESCRIPTOR_NAMES) -> its mean; NaN before any frame.
+        """
         return dict(zip(DESCRIPTOR_NAMES, self.port_value(context, "features").tolist()))

@@ -66,6 +66,26 @@ class PolicySystem(LeafSystem):
              "status"          (abstract str) observing, acting, done, stalled, max_steps
     State: one abstract `PolicyState`, a periodic (`period_sec`) and a forced
     unrestricted update.
+
+    Args:
+        policy: task state -> MDP action (or a BIRL result's JSON with "policy"), checked
+            against `spec`.
+        spec: the task: its slots, object kinds, states and actions.
+        slots: slot -> (x, y[, z]) of its centre in the world frame, the frame of the
+            perceived p_W (e.g. `station.slot_position(slot)`).
+        discretizer: a Discretizer (or its JSON) with the variables the spec's object
+            kinds use.
+        heights: λ (m) per network action or per (action, kind); those not given:
+            POLICY_HEIGHTS.
+        radius: an object belongs to a slot within this of its centre (m).
+        settle_sec: how long the scene's task state must stay the same (s).
+        period_sec: the update period (s, > 0).
+        still_speed: image speed (px/s) above which a slot's object is moving; None:
+            motion is not checked.
+        max_steps: the most actions of an episode; None: no limit.
+        match: how an object's kind is told, "best" or "exact" (`SceneReader`).
+        action_ids: network action -> primitives id; None: ACTIONS.
+        first_sequence: the "sequence" of the first command.
     """
 
     def __init__(self, policy: Mapping, spec: TaskSpec, slots: Mapping[str, Sequence[float]],
@@ -74,10 +94,6 @@ class PolicySystem(LeafSystem):
                  still_speed: float | None = None, max_steps: int | None = None,
                  match: str = "best", action_ids: Mapping[str, int] | None = None,
                  first_sequence: int = 1):
-        """`policy`: task state -> MDP action (or a BIRL result's JSON with "policy");
-        `slots`: slot -> (x, y[, z]) of its centre in the world frame, the frame of the
-        perceived p_W (e.g. `station.slot_position(slot)`); `discretizer`: a Discretizer (or
-        its JSON) with the variables the spec's object kinds use."""
         LeafSystem.__init__(self)
         name = "PolicySystem"
         self._policy = check_policy(policy, spec, name)
@@ -139,15 +155,38 @@ class PolicySystem(LeafSystem):
         return dict(self._policy)
 
     def policy_state(self, context) -> PolicyState:
-        """The PolicyState in a context of this system."""
+        """What the system remembers.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Its PolicyState.
+        """
         return context.get_abstract_state(self._state_index).get_value()
 
     def height(self, net_action: str, kind: str) -> float:
-        """λ for a network action on an object kind."""
+        """The height λ an action is performed with.
+
+        Args:
+            net_action: a network action of the task (e.g. "grasp").
+            kind: one of the spec's object kinds.
+
+        Returns:
+            λ (m).
+        """
         return self._heights[(net_action, kind)]
 
     def scene(self, objects) -> Scene:
-        """The task state of a tuple of perceived objects (SceneReader.scene)."""
+        """The task state of a tuple of perceived objects (SceneReader.scene).
+
+        Args:
+            objects: perceived objects (perception's "objects").
+
+        Returns:
+            The Scene: the task state, each slot's contents and object, and whether one
+            of them moves.
+        """
         return self._reader.scene(objects)
 
     # ------------------------------------------------------------------ update

@@ -23,9 +23,11 @@ from systems.servo import HOLD, POSTURE, SERVO, VisualServoController
 
 STOP, GRASP, TAP, TOUCH = 0, 1, 2, 3
 ACTIONS = {"stop": STOP, **dict(zip(ACTION_NAMES, (GRASP, TAP, TOUCH)))}
+"""Action name -> the action id of a "command" (stop 0, grasp 1, tap 2, touch 3)."""
 IDLE, INIT, APPROACH, ACT, RETURN, OBSERVE, DONE = range(7)
 PHASES = {"idle": IDLE, "init": INIT, "approach": APPROACH, "act": ACT,
           "return": RETURN, "observe": OBSERVE, "done": DONE}
+"""Phase name -> the code of the "phase" output (idle 0 ... done 6, in protocol order)."""
 PHASE_NAMES = {v: k for k, v in PHASES.items()}
 WINDOW_PHASES = (ACT,)
 # The eyes rest while the arm swings home: nothing then is an effect of the action, and a
@@ -145,11 +147,17 @@ class ActionPrimitives(LeafSystem):
     RETURN open the hand, raise, home; OBSERVE wait; DONE hold. Each servo stage ends on
     convergence or on its timeout: the robot gets no feedback on success. The servo keeps
     the hand point above `ServoParams.min_hand_z`.
+
+    Args:
+        params: the protocol's timing, geometry and hand postures (copied); None:
+            `PrimitiveParams()`.
+        home_arm: the Init / Return arm posture (rad, ARM_JOINTS order); None:
+            RobotConfig's initial posture, the posture the station starts in.
+        home_hand: the hand posture while idle, stopped or done (rad, HAND_JOINTS order);
+            None: RobotConfig's initial posture.
     """
 
     def __init__(self, params: PrimitiveParams = None, home_arm=None, home_hand=None):
-        """`home_arm` / `home_hand`: the Init / Return posture (default: RobotConfig's
-        initial posture, the posture the station starts in)."""
         LeafSystem.__init__(self)
         self._p = p = copy.deepcopy(params or PrimitiveParams())
         if not p.period > 0:
@@ -203,7 +211,15 @@ class ActionPrimitives(LeafSystem):
 
     @staticmethod
     def FromStation(station, params: PrimitiveParams = None) -> "ActionPrimitives":
-        """Primitives whose home is a BaltazarStation's initial arm and hand posture."""
+        """Primitives whose home is a BaltazarStation's initial arm and hand posture.
+
+        Args:
+            station: the BaltazarStation the primitives command.
+            params: as the constructor's; None: `PrimitiveParams()`.
+
+        Returns:
+            The ActionPrimitives.
+        """
         return ActionPrimitives(params, station.initial_positions("arm"),
                                 station.initial_positions("hand"))
 
@@ -215,9 +231,25 @@ class ActionPrimitives(LeafSystem):
         return context.get_discrete_state(self._xd).get_value()
 
     def phase(self, context) -> int:
+        """The current phase.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Its code (PHASES).
+        """
         return int(self._state(context)[_PHASE])
 
     def stage(self, context) -> int:
+        """The current stage inside the phase.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            Its code (the module's stage constants, e.g. GRASP_LIFT).
+        """
         return int(self._state(context)[_STAGE])
 
     # ------------------------------------------------------------------ references

@@ -95,12 +95,23 @@ def MakeRecyclingDiagram(scenario, policy: typing.Mapping, spec: TaskSpec, discr
                          kinds: typing.Mapping[str, typing.Sequence[str]], meshcat=None,
                          params: RecyclingParams = None,
                          heights: typing.Mapping = None) -> "RecyclingGame":
-    """The game Diagram for `scenario` (e.g. models/scenarios/recycling.yaml) playing
-    `policy` (task state -> action, or a BIRL result's JSON) of task `spec`; `discretizer`
-    tells the object kinds from perception's descriptors; `kinds`: the spec's object kind
-    -> the names of the scenario's objects of that kind (ground truth, for the agent and
-    the referee); `heights`: λ per action or per (action, kind), as PolicySystem takes
-    them (e.g. `heights_from_model`)."""
+    """Builds the recycling game's Diagram for `scenario`, playing a task policy.
+
+    Args:
+        scenario: the station's scenario (e.g. models/scenarios/recycling.yaml).
+        policy: task state -> action, or a BIRL result's JSON.
+        spec: the task the policy is for.
+        discretizer: tells the object kinds from perception's descriptors.
+        kinds: the spec's object kind -> the names of the scenario's objects of that kind
+            (ground truth, for the agent and the referee).
+        meshcat: a Meshcat for the station; None: none.
+        params: what the game is tuned with; None: `load_recycling_params()`.
+        heights: λ per action or per (action, kind), as PolicySystem takes them (e.g.
+            `heights_from_model`); None: POLICY_HEIGHTS.
+
+    Returns:
+        The RecyclingGame.
+    """
     return RecyclingGame(scenario, policy, spec, discretizer, kinds, meshcat, params,
                          heights)
 
@@ -116,6 +127,18 @@ class RecyclingGame(LoopDiagram):
     Outputs  "objects" (perception's), "task_state", "status", "done", "steps" (the
              PolicySystem's), "phase" (the primitives'), "agent.mode", "agent.ball",
              "agent.removed", "left_eye.rgb", "right_eye.rgb"
+
+    Args:
+        scenario: the station's scenario; it must have the spec's slots and the objects
+            `kinds` names.
+        policy: task state -> action, or a BIRL result's JSON.
+        spec: the task the policy is for.
+        discretizer: tells the object kinds from perception's descriptors.
+        kinds: the spec's object kind -> the names of the scenario's objects of that kind.
+        meshcat: a Meshcat for the station; None: none.
+        params: what the game is tuned with (copied); None: `load_recycling_params()`.
+        heights: λ per action or per (action, kind) (see PolicySystem); None:
+            POLICY_HEIGHTS.
     """
 
     def __init__(self, scenario, policy, spec: TaskSpec, discretizer, kinds, meshcat=None,
@@ -189,17 +212,35 @@ class RecyclingGame(LoopDiagram):
 
     # ------------------------------------------------------------------ set-up
     def set_up(self, context, placements: typing.Mapping[str, tuple]) -> None:
-        """In a fresh (root) context: every object parked but those of `placements`
-        (name -> (slot, yaw_deg)), at rest in their slots."""
+        """Sets up a game in a fresh (root) context.
+
+        Every object is parked but those of `placements`, put at rest in their slots.
+
+        Args:
+            context: a fresh root context of this diagram.
+            placements: object name -> (slot, yaw_deg); yaw in degrees.
+        """
         self.station.park_all_objects(context)
         for name, (slot, yaw) in placements.items():
             self.station.place_object_in_slot(context, name, slot, yaw)
 
     def facing_yaw_range(self, slot: str, yaw_range, reference_xy) -> tuple[float, float]:
-        """`yaw_range` (deg, table frame), the yaws an object had at `reference_xy` (table
-        frame; e.g. exploration's region centre), turned by the angle between the two as
-        the eyes see them (their bearing from the eyes' midpoint at the initial posture): a
-        box in `slot` then turns the same faces to the eyes as it did there."""
+        """The yaws that turn an object in `slot` to the eyes as it was elsewhere.
+
+        `yaw_range` turned by the angle between `slot` and `reference_xy` as the eyes see
+        them (their bearing from the eyes' midpoint at the initial posture): a box in
+        `slot` then turns the same faces to the eyes as it did at `reference_xy`.
+
+        Args:
+            slot: one of the scenario's slots.
+            yaw_range: (low, high) yaws an object had at `reference_xy` (degrees, table
+                frame).
+            reference_xy: where it had them (m, table-top frame; e.g. exploration's
+                region centre).
+
+        Returns:
+            (low, high): the turned yaw range (degrees, table frame).
+        """
         station = self.station
         X_WT = station.X_WT()
 

@@ -43,9 +43,15 @@ def body_box(station, model: str, body: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 class Referee:
-    """Judges a game on `station` of task `spec`: `kinds` maps each of the spec's object
-    kinds to the names of the station's objects of that kind; an object counts for a slot
-    within `radius` (m) of its centre."""
+    """Judges a game from the simulator's ground truth.
+
+    Args:
+        station: the BaltazarStation the game is played on.
+        spec: the game's task.
+        kinds: each of the spec's object kinds -> the names of the station's objects of
+            that kind.
+        radius: an object counts for a slot within this of its centre (m).
+    """
 
     def __init__(self, station, spec: TaskSpec, kinds: typing.Mapping, radius: float):
         self.station, self.spec, self.radius = station, spec, float(radius)
@@ -54,10 +60,17 @@ class Referee:
         self.bin_box = body_box(station, BIN_MODEL, BIN_MODEL)
 
     def object_place(self, context, name: str) -> str:
-        """Where object `name` is in the (root) `context`: on (or above) the TABLE, within
-        its edges; in the BIN, within its walls below its rim; on the FLOOR, near the
-        floor's surface; LOST, fallen below it (off the floor's edge); in the AIR otherwise
-        (carried, falling)."""
+        """Where an object is in the (root) `context`.
+
+        Args:
+            context: a root context of the game's diagram.
+            name: the object.
+
+        Returns:
+            TABLE: on (or above) the table, within its edges; BIN: within the bin's walls,
+            below its rim; FLOOR: near the floor's surface; LOST: fallen below it (off the
+            floor's edge); AIR otherwise (carried, falling).
+        """
         p = self.station.object_pose(context, name).translation()
         lo, hi = self.table_box
         if (np.all(p[:2] >= lo[:2]) and np.all(p[:2] <= hi[:2])
@@ -71,8 +84,16 @@ class Referee:
         return FLOOR if p[2] < ON_FLOOR_BELOW else AIR
 
     def true_state(self, context, names: typing.Iterable[str]) -> str:
-        """The task state the objects `names` make: per slot, the kind of the nearest of
-        them on the table within `radius` of its centre."""
+        """The task state some objects make.
+
+        Args:
+            context: a root context of the game's diagram.
+            names: the objects to judge (each one of `kinds`' names).
+
+        Returns:
+            The task state's name: per slot, the kind of the nearest of the objects on
+            the table within `radius` of its centre (EMPTY: none).
+        """
         contents = []
         for slot in self.spec.slots:
             centre = self.station.slot_position(slot)[:2]

@@ -43,6 +43,7 @@ MODELS_DIR = Path(baltazar_models.__file__).resolve().parent
 PACKAGE_XML = MODELS_DIR / "package.xml"
 SCENARIOS_DIR = MODELS_DIR / "scenarios"
 DEFAULT_SCENARIO = SCENARIOS_DIR / "playground.yaml"
+"""The exploration's playground scenario file (its `loop:` section tunes the loop)."""
 RECYCLING_SCENARIO = SCENARIOS_DIR / "recycling.yaml"
 DEMONSTRATION_SCENARIO = SCENARIOS_DIR / "demonstration.yaml"
 # The top-level sections of a scenario file that are not the station's: the scenes'
@@ -214,6 +215,27 @@ def _default_directives() -> list[ModelDirective]:
 
 @dataclasses.dataclass
 class Scenario:
+    """What the station is made of (the module docstring has the whole schema).
+
+    Every field has a default (`Scenario()`: the playground's robot, table and eyes, no
+    objects), so that a YAML file names only what differs.
+
+    Attributes:
+        random_seed: a seed kept with the scenario; the station draws nothing from it.
+        plant_config: the physics: time step (s, > 0: the station needs a discrete
+            plant), contact model and approximation (a SAP-family one).
+        directives: the static models (robot, table, bin, floor) as Drake model
+            directives.
+        robot: the robot's initial posture and PD gains.
+        table_frame: the scoped name of the table-top frame (centre of the top, z up).
+        slots: slot name -> [x, y] of its centre in the table-top frame (m).
+        table_region: where objects are placed at random.
+        objects: the object instances and where they stand at the start.
+        object_pool: extra parked instances, for trials that pick other objects.
+        cameras: camera name -> its CameraConfig; must include both EYES.
+        visualization: the Meshcat visualisation, used only with a Meshcat.
+    """
+
     random_seed: int = 0
     plant_config: MultibodyPlantConfig = dataclasses.field(
         default_factory=_default_plant_config)
@@ -237,6 +259,20 @@ def load_scenario(path=None, *, data: str = None, child_name: str = None) -> Sce
     Fields missing from the YAML keep the defaults of `Scenario()`; a mapping given in
     the YAML (cameras, slots) replaces the default mapping as a whole. The scenes'
     settings (SETTINGS_SECTIONS) are not the Scenario's: `load_settings` reads them.
+
+    Args:
+        path: the scenario YAML file (e.g. DEFAULT_SCENARIO); give exactly one of `path`
+            and `data`.
+        data: the YAML document as a string, instead of a file.
+        child_name: the top-level key the scenario is under in the document; None: the
+            document is the scenario.
+
+    Returns:
+        The checked Scenario (`check_scenario`).
+
+    Raises:
+        BaltazarError: neither or both of `path` and `data`, a missing file, a YAML or
+            schema error (naming the key and the value), or a failed check.
     """
     if (path is None) == (data is None):
         raise BaltazarError("load_scenario needs exactly one of a path or data")

@@ -82,16 +82,18 @@ class TactileSensor(LeafSystem):
     fingers' outer edge and is felt too. `FromStation` ignores the bodies welded to the
     world (table, floor, bin), which a low tap may graze: the effect is the contact with
     the object. A hydroelastic contact counts its resultant force (normal and friction).
+
+    Args:
+        tactile_geometry_ids: name -> GeometryId of each tactile geometry (e.g. the
+            station's `tactile_geometry_ids()`); its order is the order of "skin_forces".
+        ignored_geometry_ids: geometries whose contacts with the hand do not count (the
+            robot's own, the fixed scene's).
+        threshold: total force (N, >= 0) above which "tactile" is 1.
     """
 
     def __init__(self, tactile_geometry_ids: typing.Mapping[str, object],
                  ignored_geometry_ids: typing.Iterable[object] = (),
                  threshold: float = 0.05):
-        """`tactile_geometry_ids`: name -> GeometryId of each tactile geometry (e.g. the
-        station's `tactile_geometry_ids()`; the order is the order of "skin_forces");
-        `ignored_geometry_ids`: geometries whose contacts with the hand do not count (the
-        robot's own, the fixed scene's); `threshold`: total force (N) above which
-        "tactile" is 1."""
         LeafSystem.__init__(self)
         if not threshold >= 0:
             raise BaltazarError(f"TactileSensor: threshold must be >= 0, got {threshold}")
@@ -119,8 +121,18 @@ class TactileSensor(LeafSystem):
 
     @staticmethod
     def FromStation(station, threshold: float = 0.05) -> "TactileSensor":
-        """The hand of a BaltazarStation; contacts with its robot's geometries and with
-        the bodies welded to the world (table, floor, bin) ignored."""
+        """A sensor on the hand of a BaltazarStation.
+
+        Contacts with its robot's geometries and with the bodies welded to the world
+        (table, floor, bin) are ignored.
+
+        Args:
+            station: the BaltazarStation whose "contact_results" the sensor reads.
+            threshold: as the constructor's (N).
+
+        Returns:
+            The TactileSensor.
+        """
         plant = station.plant
         ignored = []
         for k in range(plant.num_bodies()):
@@ -193,13 +205,16 @@ class HandTracker(LeafSystem):
              "<eye>.hand_image_position" 2  pixel (u, v) in that eye; NaN when its X_WC
                                  is not connected or the point is behind it
     No state: the kinematics are a cache entry (a robot-only plant context).
+
+    Args:
+        camera_infos: eye name ("left_eye", "right_eye") -> CameraInfo, the intrinsics
+            used to project into that eye; eyes left out output NaN (None: every eye).
+        X_WB: world pose of the robot's base; None: the world origin.
+        hand_point: the tracked point in the hand link's frame (m); default HAND_POINT.
     """
 
     def __init__(self, camera_infos: typing.Mapping[str, object] = None,
                  X_WB: RigidTransform = None, hand_point=HAND_POINT):
-        """`camera_infos`: eye name ("left_eye", "right_eye") -> CameraInfo, the
-        intrinsics used to project into that eye (eyes left out output NaN);
-        `X_WB`: world pose of the robot's base (default: the origin)."""
         LeafSystem.__init__(self)
         camera_infos = dict(camera_infos or {})
         unknown = set(camera_infos) - set(EYES)
@@ -236,7 +251,14 @@ class HandTracker(LeafSystem):
 
     @staticmethod
     def FromStation(station) -> "HandTracker":
-        """Both eyes of a BaltazarStation, its robot's base pose."""
+        """A tracker with both eyes of a BaltazarStation and its robot's base pose.
+
+        Args:
+            station: the BaltazarStation whose arm and eyes are tracked.
+
+        Returns:
+            The HandTracker.
+        """
         return HandTracker({eye: station.camera_info(eye) for eye in EYES},
                            robot_base_pose(station))
 
@@ -259,6 +281,14 @@ class HandTracker(LeafSystem):
         return self.get_cache_entry(self._kinematics.cache_index()).Eval(context)
 
     def hand_position(self, context) -> np.ndarray:
+        """The hand point's world position at the "arm.state" input.
+
+        Args:
+            context: a context of this system.
+
+        Returns:
+            The point (3,) in world (m).
+        """
         plant_context = self._plant_context(context)
         return self._plant.CalcPointsPositions(plant_context, self._hand, self._p_HP,
                                                self._plant.world_frame()).reshape(3)

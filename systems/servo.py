@@ -147,13 +147,19 @@ class VisualServoController(LeafSystem):
     measured arm posture, so the arm does not jump at the start. The robot plant's
     contexts are cache entries. Safety: the goal's height is clamped to `min_hand_z` and
     the command kept within `leash` of the measured posture (no wind-up when blocked).
+
+    Args:
+        params: gains, speed limits, period and safety limits (copied); None:
+            `ServoParams()`.
+        X_WB: world pose of the robot's base; None: the world origin.
+        home_arm: the nominal arm posture (rad, ARM_JOINTS order): the joint centring's
+            and the default "arm_posture"; None: RobotConfig's initial posture.
+        home_head: the head command before any target is known (rad, HEAD_JOINTS order);
+            None: RobotConfig's initial posture.
     """
 
     def __init__(self, params: ServoParams = None, X_WB: RigidTransform = None,
                  home_arm=None, home_head=None):
-        """`X_WB`: world pose of the robot's base; `home_arm` / `home_head`: the
-        nominal arm posture (joint centring, default "arm_posture") and the head
-        command before any target is known (default: RobotConfig's initial posture)."""
         LeafSystem.__init__(self)
         self._params = p = dataclasses.replace(params or ServoParams())
         if not p.period > 0:
@@ -232,7 +238,15 @@ class VisualServoController(LeafSystem):
 
     @staticmethod
     def FromStation(station, params: ServoParams = None) -> "VisualServoController":
-        """A servo for a BaltazarStation: its robot's base pose and home posture."""
+        """A servo for a BaltazarStation: its robot's base pose and home posture.
+
+        Args:
+            station: the BaltazarStation whose arm and head the servo commands.
+            params: as the constructor's; None: `ServoParams()`.
+
+        Returns:
+            The VisualServoController.
+        """
         params = dataclasses.replace(params or ServoParams())
         return VisualServoController(params, robot_base_pose(station),
                                      station.initial_positions("arm"),
@@ -253,11 +267,26 @@ class VisualServoController(LeafSystem):
         return self._plant
 
     def gaze_angles(self, p_W) -> np.ndarray:
-        """Head command looking at world point p_W (see GazeGeometry.angles)."""
+        """Head command looking at a world point (see GazeGeometry.angles).
+
+        Args:
+            p_W: the point in world (m).
+
+        Returns:
+            [neck_pan, neck_tilt, left_vergence, right_vergence] (rad), clipped to the
+            joint limits; NaN when p_W is not finite or too close.
+        """
         return self._gaze.angles(p_W)
 
     def hand_point(self, q_arm) -> np.ndarray:
-        """World position of the hand point at arm posture q_arm."""
+        """World position of the hand point at an arm posture.
+
+        Args:
+            q_arm: arm joint positions (rad, ARM_JOINTS order).
+
+        Returns:
+            The hand point (HAND_POINT) in world (m).
+        """
         plant_context = self._plant.CreateDefaultContext()
         self._set_arm(plant_context, q_arm)
         return self._hand_position(plant_context)

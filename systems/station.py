@@ -72,9 +72,17 @@ class StationObject:
 
 
 def StartMeshcat(host: str = "localhost") -> Meshcat:
-    """Drake's Meshcat server listening on `host` only: the loopback interface unless asked
-    otherwise (Drake's own default, "*", is every interface), so that a viewer is not open
-    to the network by accident."""
+    """Starts Drake's Meshcat server, listening on `host` only.
+
+    The loopback interface unless asked otherwise (Drake's own default, "*", is every
+    interface), so that a viewer is not open to the network by accident.
+
+    Args:
+        host: the interface the server listens on ("*": every interface).
+
+    Returns:
+        The running Meshcat, to pass to `MakeBaltazarStation` or a scene's diagram.
+    """
     params = MeshcatParams()
     params.host = host
     return Meshcat(params)
@@ -97,9 +105,19 @@ def contact_visualizer_params(vis: Visualization) -> ContactVisualizerParams:
 
 
 def MakeBaltazarStation(scenario: Scenario, meshcat=None) -> "BaltazarStation":
-    """Builds the station Diagram for `scenario`; adds a MeshcatVisualizer (and contact
-    visualisation) and sets Meshcat's camera (`SetMeshcatCamera`) when `meshcat` is
-    given."""
+    """Builds the station Diagram for `scenario`.
+
+    Adds a MeshcatVisualizer (and contact visualisation) and sets Meshcat's camera
+    (`SetMeshcatCamera`) when `meshcat` is given.
+
+    Args:
+        scenario: what the station is made of (checked, and copied).
+        meshcat: a Meshcat to draw the scene in (e.g. `StartMeshcat()`); None: no
+            visualisation.
+
+    Returns:
+        The BaltazarStation (a Diagram, to simulate alone or to add to a builder).
+    """
     return BaltazarStation(scenario, meshcat)
 
 
@@ -132,6 +150,11 @@ class BaltazarStation(Diagram):
     Every helper that takes a `context` takes the ROOT context (of the outermost diagram
     being simulated) and finds its own subcontext in it, so the same call works on a
     bare station and inside a closed loop; helpers return copies, never views.
+
+    Args:
+        scenario: what the station is made of (checked, and copied: later edits of it do
+            not change the station).
+        meshcat: a Meshcat for the visualisation (see `MakeBaltazarStation`); None: none.
     """
 
     def __init__(self, scenario: Scenario, meshcat=None):
@@ -330,10 +353,24 @@ class BaltazarStation(Diagram):
         return dict(self._objects)
 
     def object_names(self) -> typing.List[str]:
+        """The names of every object instance.
+
+        Returns:
+            The names, scenario objects first, then the pool's.
+        """
         return list(self._objects)
 
     def find_objects(self, shape=None, color=None, size=None) -> typing.List[str]:
-        """Names of the objects with these properties (None matches any)."""
+        """The objects with these properties.
+
+        Args:
+            shape: one of `systems.objects.SHAPES`; None matches any.
+            color: one of `systems.objects.COLORS`; None matches any.
+            size: one of `systems.objects.SIZES`; None matches any.
+
+        Returns:
+            The names of the matching objects, in `object_names()` order.
+        """
         return [o.name for o in self._objects.values()
                 if (shape is None or o.shape == shape) and (color is None or o.color == color)
                 and (size is None or o.size == size)]
@@ -346,43 +383,99 @@ class BaltazarStation(Diagram):
                                 f"{sorted(self._objects)}") from None
 
     def object_body(self, name):
+        """The plant's body of an object.
+
+        Args:
+            name: the object (one of `object_names()`).
+
+        Returns:
+            Its RigidBody in `self.plant`.
+        """
         return self.plant.get_body(self._object(name).body_index)
 
     def X_WT(self) -> RigidTransform:
-        """Pose of the table-top frame (centre of the top surface, z up) in world."""
+        """Pose of the table-top frame (centre of the top surface, z up) in world.
+
+        Returns:
+            X_WT, computed once from the station's default context.
+        """
         return self._X_WT
 
     def slot_position(self, slot: str) -> np.ndarray:
-        """World position of a slot's centre on the table surface."""
+        """World position of a slot's centre on the table surface.
+
+        Args:
+            slot: one of the scenario's slots.
+
+        Returns:
+            The point (3,) in world (m).
+        """
         if slot not in self.scenario.slots:
             raise BaltazarError(f"no slot {slot!r}; slots are {sorted(self.scenario.slots)}")
         xy = self.scenario.slots[slot]
         return self._X_WT @ np.array([xy[0], xy[1], 0.0])
 
     def set_object_pose(self, context, name, X_WO: RigidTransform) -> None:
-        """Puts object `name` at pose X_WO, at rest, in the (root) `context`."""
+        """Puts object `name` at pose X_WO, at rest, in the (root) `context`.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            name: the object (one of `object_names()`).
+            X_WO: its pose (of its centre) in world.
+        """
         body = self.object_body(name)
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
         self.plant.SetFreeBodyPose(plant_context, body, X_WO)
         self.plant.SetFreeBodySpatialVelocity(plant_context, body, SpatialVelocity.Zero())
 
     def object_pose(self, context, name) -> RigidTransform:
+        """Where an object is in the (root) `context`.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            name: the object (one of `object_names()`).
+
+        Returns:
+            Its pose X_WO in world (a copy).
+        """
         plant_context = self.plant.GetMyContextFromRoot(context)
         return RigidTransform(  # a copy, not a view of the context's cache
             self.plant.EvalBodyPoseInWorld(plant_context, self.object_body(name)))
 
     def place_object_on_table(self, context, name, xy, yaw_deg: float = 0.0) -> None:
-        """Object `name` at rest on the table at (x, y) of the table-top frame."""
+        """Object `name` at rest on the table at (x, y) of the table-top frame.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            name: the object (one of `object_names()`).
+            xy: its centre in the table-top frame (m).
+            yaw_deg: its yaw about the table's normal (degrees).
+        """
         self.set_object_pose(context, name,
                              self._resting_pose(self._object(name), xy, yaw_deg))
 
     def place_object_in_slot(self, context, name, slot: str, yaw_deg: float = 0.0):
+        """Object `name` at rest on the table, centred on a slot.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            name: the object (one of `object_names()`).
+            slot: one of the scenario's slots.
+            yaw_deg: its yaw about the table's normal (degrees).
+        """
         if slot not in self.scenario.slots:
             raise BaltazarError(f"no slot {slot!r}; slots are {sorted(self.scenario.slots)}")
         self.place_object_on_table(context, name, self.scenario.slots[slot], yaw_deg)
 
     def random_table_placement(self, rng: np.random.Generator):
-        """(xy, yaw_deg) drawn uniformly in the scenario's table_region."""
+        """A place drawn uniformly in the scenario's table_region.
+
+        Args:
+            rng: the random generator to draw with.
+
+        Returns:
+            (xy, yaw_deg): the centre in the table-top frame (m) and the yaw (degrees).
+        """
         region = self.scenario.table_region
         xy = np.asarray(region.center) + rng.uniform(-1, 1, 2) * np.asarray(
             region.half_extents)
@@ -390,16 +483,35 @@ class BaltazarStation(Diagram):
         return xy, float(yaw)
 
     def place_object_randomly(self, context, name, rng: np.random.Generator):
-        """Object `name` at rest at a random place of the table_region; returns it."""
+        """Object `name` at rest at a random place of the table_region.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            name: the object (one of `object_names()`).
+            rng: the random generator to draw the place with (`random_table_placement`).
+
+        Returns:
+            (xy, yaw_deg): where it was put, in the table-top frame (m, degrees).
+        """
         xy, yaw = self.random_table_placement(rng)
         self.place_object_on_table(context, name, xy, yaw)
         return xy, yaw
 
     def park_object(self, context, name) -> None:
-        """Object `name` back to its parking place below the floor, at rest."""
+        """Object `name` back to its parking place below the floor, at rest.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            name: the object (one of `object_names()`).
+        """
         self.set_object_pose(context, name, self._object(name).X_W_park)
 
     def park_all_objects(self, context) -> None:
+        """Every object back to its parking place below the floor, at rest.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+        """
         for name in self._objects:
             self.park_object(context, name)
 
@@ -407,7 +519,12 @@ class BaltazarStation(Diagram):
         """Removes the perception role of every object but `keep` in this (root)
         context's SceneGraph: parked objects are out of the eyes' view anyway, but each
         perception geometry costs a render-engine pose update at every physics step.
-        The model keeps the roles: a new context has them all again."""
+        The model keeps the roles: a new context has them all again.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            keep: the names of the objects the eyes still see.
+        """
         plant, scene_graph = self.plant, self.scene_graph
         sg_context = scene_graph.GetMyMutableContextFromRoot(context)
         inspector = scene_graph.model_inspector()
@@ -429,36 +546,71 @@ class BaltazarStation(Diagram):
             context: a fresh root context of the diagram that holds this station.
             name: the object (one of `object_names()`).
             xy: its centre in the table-top frame (m).
-            yaw_deg: its yaw about the table's normal.
+            yaw_deg: its yaw about the table's normal (degrees).
         """
         self.park_all_objects(context)
         self.place_object_on_table(context, name, xy, yaw_deg)
         self.hide_objects_from_eyes(context, keep=(name,))
 
     def objects_above_floor(self, context) -> typing.List[str]:
-        """Objects not parked (above the floor's surface), e.g. to check a trial."""
+        """Objects not parked (above the floor's surface), e.g. to check a trial.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+
+        Returns:
+            Their names, in `object_names()` order.
+        """
         return [n for n in self._objects if self.object_pose(context, n).translation()[2]
                 > -0.05]
 
     # ------------------------------------------------------------------ robot
     def initial_positions(self, group: str = "robot") -> np.ndarray:
+        """The scenario's initial posture (also the commands that hold it).
+
+        Args:
+            group: "head", "arm", "hand", or "robot" for all of them.
+
+        Returns:
+            The joint positions (rad) of the group, in its joint order (ROBOT_JOINTS for
+            "robot").
+        """
         if group == "robot":
             return np.concatenate([self.scenario.robot.initial(g) for g in JOINT_GROUPS])
         return np.array(self.scenario.robot.initial(group))
 
     def fix_commands(self, context, head=None, arm=None, hand=None) -> None:
-        """Fixes the three position inputs (default: the scenario's initial posture)."""
+        """Fixes the three position inputs.
+
+        Args:
+            context: the station's own context (of a bare station being simulated).
+            head: HEAD_JOINTS positions (rad); None: the scenario's initial posture.
+            arm: ARM_JOINTS positions (rad); None: the scenario's initial posture.
+            hand: HAND_JOINTS positions (rad); None: the scenario's initial posture.
+        """
         for group, value in (("head", head), ("arm", arm), ("hand", hand)):
             value = self.initial_positions(group) if value is None else value
             self.GetInputPort(f"{group}.position").FixValue(context,
                                                             np.asarray(value, float))
 
     def robot_positions(self, context) -> np.ndarray:
-        """Joint positions over ROBOT_JOINTS, in the (root) `context`."""
+        """The robot's joint positions in the (root) `context`.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+
+        Returns:
+            The positions (rad) over ROBOT_JOINTS (a copy).
+        """
         return self._eval(context, "robot.state")[:len(ROBOT_JOINTS)].copy()
 
     def set_robot_positions(self, context, q) -> None:
-        """Sets the robot's joint positions (ROBOT_JOINTS order) at rest."""
+        """Sets the robot's joint positions, at rest.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            q: joint positions (rad) in ROBOT_JOINTS order.
+        """
         plant_context = self.plant.GetMyMutableContextFromRoot(context)
         for name, value in zip(ROBOT_JOINTS, q):
             joint = self.plant.GetJointByName(name, self.robot)
@@ -466,8 +618,11 @@ class BaltazarStation(Diagram):
             joint.set_angular_rate(plant_context, 0.0)
 
     def tactile_geometry_ids(self) -> typing.Dict[str, object]:
-        """GeometryId of each tactile geometry of the hand (TACTILE_SKIN, in its order), to
-        read contact_results."""
+        """The hand's tactile geometries, to read contact_results.
+
+        Returns:
+            Name -> GeometryId of each tactile geometry, in TACTILE_SKIN order.
+        """
         inspector = self.scene_graph.model_inspector()
         result = {}
         for index in self.plant.GetBodyIndices(self.robot):
@@ -479,11 +634,26 @@ class BaltazarStation(Diagram):
 
     # ------------------------------------------------------------------ cameras
     def camera_info(self, eye: str) -> CameraInfo:
-        """Intrinsics of camera `eye` (CameraInfo)."""
+        """Intrinsics of a camera.
+
+        Args:
+            eye: the camera's name in the scenario (e.g. "left_eye").
+
+        Returns:
+            Its CameraInfo (its colour camera's).
+        """
         return self._camera_info[eye]
 
     def camera_pose(self, context, eye: str) -> RigidTransform:
-        """World pose X_WC of camera `eye` in the (root) `context`."""
+        """Where a camera is in the (root) `context`.
+
+        Args:
+            context: a root context of the diagram that holds this station.
+            eye: the camera's name in the scenario (e.g. "left_eye").
+
+        Returns:
+            Its world pose X_WC (Drake's camera frame; a copy).
+        """
         return RigidTransform(self._eval(context, f"{eye}.X_WC"))  # a copy
 
     # ------------------------------------------------------------------ contexts
