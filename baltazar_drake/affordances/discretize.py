@@ -802,33 +802,71 @@ def _group_from_json(g) -> _Group:
 
 @dataclass(frozen=True, eq=False)
 class Discretizer:
-    """One fitted discretization per catalogue group found in the raw table."""
+    """One fitted discretization per catalogue group found in the raw table.
+
+    Make one with `fit` (or `load` a saved one); the constructor takes fitted groups.
+
+    Attributes:
+        groups: The fitted groups, in catalogue order: the action copied, Height on a
+            grid, X-means clusters for the features and effects. Empty: not fitted.
+        seed: The random seed the clusters were fitted with.
+    """
 
     groups: tuple[_Group, ...] = ()
     seed: int = 0
 
     @property
     def variables(self) -> tuple[Variable, ...]:
+        """The discrete variables the groups make, in group order."""
         return tuple(g.variable for g in self.groups)
 
     def group(self, name: str) -> _Group | None:
+        """The fitted group of a variable.
+
+        Args:
+            name: The variable's name (Action, Height, Color, ...).
+
+        Returns:
+            The group, or None when no group makes that variable.
+        """
         return next((g for g in self.groups if g.variable.name == name), None)
 
     @classmethod
     def fit(cls, frame, seed: int = 0, k_min: int = 2, k_max: int | None = None,
             n_init: int = 4, covariance: str = "full", source: str = "<frame>"
             ) -> "Discretizer":
-        """Learn from the rows with status "ok"; groups with no columns in the table are
-        skipped, a group with only some of its columns is an error. The full covariance is
-        the default because the object features' noise is neither isotropic nor
-        independent: the spherical test splits every cluster whose spread is not isotropic
-        (z-scored shape descriptors, normalised hue histograms); for 1-D groups both models
-        are the same.
+        """Learn the discretization from the rows with status "ok" of a raw trial table.
 
-        `k_max` None bounds each group by the catalogue: the number of values Table 5.2 gives
-        it (Size 3, velocities 3, Contact 3, Shape 2), DEFAULT_K_MAX where it names none
-        (Color). Without the bound, X-means splits the simulation's crisp sizes and speeds
-        far finer than the chapter's categories; an explicit `k_max` applies to all groups."""
+        Groups with no columns in the table are skipped; a group with only some of its
+        columns is an error.
+
+        Args:
+            frame: The raw trial table as a pandas DataFrame (as `read_raw_table` reads
+                it); every row if it has no `status` column.
+            seed: The random seed of the k-means runs.
+            k_min: The fewest clusters of a clustered group.
+            k_max: The most clusters of every clustered group. None bounds each group by
+                the catalogue: the number of values Table 5.2 gives it (Size 3,
+                velocities 3, Contact 3, Shape 2; at least `k_min`), DEFAULT_K_MAX where it
+                names none (Color). Without the bound, X-means splits the simulation's
+                crisp sizes and speeds far finer than the chapter's categories.
+            n_init: The k-means++ restarts of each clustering.
+            covariance: The model the BIC scores clusters with: "full" (one pooled full
+                covariance, the default) or "spherical". Full, because the object
+                features' noise is neither isotropic nor independent: the spherical test
+                splits every cluster whose spread is not isotropic (z-scored shape
+                descriptors, normalised hue histograms); for 1-D groups both are the same.
+            source: The table's name in messages.
+
+        Returns:
+            The fitted Discretizer.
+
+        Raises:
+            BaltazarError: No row has status "ok"; the table has no catalogue columns, or
+                only some of a group's; a cell is empty or not a finite number; a group
+                forms a single cluster or has too few rows for `k_min` clusters; an unknown
+                `covariance`.
+        """
         positions = ok_positions(frame, source)
         groups = []
         for entry in CATALOGUE:
@@ -856,7 +894,21 @@ class Discretizer:
 
     def transform(self, frame, source: str = "<frame>") -> Dataset:
         """The ok rows of a raw table as states, each row by its nearest fitted centre
-        (in the metric of the group's pooled covariance: `_Clusters`)."""
+        (in the metric of the group's pooled covariance: `_Clusters`).
+
+        Args:
+            frame: A raw trial table as a pandas DataFrame, with the columns of every
+                fitted group (new trials, or the table the discretizer was fitted on).
+            source: The table's name in messages and in the Dataset.
+
+        Returns:
+            A Dataset of the ok rows, one variable per group.
+
+        Raises:
+            BaltazarError: The discretizer is not fitted; a group's column is missing; no
+                row has status "ok"; a cell is empty, not a finite number, or an unknown
+                action.
+        """
         if not self.groups:
             raise BaltazarError("the discretizer is not fitted")
         for g in self.groups:
@@ -869,7 +921,14 @@ class Discretizer:
         return Dataset(self.variables, codes, source)
 
     def summary(self, data: Dataset) -> dict:
-        """Per variable: method, states and their counts in `data`, k and BIC per k visited."""
+        """Per variable: method, states and their counts in `data`, k and BIC per k visited.
+
+        Args:
+            data: A Dataset this discretizer made (`transform`).
+
+        Returns:
+            A dict variable name -> a dict of its description and its state counts.
+        """
         out = {}
         for g in self.groups:
             counts = np.bincount(data.codes[:, data.index(g.variable.name)],
@@ -879,14 +938,25 @@ class Discretizer:
         return out
 
     def to_json(self) -> dict:
+        """The discretizer as plain JSON (what `from_json` reads and `save` writes)."""
         return {"format": FORMAT, "version": VERSION, "seed": self.seed,
                 "groups": [g.to_json() for g in self.groups]}
 
     @classmethod
     def from_json(cls, d, source: str = "<json>") -> "Discretizer":
-        """The discretizer `to_json` wrote, every field checked (see "file checks"): a file
-        edited into nonsense is refused with one message naming `source`, the group, the
-        field and its value."""
+        """The discretizer `to_json` wrote, every field checked (see "file checks").
+
+        Args:
+            d: The JSON object (a dict) that `to_json` made.
+            source: Its name in messages (a file name).
+
+        Returns:
+            The Discretizer.
+
+        Raises:
+            BaltazarError: Another format or version, or a field edited into nonsense: one
+                message naming `source`, the group, the field and its value.
+        """
         check_format(d, source, FORMAT, VERSION, "discretizer")
         try:
             _fields(d, ("format", "version", "seed", "groups"))
@@ -910,10 +980,27 @@ class Discretizer:
         return cls(tuple(groups), seed)
 
     def save(self, path: str | Path) -> None:
+        """Writes the discretizer as JSON (`to_json`).
+
+        Args:
+            path: The JSON file to write.
+        """
         write_json(path, self.to_json())
 
     @classmethod
     def load(cls, path: str | Path) -> "Discretizer":
+        """The discretizer that `save` wrote.
+
+        Args:
+            path: The JSON file.
+
+        Returns:
+            The Discretizer.
+
+        Raises:
+            BaltazarError: The file is missing or not JSON, or a field is wrong
+                (`from_json`).
+        """
         return cls.from_json(read_json(path, "discretizer"), str(path))
 
 
@@ -932,8 +1019,28 @@ def as_discretizer(discretizer) -> Discretizer | None:
 def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,
                     seed: int = 0, k_min: int = 2, k_max: int | None = None,
                     covariance: str = "full") -> dict:
-    """The whole `baltazar discretize` job: fit on a raw trial table (`read_raw_table`), write
-    the discrete table and the discretizer, and return the summary the CLI prints."""
+    """The whole `baltazar discretize` job: fit on a raw trial table, write the discrete
+    table and the discretizer, and return the summary the CLI prints.
+
+    Args:
+        raw_path: The raw trial table (CSV or Parquet, from `baltazar explore`), read and
+            range-checked by `read_raw_table`.
+        out_path: The discrete table to write (CSV; TSV for a `.tsv` or `.txt` suffix).
+        model_path: The discretizer file to write (JSON).
+        seed: The random seed of the k-means runs.
+        k_min: The fewest clusters of a clustered group (`Discretizer.fit`).
+        k_max: The most clusters of every clustered group; None bounds each group by the
+            catalogue (`Discretizer.fit`).
+        covariance: The BIC's model: "full" or "spherical" (`Discretizer.fit`).
+
+    Returns:
+        The summary, a dict: the three paths, the seed, the number of rows and of ok rows,
+        and per variable its method, states and state counts (`Discretizer.summary`).
+
+    Raises:
+        BaltazarError: The table cannot be read, holds an impossible value, or cannot be
+            discretized (`Discretizer.fit`).
+    """
     frame = read_raw_table(raw_path)
     source = str(raw_path)
     discretizer = Discretizer.fit(frame, seed, k_min, k_max, covariance=covariance,

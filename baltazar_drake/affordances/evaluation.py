@@ -44,8 +44,27 @@ def leave_one_out(data: Dataset, target: str = "Action", hide: Sequence[str] = (
                   scheduler: str | None = None, progress: bool = True) -> dict:
     """Recognition of `target` from every variable not hidden, structure relearned per fold.
 
-    Returns accuracy, n, the confusion matrix (rows: true state, columns: predicted) and
-    per-state accuracy."""
+    Each fold learns on every row but one, with the same settings and seed, and predicts the
+    held-out row's target as the most probable state given its other variables.
+
+    Args:
+        data: The discrete trials, at least 3 rows.
+        target: The variable to recognise.
+        hide: Variables not given as evidence (e.g. Contact).
+        settings: How each fold learns; None: the defaults of LearnSettings.
+        workers: Local processes for the folds; 1 or None runs them in this process.
+        scheduler: A Dask scheduler address to run the folds on instead; None for none.
+        progress: A progress bar on stderr.
+
+    Returns:
+        A dict: "target", "hidden", "n" (rows), "accuracy", "per_state_accuracy" (state ->
+        accuracy, None for a state no row has), "states" and "confusion" (rows: true
+        state, columns: predicted, in the order of "states").
+
+    Raises:
+        BaltazarError: The target is also hidden; fewer than 3 rows; an unknown variable;
+            a fold cannot be learned (`learn`).
+    """
     settings = settings or LearnSettings()
     t = data.index(target)
     hidden = {data.index(h) for h in hide}

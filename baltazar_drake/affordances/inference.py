@@ -41,31 +41,65 @@ _BATCH = -1   # the label of the evidence-row axis in elimination plans
 
 @dataclass(frozen=True, eq=False, slots=True)
 class Distribution:
-    """A distribution over the query targets (axis k of `probabilities` is `variables[k]`)."""
+    """A distribution over the query targets (axis k of `probabilities` is `variables[k]`).
+
+    Attributes:
+        variables: The target variables.
+        probabilities: An array with one axis per target, over its states; it sums to 1.
+            It may be a read-only view of the engine's tables.
+    """
 
     variables: tuple[Variable, ...]
     probabilities: np.ndarray
 
     @property
     def names(self) -> list[str]:
+        """The targets' names."""
         return [v.name for v in self.variables]
 
     def to_dict(self) -> dict[str, float]:
-        """State -> probability; joint states are joined by "," in target order."""
+        """State -> probability; joint states are joined by "," in target order.
+
+        Returns:
+            A dict state name (or "a,b" for a joint state) -> probability (float).
+        """
         states = itertools.product(*(v.states for v in self.variables))
         return {",".join(s): float(p) for s, p in zip(states, self.probabilities.ravel())}
 
     def prob(self, *states: str) -> float:
+        """The probability of one (joint) state.
+
+        Args:
+            *states: One state name per target, in target order.
+
+        Returns:
+            The probability, a float.
+
+        Raises:
+            BaltazarError: Not one state per target, or an unknown state.
+        """
         if len(states) != len(self.variables):
             raise BaltazarError(f"prob() needs one state for each of {self.names}; "
                                 f"got {list(states)}")
         return float(self.probabilities[tuple(v.code(s) for v, s in zip(self.variables, states))])
 
     def argmax(self) -> tuple[str, ...]:
+        """The most probable (joint) state, one state name per target."""
         index = np.unravel_index(int(np.argmax(self.probabilities)), self.probabilities.shape)
         return tuple(v.states[i] for v, i in zip(self.variables, index))
 
     def marginal(self, name: str) -> "Distribution":
+        """The distribution of one target, the others summed out.
+
+        Args:
+            name: The target's name.
+
+        Returns:
+            A Distribution over that target.
+
+        Raises:
+            BaltazarError: `name` is not a target of this distribution.
+        """
         names = self.names
         if name not in names:
             raise BaltazarError(f"{name!r} is not a variable of this distribution ({names})")
@@ -260,7 +294,17 @@ def _elimination_order(scopes: dict[int, frozenset], eliminate: set[int], cards)
 
 
 class InferenceEngine:
-    """Exact P(targets | evidence, soft evidence) on `net`; see the module docstring."""
+    """Exact P(targets | evidence, soft evidence) on `net`; see the module docstring.
+
+    Each kind of query is compiled on first use and cached, so reuse one engine per network.
+
+    Args:
+        net: The network to query.
+        joint_limit: The largest joint (entries) the joint path builds; a larger network
+            is answered by variable elimination.
+        tabulate_rows: The evidence configurations up to which an elimination kind is
+            tabulated.
+    """
 
     def __init__(self, net: BayesNet, joint_limit: int = JOINT_LIMIT,
                  tabulate_rows: int = TABULATE_ROWS):
@@ -274,9 +318,21 @@ class InferenceEngine:
 
     @property
     def uses_joint(self) -> bool:
+        """Whether queries go by the joint path (else by elimination)."""
         return self._joint is not None
 
     def variable(self, name: str) -> Variable:
+        """The network's variable of that name.
+
+        Args:
+            name: The variable's name.
+
+        Returns:
+            The Variable.
+
+        Raises:
+            BaltazarError: No variable has that name.
+        """
         return self.net.variables[self._index(name)]
 
     def _index(self, name: str) -> int:
@@ -287,7 +343,25 @@ class InferenceEngine:
     def query(self, targets: Sequence[str], evidence: Mapping[str, str] | None = None,
               soft_evidence: Mapping[str, Mapping[str, float] | Sequence[float]] | None = None
               ) -> Distribution:
-        """P(targets | evidence) with soft evidence multiplied in as likelihood vectors."""
+        """P(targets | evidence) with soft evidence multiplied in as likelihood vectors.
+
+        Args:
+            targets: The target variables' names (a single name is one target); several
+                give their joint distribution.
+            evidence: Hard evidence, variable name -> state name; None for none.
+            soft_evidence: Variable name -> its likelihood per state: a sequence (one
+                number per state, in state order) or a mapping state -> likelihood (a
+                state left out has likelihood 0); None for none.
+
+        Returns:
+            The Distribution over the targets.
+
+        Raises:
+            BaltazarError: An unknown variable or state; a variable given twice, as both
+                target and evidence, or with both hard and soft evidence; soft evidence that
+                is not finite, non-negative and non-zero, one number per state; evidence of
+                probability zero in the network.
+        """
         targets = (targets,) if isinstance(targets, str) else tuple(targets)
         evidence = evidence or _NO_EVIDENCE
         soft_evidence = soft_evidence or _NO_EVIDENCE
@@ -305,7 +379,23 @@ class InferenceEngine:
 
     def query_batch(self, targets: Sequence[str], evidence_names: Sequence[str],
                     evidence_codes: np.ndarray) -> np.ndarray:
-        """P(targets | row r of evidence state codes) for all rows at once: (M, *target cards)."""
+        """P(targets | row r of evidence state codes) for all rows at once: (M, *target cards).
+
+        Args:
+            targets: The target variables' names (a single name is one target).
+            evidence_names: The evidence variables' names, one per column of
+                `evidence_codes`.
+            evidence_codes: An (M, len(evidence_names)) integer array of state codes, one
+                row per query.
+
+        Returns:
+            A float array of shape (M, *target cardinalities): row r is the distribution
+            of the targets given row r of the evidence.
+
+        Raises:
+            BaltazarError: An unknown variable; codes of the wrong shape or type, or
+                outside a variable's states; a row whose evidence has probability zero.
+        """
         targets = (targets,) if isinstance(targets, str) else tuple(targets)
         kind = self._kind(targets, tuple(evidence_names), ())
         codes = np.asarray(evidence_codes)
@@ -334,7 +424,17 @@ class InferenceEngine:
         return probabilities
 
     def probability_of_evidence(self, evidence: Mapping[str, str]) -> float:
-        """P(evidence): the marginal likelihood of an observation (1 for no evidence)."""
+        """P(evidence): the marginal likelihood of an observation (1 for no evidence).
+
+        Args:
+            evidence: Variable name -> state name.
+
+        Returns:
+            The probability, a float.
+
+        Raises:
+            BaltazarError: An unknown variable or state.
+        """
         evidence = evidence or _NO_EVIDENCE
         kind = self._kind((), tuple(evidence), ())
         return float(kind.posterior(kind.encode(evidence))[1])

@@ -32,6 +32,30 @@ STORED_STRUCTURES = 200          # the most probable sampled structures kept in 
 
 @dataclass
 class LearnSettings:
+    """How `learn` learns: the structure search, the BDeu prior, and structural constraints.
+
+    The defaults are `baltazar learn`'s.
+
+    Attributes:
+        method: "auto" (the exact posterior where enumeration is cheap: few variables that
+            are not roots; else MCMC), "mcmc" or "exact".
+        samples: MCMC samples kept per chain, or with "exact" the structures drawn from
+            the exact posterior.
+        burn_in: MCMC steps discarded at the start of each chain.
+        chains: MCMC chains, from random starts, pooled.
+        ess: The BDeu equivalent sample size (the Dirichlet prior's weight), for the score
+            and the CPDs.
+        seed: The random seed of the sampling.
+        choose: The chosen structure: "map" (the MAP structure), or "average"
+            (model averaging: edges with P >= 0.5, added by decreasing probability while
+            the graph stays acyclic).
+        roots: The interventional variables (no parents). None: the data set's variables
+            whose role is interventional; `learn` stores the roots it used.
+        forbidden: (FROM, TO) edges the structure may not have.
+        required: (FROM, TO) edges the structure must have.
+        max_indegree: The most parents of a variable; None for no bound.
+    """
+
     method: str = "auto"         # auto | mcmc | exact
     samples: int = 5000
     burn_in: int = 500
@@ -45,6 +69,17 @@ class LearnSettings:
     max_indegree: int | None = None
 
     def resolved_method(self, constraints: Constraints) -> str:
+        """The method `learn` uses: `method`, with "auto" resolved.
+
+        Args:
+            constraints: The structural constraints of the data (its roots).
+
+        Returns:
+            "exact" or "mcmc".
+
+        Raises:
+            BaltazarError: An unknown method.
+        """
         if self.method not in ("auto", "mcmc", "exact"):
             raise BaltazarError(f"unknown method {self.method!r}: use auto, mcmc or exact")
         if self.method != "auto":
@@ -55,6 +90,18 @@ class LearnSettings:
 
 @dataclass
 class AffordanceModel:
+    """A learned affordance model: the chosen network, its structure posterior, and how it
+    was learned. Made by `learn`, or read by `load`.
+
+    Attributes:
+        network: The chosen structure with its CPDs (and their Dirichlet counts).
+        posterior: The posterior over structures: sampled structures with their weights,
+            edge probabilities, the MAP structure and the sampler's diagnostics.
+        settings: The LearnSettings it was learned with (roots resolved).
+        discretizer: The JSON (dict) of the Discretizer that made the states, or None.
+        provenance: Where the trials came from (their source and number of rows).
+    """
+
     network: BayesNet
     posterior: StructurePosterior
     settings: LearnSettings
@@ -63,10 +110,12 @@ class AffordanceModel:
 
     @property
     def variables(self) -> tuple[Variable, ...]:
+        """The network's variables."""
         return self.network.variables
 
     @property
     def names(self) -> list[str]:
+        """The network's variable names."""
         return self.network.names
 
     def edge_list(self) -> list[dict]:
@@ -77,19 +126,51 @@ class AffordanceModel:
         return sorted(out, key=lambda e: (-e["probability"], e["from"], e["to"]))
 
     def structure_edges(self) -> list[list[str]]:
+        """The chosen structure's edges as [FROM, TO] name pairs."""
         return [[a, b] for a, b in self.network.edges]
 
     def edge_probability(self, a: str, b: str) -> float:
+        """The posterior probability of the edge a -> b.
+
+        Args:
+            a: The parent's name.
+            b: The child's name.
+
+        Returns:
+            P(a -> b | data), a float in [0, 1].
+
+        Raises:
+            BaltazarError: An unknown variable.
+        """
         return float(self.posterior.edge_probabilities[self.network.index(a),
                                                        self.network.index(b)])
 
     def variable_edge_probability(self, name: str) -> float:
-        """The largest posterior probability of any edge into or out of a variable."""
+        """The largest posterior probability of any edge into or out of a variable.
+
+        Args:
+            name: The variable's name.
+
+        Returns:
+            The probability, a float in [0, 1].
+
+        Raises:
+            BaltazarError: An unknown variable.
+        """
         i = self.network.index(name)
         p = self.posterior.edge_probabilities
         return float(max(p[i, :].max(), p[:, i].max()))
 
     def top_structures(self, k: int = 3) -> list[dict]:
+        """The most probable sampled structures.
+
+        Args:
+            k: How many, at most.
+
+        Returns:
+            A list, most probable first, of dicts: "edges" ([FROM, TO] pairs),
+            "posterior" (its weight) and "log_marginal_likelihood".
+        """
         return [{"edges": [[self.names[i], self.names[j]] for i, j in graph_edges(g)],
                  "posterior": float(w), "log_marginal_likelihood": float(s)}
                 for g, w, s in zip(self.posterior.graphs[:k], self.posterior.weights[:k],
@@ -97,6 +178,8 @@ class AffordanceModel:
 
     # ----------------------------------------------------------------- file
     def to_json(self) -> dict:
+        """The model file's content: variables, settings, structure posterior, chosen
+        structure, CPDs with their counts, discretizer and provenance."""
         net = self.network
         return {
             "format": FORMAT, "version": VERSION,
@@ -124,11 +207,27 @@ class AffordanceModel:
         }
 
     def save(self, path: str | Path) -> None:
+        """Writes the model file (JSON, `to_json`), whole or not at all.
+
+        Args:
+            path: The JSON file to write.
+        """
         write_json(path, self.to_json())
 
     @staticmethod
     def load(path: str | Path) -> "AffordanceModel":
-        """The model in a file; a file edited into nonsense is refused, naming what is wrong."""
+        """The model in a file that `save` wrote.
+
+        Args:
+            path: The model file (JSON).
+
+        Returns:
+            The AffordanceModel.
+
+        Raises:
+            BaltazarError: The file is missing, not JSON, of another format or version, or
+                edited into nonsense; the message names the file and what is wrong.
+        """
         d = read_versioned(path, FORMAT, VERSION, "baltazar affordance model")
         try:
             return AffordanceModel._from_json(d)
@@ -158,7 +257,15 @@ class AffordanceModel:
         return AffordanceModel(net, posterior, settings, discretizer, d.get("provenance", {}))
 
     def export(self, path: str | Path) -> None:
-        """BIF (`.bif`) or XMLBIF (`.xml`, `.xmlbif`), written by pgmpy."""
+        """Writes the network as BIF or XMLBIF, by pgmpy.
+
+        Args:
+            path: The file to write; its suffix gives the format: `.bif` for BIF, `.xml`
+                or `.xmlbif` for XMLBIF.
+
+        Raises:
+            BaltazarError: Another suffix.
+        """
         from pgmpy.readwrite import BIFWriter, XMLBIFWriter
         path = Path(path)
         suffix = path.suffix.lower()
@@ -173,7 +280,23 @@ class AffordanceModel:
 
 def learn(data: Dataset, settings: LearnSettings | None = None,
           discretizer: dict | None = None) -> AffordanceModel:
-    """Structure posterior (exact where cheap, else MCMC), the chosen structure, its CPDs."""
+    """Structure posterior (exact where cheap, else MCMC), the chosen structure, its CPDs.
+
+    Args:
+        data: The discrete trials; the variables' roles give the default roots.
+        settings: How to learn; None: the defaults of LearnSettings.
+        discretizer: The JSON (dict) of the Discretizer that made the states, kept in the
+            model (and its file); None for none.
+
+    Returns:
+        The AffordanceModel.
+
+    Raises:
+        BaltazarError: An unknown method or structure choice; a constraint that names an
+            unknown variable or cannot be met (a required edge into a root, or also
+            forbidden; required edges that form a cycle or exceed `max_indegree`);
+            "exact" with too many variables that are not roots.
+    """
     settings = settings or LearnSettings()
     constraints = Constraints.for_data(data, settings.roots, settings.forbidden,
                                        settings.required, settings.max_indegree)

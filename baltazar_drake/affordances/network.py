@@ -156,6 +156,23 @@ def family_counts(codes: np.ndarray, cards: np.ndarray, child: int,
 
 @dataclass
 class BayesNet:
+    """A discrete Bayesian network: variables, a DAG of parents, and one CPT per variable.
+
+    Attributes:
+        variables: The variables, in index order.
+        parents: Per variable, the indices of its parents, in the order of its CPT's axes.
+        cpts: Per variable, its CPT in the layout of the module docstring: one axis per
+            parent, then one over its own states, each row summing to 1.
+        counts: Per variable, the Dirichlet counts N_ijk in the same layout, when learned
+            from data; None otherwise (then `update` is refused).
+        ess: The BDeu equivalent sample size of the prior the CPTs were made with.
+
+    Raises:
+        BaltazarError: Lists of other lengths than `variables`, a cycle, an `ess` that is
+            not a finite number > 0, or a CPT (or counts) of the wrong shape, with a
+            negative or non-finite entry, or a row not summing to 1.
+    """
+
     variables: tuple[Variable, ...]
     parents: tuple[tuple[int, ...], ...]
     cpts: tuple[np.ndarray, ...]
@@ -177,7 +194,19 @@ class BayesNet:
     # ----------------------------------------------------------------- construction
     @staticmethod
     def fit(data: Dataset, parents: Sequence[Sequence[int]], ess: float = 1.0) -> "BayesNet":
-        """Dirichlet (BDeu) posterior parameters for a given structure."""
+        """Dirichlet (BDeu) posterior parameters for a given structure.
+
+        Args:
+            data: The trials to count.
+            parents: Per variable of `data`, the column indices of its parents.
+            ess: The BDeu equivalent sample size of the prior.
+
+        Returns:
+            The BayesNet, with its counts.
+
+        Raises:
+            BaltazarError: A family list of another length than the variables, or a cycle.
+        """
         parents = tuple(tuple(int(p) for p in ps) for ps in parents)
         if len(parents) != len(data.variables):
             raise BaltazarError(f"the structure has {len(parents)} families for "
@@ -203,13 +232,37 @@ class BayesNet:
     @staticmethod
     def from_edges(data: Dataset, edges: Sequence[tuple[str, str]], ess: float = 1.0
                    ) -> "BayesNet":
+        """`fit` for a structure given by named edges.
+
+        Args:
+            data: The trials to count.
+            edges: The structure's edges as (FROM, TO) variable names.
+            ess: The BDeu equivalent sample size of the prior.
+
+        Returns:
+            The BayesNet, with its counts.
+
+        Raises:
+            BaltazarError: An unknown variable, or a cycle.
+        """
         parents = [[] for _ in data.variables]
         for a, b in edges:
             parents[data.index(b)].append(data.index(a))
         return BayesNet.fit(data, [sorted(ps) for ps in parents], ess)
 
     def update(self, data: Dataset) -> "BayesNet":
-        """Online update with new trials (same variables): counts add, so this equals a refit."""
+        """Online update with new trials (same variables): counts add, so this equals a refit.
+
+        Args:
+            data: The new trials, with the network's variables and states in its order.
+
+        Returns:
+            A new BayesNet with the added counts; this one is unchanged.
+
+        Raises:
+            BaltazarError: The network has no counts, or `data` has other variables or
+                states.
+        """
         if self.counts is None:
             raise BaltazarError("this network was not learned from data: it has no counts")
         if [v.name for v in data.variables] != self.names or \
@@ -224,13 +277,26 @@ class BayesNet:
     # ----------------------------------------------------------------- views
     @property
     def names(self) -> list[str]:
+        """The variables' names, in index order."""
         return [v.name for v in self.variables]
 
     @property
     def cardinalities(self) -> np.ndarray:
+        """The number of states of each variable (an int64 array)."""
         return np.array([v.cardinality for v in self.variables], dtype=np.int64)
 
     def index(self, name: str) -> int:
+        """The index of a variable.
+
+        Args:
+            name: The variable's name.
+
+        Returns:
+            Its index in `variables`, an int.
+
+        Raises:
+            BaltazarError: No variable has that name.
+        """
         for i, v in enumerate(self.variables):
             if v.name == name:
                 return i
@@ -238,11 +304,13 @@ class BayesNet:
 
     @property
     def edges(self) -> list[tuple[str, str]]:
+        """The structure's edges as (parent, child) names."""
         return [(self.variables[p].name, v.name)
                 for i, v in enumerate(self.variables) for p in self.parents[i]]
 
     @property
     def n_trials(self) -> int:
+        """The number of trials counted (0 without counts)."""
         return 0 if self.counts is None else int(self.counts[0].sum())
 
     # ----------------------------------------------------------------- pgmpy bridge
@@ -270,7 +338,15 @@ class BayesNet:
 
     # ----------------------------------------------------------------- sampling
     def sample(self, n: int, seed: int) -> Dataset:
-        """Forward (ancestral) sampling: `n` trials drawn from the network."""
+        """Forward (ancestral) sampling: `n` trials drawn from the network.
+
+        Args:
+            n: The number of trials.
+            seed: The random seed.
+
+        Returns:
+            A Dataset of `n` rows with the network's variables.
+        """
         rng = np.random.default_rng(seed)
         codes = np.zeros((n, len(self.variables)), dtype=np.int64)
         cpts = self.cpts

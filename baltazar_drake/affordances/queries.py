@@ -39,9 +39,26 @@ def _merge(*parts: Mapping[str, str] | None) -> dict[str, str]:
 def predict_effects(engine: Model, action: str | None, features: Mapping[str, str],
                     effects: Sequence[str] | None = None, action_variable: str = "Action",
                     joint: bool = False) -> dict[str, Distribution]:
-    """P(E | A = action, F = features): one distribution per effect, or with `joint` one over
-    all `effects` (keyed by their names joined by ","). Effects default to the network's
-    effect variables that are not observed."""
+    """P(E | A = action, F = features): what an action on an object will do.
+
+    Args:
+        engine: An InferenceEngine, or a BayesNet (an engine is made for it: pass an
+            engine to reuse its compiled queries).
+        action: The action's state; None leaves the action unobserved.
+        features: The object's features as evidence, variable name -> state name.
+        effects: The effect variables to predict. None: the network's effect variables
+            that are not in the evidence.
+        action_variable: The name of the action variable.
+        joint: One joint distribution over all `effects` instead of one per effect.
+
+    Returns:
+        A dict effect name -> Distribution; with `joint`, one entry keyed by the effects'
+        names joined by ",".
+
+    Raises:
+        BaltazarError: No effect variable to predict; a variable given two states; an
+            unknown variable or state; evidence of probability zero.
+    """
     engine = _engine(engine)
     evidence = _merge(None if action is None else {action_variable: action}, features)
     if effects is None:
@@ -58,7 +75,22 @@ def predict_effects(engine: Model, action: str | None, features: Mapping[str, st
 def recognise_action(engine: Model, effects: Mapping[str, str],
                      features: Mapping[str, str] | None = None,
                      action_variable: str = "Action") -> Distribution:
-    """P(A | E = effects, F = features): which action produced what was seen (§5.5.2)."""
+    """P(A | E = effects, F = features): which action produced what was seen (§5.5.2).
+
+    Args:
+        engine: An InferenceEngine, or a BayesNet (an engine is made for it: pass an
+            engine to reuse its compiled queries).
+        effects: The effects seen, variable name -> state name.
+        features: The object's features, variable name -> state name; None for none.
+        action_variable: The name of the action variable.
+
+    Returns:
+        The Distribution over the action variable.
+
+    Raises:
+        BaltazarError: A variable given two states; an unknown variable or state;
+            evidence of probability zero.
+    """
     return _engine(engine).query([action_variable], _merge(features, effects))
 
 
@@ -88,7 +120,27 @@ def choose_action_object(engine: Model, desired_effects: Mapping[str, str],
                          action_variable: str = "Action") -> ChoiceResult:
     """One-step emulation (Table 5.3, Fig. 5.12): the action and object most likely to
     reproduce `desired_effects`, among the candidates whose features meet
-    `feature_constraints` (e.g. the demonstrated shape, Fig. 5.12d)."""
+    `feature_constraints` (e.g. the demonstrated shape, Fig. 5.12d).
+
+    Args:
+        engine: An InferenceEngine, or a BayesNet (an engine is made for it: pass an
+            engine to reuse its compiled queries).
+        desired_effects: The effects to reproduce, variable name -> state name.
+        candidates: The objects to choose from, each as its features (variable name ->
+            state name).
+        actions: The actions to choose from (states of the action variable); None: all.
+        feature_constraints: Features a chosen object must have, variable name -> state
+            name; None for none.
+        action_variable: The name of the action variable.
+
+    Returns:
+        A ChoiceResult: P(desired effects | action, object) for each candidate meeting the
+        constraints and each action, and the best pair.
+
+    Raises:
+        BaltazarError: No desired effects; no candidate meets the constraints; an unknown
+            variable or state; evidence of probability zero.
+    """
     engine = _engine(engine)
     if not desired_effects:
         raise BaltazarError("no desired effects: say which effect states the choice must reach")

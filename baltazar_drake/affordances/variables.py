@@ -19,7 +19,19 @@ from baltazar_drake.files import atomic_open
 
 
 class Role(str, enum.Enum):
-    """What a variable is to the robot (§5.2): chosen (action, parameter), seen, or caused."""
+    """What a variable is to the robot (§5.2): chosen (action, parameter), seen, or caused.
+
+    `Role(value)` looks a role up by its value, as `Variable.to_json` stores it.
+
+    Args:
+        value: The role's value: "action", "parameter", "feature" or "effect".
+
+    Attributes:
+        ACTION: An action the robot chooses (Action).
+        PARAMETER: A free parameter of an action, set by the robot (Height, λ).
+        FEATURE: A feature of the object, seen before the robot acts (Color, Shape, Size).
+        EFFECT: An effect the action causes (velocities, Contact).
+    """
 
     ACTION = "action"
     PARAMETER = "parameter"
@@ -34,6 +46,19 @@ class Role(str, enum.Enum):
 
 @dataclass(frozen=True)
 class Variable:
+    """A discrete variable: its name, its states in order, and its role.
+
+    A state's index in `states` is its code in a `Dataset`.
+
+    Attributes:
+        name: The variable's name, as its column in a table.
+        states: The names of its states, at least two and all distinct.
+        role: What the variable is to the robot; the default is an effect.
+
+    Raises:
+        BaltazarError: Fewer than two states, or a state named twice.
+    """
+
     name: str
     states: tuple[str, ...]
     role: Role = Role.EFFECT
@@ -48,9 +73,22 @@ class Variable:
 
     @property
     def cardinality(self) -> int:
+        """The number of states."""
         return len(self.states)
 
     def code(self, state: str) -> int:
+        """The code of a state: its index in `states`.
+
+        Args:
+            state: The name of one of the variable's states.
+
+        Returns:
+            The state's index in `states`, an int.
+
+        Raises:
+            BaltazarError: `state` is not one of the variable's states (the message lists
+                them).
+        """
         try:
             return self.states.index(state)
         except ValueError:
@@ -59,11 +97,24 @@ class Variable:
                 f"{list(self.states)}") from None
 
     def to_json(self) -> dict:
+        """The variable as a JSON object: `{"name", "states", "role"}` (what `from_json`
+        reads)."""
         return {"name": self.name, "states": list(self.states), "role": self.role.value}
 
     @staticmethod
     def from_json(d: Mapping) -> "Variable":
-        """The variable `to_json` wrote; a field edited into nonsense is refused by name."""
+        """The variable `to_json` wrote.
+
+        Args:
+            d: A mapping with the keys "name", "states" and "role".
+
+        Returns:
+            The Variable.
+
+        Raises:
+            BaltazarError: A missing key or a field edited into nonsense, named in the
+                message.
+        """
         if not isinstance(d, Mapping) or not {"name", "states", "role"} <= d.keys():
             raise BaltazarError(f"a variable must be an object with a name, states and a role, "
                                 f"not {shown(d)}")
@@ -100,7 +151,18 @@ def order_states(states: Iterable[str]) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class Dataset:
-    """Trials as state codes: `codes[r, i]` is the state index of variable i in row r."""
+    """Trials as state codes: `codes[r, i]` is the state index of variable i in row r.
+
+    Attributes:
+        variables: The variables, one per column of `codes`, with distinct names.
+        codes: An (N, n) integer array of state codes, N trials by n variables (stored as a
+            contiguous int64 array).
+        source: Where the rows came from (a file name), for messages; not compared.
+
+    Raises:
+        BaltazarError: `codes` of a shape that does not match `variables`, or a variable
+            name that repeats.
+    """
 
     variables: tuple[Variable, ...]
     codes: np.ndarray
@@ -118,37 +180,93 @@ class Dataset:
 
     @property
     def names(self) -> list[str]:
+        """The variables' names, in column order."""
         return [v.name for v in self.variables]
 
     @property
     def n_rows(self) -> int:
+        """The number of trials (rows)."""
         return self.codes.shape[0]
 
     @property
     def cardinalities(self) -> np.ndarray:
+        """The number of states of each variable, in column order (an int64 array)."""
         return np.array([v.cardinality for v in self.variables], dtype=np.int64)
 
     def index(self, name: str) -> int:
+        """The column of a variable.
+
+        Args:
+            name: The variable's name.
+
+        Returns:
+            Its column index in `codes`, an int.
+
+        Raises:
+            BaltazarError: No variable has that name.
+        """
         for i, v in enumerate(self.variables):
             if v.name == name:
                 return i
         raise BaltazarError(f"{self.source}: no variable {name!r}; variables are {self.names}")
 
     def variable(self, name: str) -> Variable:
+        """The variable of that name.
+
+        Args:
+            name: The variable's name.
+
+        Returns:
+            The Variable.
+
+        Raises:
+            BaltazarError: No variable has that name.
+        """
         return self.variables[self.index(name)]
 
     def rows(self, rows) -> "Dataset":
-        """A subset of rows with the same variables and states (so that folds stay comparable)."""
+        """A subset of rows with the same variables and states (so that folds stay comparable).
+
+        Args:
+            rows: The rows to keep: anything that indexes the first axis of a numpy array
+                (indices, a slice, a boolean mask).
+
+        Returns:
+            A new Dataset with the same variables and source.
+        """
         return Dataset(self.variables, self.codes[rows], self.source)
 
     def select(self, names: Sequence[str]) -> "Dataset":
+        """A subset of the variables (columns), in the order given.
+
+        Args:
+            names: The names of the variables to keep.
+
+        Returns:
+            A new Dataset with those columns and the same rows.
+
+        Raises:
+            BaltazarError: A name that is not a variable of the data set.
+        """
         idx = [self.index(n) for n in names]
         return Dataset(tuple(self.variables[i] for i in idx), self.codes[:, idx], self.source)
 
     def with_roles(self, roots: Iterable[str] = (), roles: Mapping[str, Role] | None = None
                    ) -> "Dataset":
-        """The same table with `roots` as its interventional variables (their catalogue
-        role) and every other variable an effect, unless `roles` names its role."""
+        """The same table with `roots` as its interventional variables and new roles.
+
+        Args:
+            roots: The interventional variables; each gets its catalogue role (an unknown
+                name is a feature). Every other variable becomes an effect.
+            roles: Variable name -> Role, for variables whose role is not the one above;
+                None for none.
+
+        Returns:
+            A new Dataset with the same rows and states.
+
+        Raises:
+            BaltazarError: A name in `roots` or `roles` that is not a variable.
+        """
         roles = dict(roles or {})
         roots = list(roots)
         for name in roots + list(roles):
@@ -162,14 +280,29 @@ class Dataset:
         return Dataset(tuple(new), self.codes, self.source)
 
     def states_of(self, row: int) -> dict[str, str]:
+        """One trial by state names.
+
+        Args:
+            row: The row's index.
+
+        Returns:
+            A dict variable name -> state name.
+        """
         return {v.name: v.states[c] for v, c in zip(self.variables, self.codes[row])}
 
     def to_frame(self):
+        """The table as a pandas DataFrame of state names, one column per variable."""
         import pandas as pd
         return pd.DataFrame({v.name: np.asarray(v.states, dtype=object)[self.codes[:, i]]
                              for i, v in enumerate(self.variables)})
 
     def save(self, path: str | Path) -> None:
+        """Writes the table of state names, as `load_table` reads it.
+
+        Args:
+            path: The file to write: tab-separated for a `.tsv` or `.txt` suffix, else
+                comma-separated. It is replaced atomically.
+        """
         path = Path(path)
         sep = "\t" if path.suffix.lower() in (".tsv", ".txt") else ","
         with atomic_open(path, newline="") as f:
@@ -380,11 +513,35 @@ def load_table(path: str | Path, roots: Sequence[str] | None = None,
                roles: Mapping[str, Role] | None = None,
                variables: Sequence[Variable] | None = None,
                index_columns: Sequence[str] | None = None) -> Dataset:
-    """Load a discrete table (CSV / TSV / Parquet, one column per variable, state names as
-    values). `roots` are the interventional variables (no parents): by default the
-    catalogue's among the columns (`default_roots`, as `baltazar learn`), `()` for none.
-    Integer columns that number the rows (such as a trial index) are dropped unless
-    `index_columns` says otherwise."""
+    """Load a discrete table: one column per variable, state names as values.
+
+    Only an empty cell is missing (`None`, `NA` or `null` are state names like any other).
+    Without `variables`, each column's states are the values seen, ordered by magnitude
+    where they are named so ("small" < "medium" < "big"), else alphabetically.
+
+    Args:
+        path: The table: CSV (separated by `,`, `;`, `|` or tab, found from the header),
+            TSV (`.tsv`, `.tab`, `.txt`: tab-separated) or Parquet.
+        roots: The interventional variables (no parents), which get their catalogue role.
+            None: the catalogue's among the columns (`default_roots`, as `baltazar learn`);
+            `()`: none. The other variables are effects.
+        roles: Variable name -> Role, for variables whose role is not the one above; None
+            for none.
+        variables: Fixed variables (a model's): the columns read are theirs, coded with
+            their states, and any other value is an error naming its row; `roots`, `roles`
+            and `index_columns` are then not used. None: the states are the values seen.
+        index_columns: Columns that number the rows, dropped. None: every integer column
+            with a distinct value in every row (such as a trial index).
+
+    Returns:
+        The coded table, a Dataset whose source is `path`.
+
+    Raises:
+        BaltazarError: The file is missing, unreadable or empty; a column name repeats or
+            is empty; a cell is empty; a column has a single state; a named column is
+            missing; a value is not a state of the fixed `variables`; an Action column that
+            uses the catalogue's action names has another name.
+    """
     return dataset_from_frame(read_frame(path), str(path), roots, roles, variables, index_columns)
 
 

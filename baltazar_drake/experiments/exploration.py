@@ -320,26 +320,48 @@ def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
 def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
             meshcat=None, scheduler=None, scenario_path=None, record_html=None,
             progress: bool = True, config: ExplorationConfig = None) -> dict:
-    """`baltazar explore`: runs `trials` exploration trials (indices 0..trials-1) of run
-    seed `seed` on `workers` local processes (or the Dask cluster at `scheduler`) and
-    writes the raw trial table `out` (CSV) and its provenance sidecar `out`.json.
+    """`baltazar explore`: runs exploration trials in simulation and writes the raw table.
 
-    resume       keep the finished trials of an interrupted `out` and run the others
-    meshcat      a pydrake Meshcat (or True: a new one) for live viewing; the trials
-                 then run in this process (one worker: one simulation to show)
-    record_html  also replay the first trial of each action into a Meshcat recording
-                 saved as a self-contained HTML page (Meshcat.StaticHtml), with PNGs of
-                 the eyes' views and their segmentation beside it (on `meshcat` when
-                 given, so that no second server starts)
-    config       advanced: an ExplorationConfig (default: make_config(scenario_path))
-    progress     a progress bar on stderr
-    Returns the summary printed by `--json` (`format_summary` gives its text).
+    Runs `trials` exploration trials (indices 0..trials-1) of run seed `seed` on `workers`
+    local processes (or the Dask cluster at `scheduler`) and writes the raw trial table
+    `out` (CSV) and its provenance sidecar `out`.json. The command
 
-    The command `baltazar explore --trials N --seed S --workers W --out RAW.csv
-    [--resume] [--meshcat] [--scheduler ADDR] [--record HTML] [--scenario YAML]` is
+        baltazar explore --trials N --seed S --workers W --out RAW.csv [--resume]
+            [--meshcat] [--scheduler ADDR] [--record HTML] [--scenario YAML]
+
+    is
+
         explore(N, S, W, RAW.csv, resume=--resume, meshcat=True if --meshcat else None,
                 scheduler=ADDR or None, scenario_path=YAML or None,
                 record_html=HTML or None, progress=True)
+
+    Args:
+        trials: The number of trials, at least 1.
+        seed: The run seed; each trial draws its object, place, action and λ from it and
+            its index.
+        workers: The local processes that run the trials (at least one is used).
+        out: The raw trial table to write (CSV), appended as trials end.
+        resume: Keep the finished trials of an interrupted `out` and run the others.
+        meshcat: A pydrake Meshcat (or True: a new one) for live viewing; the trials then
+            run in this process (one worker: one simulation to show). None: no viewing.
+        scheduler: A Dask scheduler address to run the trials on; None: local processes.
+        scenario_path: The scenario YAML; None: the playground's
+            (models/scenarios/playground.yaml).
+        record_html: Also replay the first trial of each action into a Meshcat recording
+            saved as a self-contained HTML page (Meshcat.StaticHtml) at this path, with
+            PNGs of the eyes' views and their segmentation beside it (on `meshcat` when
+            given, so that no second server starts). None: no recording.
+        progress: A progress bar on stderr.
+        config: Advanced: an ExplorationConfig; None: `make_config(scenario_path)`.
+
+    Returns:
+        The summary printed by `--json` (`format_summary` gives its text), a dict: rows by
+        status and by action, timings of the trials run now, the paths, seed, trials,
+        how many were resumed and run, notes, and the recording with `record_html`.
+
+    Raises:
+        BaltazarError: `trials` < 1; `out` exists without `resume`, or was made with
+            other settings than this run's.
     """
     if int(trials) < 1:
         raise BaltazarError(f"--trials must be >= 1, got {trials}")

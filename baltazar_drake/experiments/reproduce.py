@@ -46,8 +46,34 @@ SIZES = {"controller": ("controller_trials",), "evaluate": ("convergence_repeats
 
 @dataclasses.dataclass(frozen=True)
 class ReproduceSettings:
-    """`out`..`demonstrations` are `baltazar reproduce`'s; the sizes after them default to
-    the chapter's run and are made small only for a quick check of every stage."""
+    """The settings of a `reproduce` run.
+
+    `out`..`demonstrations` are `baltazar reproduce`'s; the sizes after them default to
+    the chapter's run and are made small only for a quick check of every stage.
+
+    Attributes:
+        out: The report directory.
+        trials: Exploration trials, at least 30 (leave-one-out and X-means need data).
+        seed: The random seed of every stage.
+        workers: Local processes, at least 1.
+        scheduler: A Dask scheduler address to run on; None: local processes.
+        demonstrations: Demonstrations per action for the recognition of the
+            demonstrator's actions.
+        controller_trials: Grasps on balls for the controller optimisation (Fig. 5.8).
+        convergence_repeats: Random subsets per length for Fig. 5.10.
+        games: The Fig. 5.12 games simulated, by name; None: all four (a-d).
+        demo_steps: The steps of each of Demo1 and Demo2 performed; None: all.
+        birl_steps: PolicyWalk steps per BIRL chain (Table 5.4, Fig. 5.16).
+        fig516_trials: Noisy demonstrations per error rate for Fig. 5.16.
+        play_starts: The recycling start states played, by the learned policy and (those
+            of TAP_RIGHT_PROBE among them) by the tap-right probe; None: all 15 (and the
+            whole probe).
+
+    Raises:
+        BaltazarError: `out` exists and is not a directory; `trials` < 30; `workers`,
+            `demonstrations` or a size < 1; `games` or `play_starts` not some of their
+            choices.
+    """
 
     out: Path
     trials: int = DEFAULT_TRIALS
@@ -98,7 +124,14 @@ class ReproduceSettings:
         object.__setattr__(self, name, chosen)
 
     def sizes(self, stage: str) -> dict:
-        """The sizes of `stage` (SIZES) this run sets to other than the default run's."""
+        """The sizes of `stage` (SIZES) this run sets to other than the default run's.
+
+        Args:
+            stage: A stage's name (STAGES).
+
+        Returns:
+            A dict size name -> value (tuples as lists), empty for a default run.
+        """
         defaults = {f.name: f.default for f in dataclasses.fields(self)}
         return {name: (list(value) if isinstance(value, tuple) else value)
                 for name in SIZES.get(stage, ())
@@ -433,23 +466,40 @@ def headline(results: dict[str, dict], walls: dict[str, float], trials: int) -> 
 
 def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
               progress: bool = True) -> dict:
-    """Every stage; returns the headline (results.json).
+    """`baltazar reproduce`: every stage, in order; returns the headline (results.json).
 
-    explore       exploration in simulation (Fig. 5.6): raw.csv, exploration.html, eye views
-    discretize    X-means categories (Fig. 5.7, Table 5.2): discrete.csv, discretizer.json
-    learn         the affordance network (Fig. 5.9, Fig. 5.11): model.json
-    controller    grasps on balls over the whole λ range, P(Height | long contact, Size)
-                  (§5.5.1.1, Fig. 5.8)
-    evaluate      leave-one-out recognition with and without contact; Fig. 5.10
-    games         the interaction games (Table 5.3, Fig. 5.12), from the network and
-                  played in simulation against the demonstrator
-    demonstrator  recognition of the demonstrator's actions (§5.3.3)
-    imitation     Table 5.4: Demo1 and Demo2 by the demonstrator, recognised, learned by
-                  BIRL on `task_mdp` (each action at the game's height)
-    fig516        Fig. 5.16: wrong actions vs recognition errors, on the same MDP
-    play          the recycling game from the 15 start states with Demo1's policy
-                  (Fig. 5.15), grasping at the controller stage's best height
-    report        index.html and results.json (the headline figures)
+    The stages write into `settings.out`:
+
+    - explore: exploration in simulation (Fig. 5.6): raw.csv, exploration.html, eye views
+    - discretize: X-means categories (Fig. 5.7, Table 5.2): discrete.csv, discretizer.json
+    - learn: the affordance network (Fig. 5.9, Fig. 5.11): model.json
+    - controller: grasps on balls over the whole λ range, P(Height | long contact, Size)
+      (§5.5.1.1, Fig. 5.8)
+    - evaluate: leave-one-out recognition with and without contact; Fig. 5.10
+    - games: the interaction games (Table 5.3, Fig. 5.12), from the network and played in
+      simulation against the demonstrator
+    - demonstrator: recognition of the demonstrator's actions (§5.3.3)
+    - imitation: Table 5.4: Demo1 and Demo2 by the demonstrator, recognised, learned by
+      BIRL on `task_mdp` (each action at the game's height)
+    - fig516: Fig. 5.16: wrong actions vs recognition errors, on the same MDP
+    - play: the recycling game from the 15 start states with Demo1's policy (Fig. 5.15),
+      grasping at the controller stage's best height
+    - report: index.html and results.json (the headline figures)
+
+    Args:
+        settings: The run's settings.
+        fresh: Redo every stage, reusing none.
+        redo: Stages (names of STAGES) to redo, with those after them that read them.
+        progress: Progress bars and stage messages on stderr.
+
+    Returns:
+        The headline figures, a dict as written to results.json: leave-one-out accuracy
+        with and without contact, the Color edge probability, the Table 5.4 policies, the
+        Fig. 5.16 errors per rate, the recycling start states cleared, the demonstrator
+        recognition, the number of trials and the wall time.
+
+    Raises:
+        BaltazarError: An unknown stage in `redo`, or a stage's own error.
     """
     from baltazar_drake.experiments.report import write_report
     s = settings

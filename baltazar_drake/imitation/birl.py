@@ -54,7 +54,20 @@ def log_acceptance(log_lik_current, log_lik_proposed) -> np.ndarray:
 class BirlResult:
     """The posterior over rewards, summarised. The learned policy is the posterior-mean reward's
     (robust where many rewards explain the demonstration equally well); the MAP reward, the
-    chapter's estimator, is kept beside it."""
+    chapter's estimator, is kept beside it.
+
+    Attributes:
+        mean_reward: The posterior mean reward per state, over the samples after burn-in.
+        mean_policy: π of the posterior-mean reward, action indices: the learned policy.
+        map_reward: The most probable reward visited, per state.
+        map_policy: π of the MAP reward, action indices.
+        map_log_likelihood: The log-likelihood of the demonstration under the MAP reward.
+        action_frequency: (S, A): the share of samples whose policy takes a in x.
+        acceptance_rate: The share of proposals accepted, over all chains.
+        policy_iterations: How often a policy had to be recomputed.
+        steps: PolicyWalk steps per chain.
+        chains: The number of chains pooled.
+    """
 
     mean_reward: np.ndarray       # posterior mean over the samples after burn-in
     mean_policy: np.ndarray       # π of the posterior-mean reward: the learned policy
@@ -73,7 +86,16 @@ class BirlResult:
         return self.action_frequency[np.arange(len(self.mean_policy)), self.mean_policy]
 
     def to_json(self, mdp: MDP) -> dict:
-        """What `baltazar imitate --json` prints: `policy` and `reward` are the learned ones."""
+        """What `baltazar imitate --json` prints: `policy` and `reward` are the learned ones.
+
+        Args:
+            mdp: The MDP the result is for (its names label the states and actions).
+
+        Returns:
+            A JSON-ready dict: "policy", "reward" and "confidence" per state name, the MAP's
+            "map_policy", "map_reward" and "map_log_likelihood", and the sampler's
+            "acceptance_rate", "policy_iterations", "steps" and "chains".
+        """
         def per_state(values):
             return {s: float(v) for s, v in zip(mdp.states, values)}
 
@@ -88,7 +110,14 @@ class BirlResult:
                 "steps": self.steps, "chains": self.chains}
 
     def format(self, mdp: MDP) -> str:
-        """One line per state: the learned action, its posterior share, the reward, the MAP's."""
+        """One line per state: the learned action, its posterior share, the reward, the MAP's.
+
+        Args:
+            mdp: The MDP the result is for.
+
+        Returns:
+            The table as text, with a closing line on the sampler.
+        """
         width = max(len(s) for s in mdp.states) + 2
         lines = [f"{'state':<{width}}{'action':<8}{'conf.':>6}{'reward':>8}   MAP action"]
         for x, state in enumerate(mdp.states):
@@ -223,5 +252,24 @@ def birl(mdp: MDP, demo: Demonstration, eta: float = DEFAULT_ETA, steps: int = D
          seed: int = 0, chains: int = DEFAULT_CHAINS, r_max: float = DEFAULT_R_MAX,
          delta: float = DEFAULT_DELTA, burn_in: int | None = None) -> BirlResult:
     """The reward and policy that a demonstration suggests (§5.3.2), from `chains` PolicyWalk
-    chains of `steps` steps started at uniformly drawn grid rewards."""
+    chains of `steps` steps started at uniformly drawn grid rewards.
+
+    Args:
+        mdp: The task's MDP.
+        demo: The demonstration, at least one state-action pair.
+        eta: The confidence in the demonstrator: η of the likelihood softmax(η Q_r).
+        steps: PolicyWalk steps per chain.
+        seed: The random seed; each chain's generator is spawned from it.
+        chains: The number of chains, pooled.
+        r_max: The reward grid's bound: rewards lie in [-r_max, r_max].
+        delta: The grid's step; 2 r_max must be a whole number of steps.
+        burn_in: Steps per chain left out of the summaries; None: a fifth of `steps`.
+
+    Returns:
+        The BirlResult: the learned (posterior-mean) and MAP rewards and policies.
+
+    Raises:
+        BaltazarError: A grid that is not as above; eta <= 0, steps < 1 or chains < 1;
+            burn_in outside [0, steps); an empty demonstration.
+    """
     return birl_batch(mdp, [demo], [seed], eta, steps, chains, r_max, delta, burn_in)[0]

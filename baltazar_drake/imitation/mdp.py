@@ -30,6 +30,23 @@ TIE_TOLERANCE = 1e-9
 
 @dataclass(frozen=True, eq=False)
 class MDP:
+    """A finite MDP without its reward: states, actions, transitions and discount.
+
+    Attributes:
+        states: The state names, distinct.
+        actions: The action names, distinct.
+        transitions: An (S, A, S) array, `transitions[x, a, z] = P_a(x, z)`, each row
+            summing to 1 over the last axis (stored read-only as floats).
+        gamma: The discount, in [0, 1).
+        terminal: Terminal states: their value is their reward, whatever their rows say.
+        source: Where the MDP came from (a file name), for messages.
+
+    Raises:
+        BaltazarError: No states or actions, a name that repeats, a discount outside
+            [0, 1), transitions of the wrong shape, a negative or non-finite entry, a row
+            not summing to 1, or an unknown terminal state.
+    """
+
     states: tuple[str, ...]
     actions: tuple[str, ...]
     transitions: np.ndarray          # (S, A, S), rows sum to 1 over the last axis
@@ -77,13 +94,26 @@ class MDP:
     # ----------------------------------------------------------------- names
     @property
     def n_states(self) -> int:
+        """The number of states, S."""
         return len(self.states)
 
     @property
     def n_actions(self) -> int:
+        """The number of actions, A."""
         return len(self.actions)
 
     def state_index(self, name: str) -> int:
+        """The index of a state.
+
+        Args:
+            name: The state's name.
+
+        Returns:
+            Its index in `states`, an int.
+
+        Raises:
+            BaltazarError: An unknown state (the message lists the states).
+        """
         try:
             return self.states.index(name)
         except ValueError:
@@ -91,6 +121,17 @@ class MDP:
                                 f"{list(self.states)}") from None
 
     def action_index(self, name: str) -> int:
+        """The index of an action.
+
+        Args:
+            name: The action's name.
+
+        Returns:
+            Its index in `actions`, an int.
+
+        Raises:
+            BaltazarError: An unknown action (the message lists the actions).
+        """
         try:
             return self.actions.index(name)
         except ValueError:
@@ -98,7 +139,14 @@ class MDP:
                                 f"{list(self.actions)}") from None
 
     def named_policy(self, policy: np.ndarray) -> dict[str, str]:
-        """State name -> action name."""
+        """State name -> action name.
+
+        Args:
+            policy: One action index per state, in state order.
+
+        Returns:
+            A dict state name -> action name.
+        """
         return {s: self.actions[a] for s, a in zip(self.states, policy)}
 
     @cached_property
@@ -112,6 +160,8 @@ class MDP:
 
     # ----------------------------------------------------------------- file
     def to_json(self) -> dict:
+        """The MDP file's content: states, actions, one S x S matrix per action, gamma, and
+        terminal states when there are any."""
         out = {"states": list(self.states), "actions": list(self.actions),
                "transitions": {a: self.transitions[:, k, :].tolist()
                                for k, a in enumerate(self.actions)},
@@ -122,6 +172,19 @@ class MDP:
 
     @staticmethod
     def from_json(d: Mapping, source: str = "<json>") -> "MDP":
+        """The MDP that `to_json` wrote.
+
+        Args:
+            d: The JSON object: "states", "actions", "transitions" (action -> S x S
+                matrix), "gamma", and optionally "terminal".
+            source: Its name in messages (a file name).
+
+        Returns:
+            The MDP.
+
+        Raises:
+            BaltazarError: A missing or unknown key, or a field that is not a valid MDP's.
+        """
         if not isinstance(d, Mapping):
             raise BaltazarError(f"{source}: an MDP file holds a JSON object, not "
                                 f"{type(d).__name__}")
@@ -163,9 +226,25 @@ class MDP:
 
     @staticmethod
     def load(path: str | Path) -> "MDP":
+        """The MDP in a file (as `save` or `baltazar task` writes it).
+
+        Args:
+            path: The MDP file (JSON).
+
+        Returns:
+            The MDP.
+
+        Raises:
+            BaltazarError: The file is missing, not JSON, or not a valid MDP (`from_json`).
+        """
         return MDP.from_json(read_json(path, "MDP"), str(path))
 
     def save(self, path: str | Path) -> None:
+        """Writes the MDP file (JSON, `to_json`), whole or not at all.
+
+        Args:
+            path: The file to write.
+        """
         write_text_atomically(path, json.dumps(self.to_json(), indent=1) + "\n")
 
 
@@ -174,19 +253,43 @@ class MDP:
 @dataclass(frozen=True)
 class Demonstration:
     """State-action pairs H = {(x_i, a_i)} as indices into an MDP; a state may repeat (several
-    actions shown for it) and states may be missing (§5.5.3, Table 5.4)."""
+    actions shown for it) and states may be missing (§5.5.3, Table 5.4).
+
+    Attributes:
+        states: The state index of each pair (an integer array).
+        actions: The action index of each pair, as long as `states`.
+    """
 
     states: np.ndarray
     actions: np.ndarray
 
     @staticmethod
     def from_pairs(mdp: MDP, pairs: Sequence[tuple[str, str]]) -> "Demonstration":
+        """A demonstration from named pairs.
+
+        Args:
+            mdp: The MDP whose states and actions the pairs name.
+            pairs: (state name, action name) pairs, in the order shown.
+
+        Returns:
+            The Demonstration.
+
+        Raises:
+            BaltazarError: An unknown state or action.
+        """
         return Demonstration(np.array([mdp.state_index(x) for x, _ in pairs], dtype=np.int64),
                              np.array([mdp.action_index(a) for _, a in pairs], dtype=np.int64))
 
     def counts(self, mdp: MDP) -> np.ndarray:
         """n[x, a]: how often action a was shown in state x (the likelihood's sufficient
-        statistic)."""
+        statistic).
+
+        Args:
+            mdp: The MDP the demonstration indexes.
+
+        Returns:
+            An (S, A) float array of counts.
+        """
         n = np.zeros((mdp.n_states, mdp.n_actions))
         np.add.at(n, (self.states, self.actions), 1.0)
         return n
@@ -282,7 +385,20 @@ def policy_iteration_batch(mdp: MDP, rewards: np.ndarray, policies: np.ndarray
 
 def policy_iteration(mdp: MDP, reward: np.ndarray, policy: np.ndarray | None = None
                      ) -> Solution:
-    """V_r, Q_r and π_r by policy iteration, from `policy` (default: the first action)."""
+    """V_r, Q_r and π_r by policy iteration, from `policy` (default: the first action).
+
+    On a tie within TIE_TOLERANCE, the greedy step keeps the current action, so the
+    iteration stops.
+
+    Args:
+        mdp: The MDP.
+        reward: The reward r(x) of each state, shape (S,).
+        policy: The starting policy, one action index per state; None: the first action
+            in every state.
+
+    Returns:
+        A Solution: `values` V_r (S,), `q` Q_r (S, A) and `policy` π_r (S,) action indices.
+    """
     reward = np.asarray(reward, dtype=float)
     start = np.zeros(mdp.n_states, dtype=np.int64) if policy is None else np.asarray(policy)
     policies, q = policy_iteration_batch(mdp, reward[None], start[None])

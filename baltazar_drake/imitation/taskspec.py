@@ -196,6 +196,21 @@ def read_spec(name_or_path: str | Path) -> tuple[Mapping, str]:
 
 
 def load_task_spec(name_or_path: str | Path = "recycling") -> TaskSpec:
+    """A task spec, packaged or from a YAML file, parsed and checked for completeness.
+
+    Args:
+        name_or_path: A packaged spec's name (`packaged_specs()`), or the path of a YAML
+            file (a `.yaml` or `.yml` suffix, or an existing file). The default is the
+            recycling game (§5.5.3).
+
+    Returns:
+        The TaskSpec.
+
+    Raises:
+        BaltazarError: No such file or packaged spec; not valid YAML; a key missing,
+            unknown or malformed; a content without an outcome for a network action the
+            task uses.
+    """
     return parse_task_spec(*read_spec(name_or_path))
 
 
@@ -304,10 +319,26 @@ def build_task_mdp(spec: TaskSpec, net: BayesNet,
                    ) -> MDP:
     """The task's MDP, with the transition probabilities queried from the affordance network.
 
-    `parameters`: (network action, object type) -> the free parameters that action is
-    performed with on that object, e.g. {("grasp", "box"): {"Height": "h1"}} for a grasp at
-    the height the controller optimisation chose (Fig. 5.8b); pairs not listed are averaged
-    over the parameters as the exploration drew them."""
+    The states are the slot contents joined by "|", plus "invalid"; the actions are the
+    spec's. The state with every slot empty and "invalid" are absorbing.
+
+    Args:
+        spec: The task spec (`load_task_spec`).
+        net: The affordance network; the spec's names are resolved against it (catalogue
+            aliases for variables, the spec's aliases for states).
+        parameters: (network action, object type) -> the free parameters that action is
+            performed with on that object, e.g. {("grasp", "box"): {"Height": "h1"}} for a
+            grasp at the height the controller optimisation chose (Fig. 5.8b). Pairs not
+            listed (and None) are averaged over the parameters as the exploration drew them.
+
+    Returns:
+        The MDP, with the spec's discount.
+
+    Raises:
+        BaltazarError: A `parameters` key that is not an (action, object type) pair of the
+            task; a variable or state of the spec that the network lacks; an outcome
+            condition on a feature or the action rather than an effect.
+    """
     parameters = dict(parameters or {})
     net_actions = {a for a, _ in spec.actions.values()}
     unknown = [k for k in parameters if not (isinstance(k, tuple) and len(k) == 2
