@@ -1,7 +1,8 @@
 # baltazar-drake: `make demo` runs the main job (baltazar reproduce), `make test` the tests,
-# `make real` learns from the real robot's trials. All of them first make the project's
-# virtual environment $(VENV) (newest supported Python found, or PYTHON=...) and install
-# into it, never into the system's Python. CONSTRAINTS=FILE pins versions (pip -c).
+# `make real` learns from the real robot's trials, `make docs` writes the API documentation.
+# All of them first make the project's virtual environment $(VENV) (newest supported Python
+# found, or PYTHON=...) and install into it, never into the system's Python.
+# CONSTRAINTS=FILE pins versions (pip -c).
 PYTHON ?=
 VENV ?= .venv
 CONSTRAINTS ?=
@@ -10,7 +11,7 @@ TRIALS := $(SHARED)/data/baltazar-affdata.tsv
 OUT ?= out
 BIN := $(VENV)/bin
 
-.PHONY: venv install system-deps demo real test bench wheel-smoke
+.PHONY: venv install system-deps demo real test bench wheel-smoke docs
 
 system-deps:
 	bash scripts/install-system-deps.sh
@@ -39,6 +40,11 @@ real: install
 
 test: install
 	$(BIN)/python -m pytest tests
+
+# The public API (baltazar_drake.__all__, systems.__all__) as HTML in build/docs.
+docs: install
+	$(BIN)/python -m pdoc --docformat google --output-directory build/docs baltazar_drake systems
+	@echo "open build/docs/index.html"
 
 bench: install
 	$(BIN)/python benchmarks/bench_structure.py

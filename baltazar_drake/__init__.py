@@ -24,6 +24,8 @@ _EXPORTS = {
     "Role": "baltazar_drake.affordances.variables",
     "Variable": "baltazar_drake.affordances.variables",
     "load_table": "baltazar_drake.affordances.variables",
+    "DESCRIPTOR_NAMES": "baltazar_drake.perception.descriptors",
+    "EFFECT_NAMES": "baltazar_drake.perception.effects",
     "Discretizer": "baltazar_drake.affordances.discretize",
     "discretize_file": "baltazar_drake.affordances.discretize",
     # learning and inference
@@ -46,6 +48,8 @@ _EXPORTS = {
     "birl": "baltazar_drake.imitation.birl",
     "BirlResult": "baltazar_drake.imitation.birl",
     # the experiments (these import pydrake when called)
+    "TrialSpec": "baltazar_drake.experiments.exploration",
+    "run_trial": "baltazar_drake.experiments.exploration",
     "explore": "baltazar_drake.experiments.exploration",
     "ReproduceSettings": "baltazar_drake.experiments.reproduce",
     "reproduce": "baltazar_drake.experiments.reproduce",

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from typing import Any, Callable, Sequence
 
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from baltazar_drake.errors import BaltazarError
 

@@ -18,8 +18,6 @@ the station's "applied_spatial_force" (optional). `LoopDiagram` is the base of t
 diagrams built on it.
 """
 
-from __future__ import annotations
-
 import typing
 
 import numpy as np

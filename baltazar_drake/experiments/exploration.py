@@ -36,7 +36,18 @@ TABLE_MARGIN = 0.02                    # m: "on the table" = centre above top - 
 
 @dataclasses.dataclass(frozen=True)
 class TrialSpec:
-    """What one trial does (all drawn from its seed)."""
+    """What one trial does: in an exploration all of it is drawn from the trial's seed
+    (`draw_trial`); from Python it can be written by hand.
+
+    Attributes:
+        trial: the trial's index in its run (the command's sequence number).
+        seed: the trial's seed (`trials.trial_seed`), kept in its row.
+        object: the object acted on (one of the station's `object_names()`).
+        xy: where it is put, in the table-top frame (m).
+        yaw_deg: its yaw about the table's normal.
+        action: "grasp", "tap" or "touch".
+        height: λ, the hand's height above the object's estimated centre (m).
+    """
 
     trial: int
     seed: int
@@ -158,6 +169,17 @@ def ground_truth(station, name: str) -> dict:
 
 @dataclasses.dataclass
 class TrialResult:
+    """A trial's row of the raw trial table and how it ran.
+
+    Attributes:
+        row: the row (`trials.TRIAL_COLUMNS`); its "status" is "ok" or why not.
+        phases: each primitive phase's start (simulated s).
+        sim_time: simulated seconds until the trial ended.
+        wall_time: wall-clock seconds it took.
+        frames: perception frames processed.
+        cpu_time: CPU seconds of this process during the trial.
+    """
+
     row: dict
     phases: dict = dataclasses.field(default_factory=dict)   # phase -> start (sim s)
     sim_time: float = 0.0
@@ -168,19 +190,32 @@ class TrialResult:
 
 def run_trial(playground, spec: TrialSpec, timeout: float, place: typing.Callable = None,
               start_time: float = 0.0, on_step: typing.Callable = None) -> TrialResult:
-    """Runs one trial on `playground` in a fresh context and returns its row. A trial
-    that cannot give a row has its reason as `status` (`trials.failed_row`):
-    not_seen     no usable view of the object in the record window
-    object_fell  the object was not on the table when the action started (ground truth,
-                 as the experimenter would check, not the robot's perception)
-    timeout      the primitives were not done after `timeout` s of simulated time
-    nan_effects  an effect descriptor is undefined (too few samples in the window)
-    error: ...   an exception of the solver or the simulator
+    """Runs one trial on `playground` in a fresh context: what `baltazar explore` runs.
 
-    `place(playground, context, spec)` puts the objects (default:
-    `station.place_alone_on_table`: only spec.object, on the table at spec.xy, spec.yaw_deg);
-    `start_time` offsets the context's clock (recordings put several
-    trials one after the other on one Meshcat timeline)."""
+    A trial that cannot give a row has its reason as the row's status
+    (`trials.failed_row`):
+
+    - not_seen: no usable view of the object in the record window
+    - object_fell: the object was not on the table when the action started (ground
+      truth, as the experimenter would check, not the robot's perception)
+    - timeout: the primitives were not done after `timeout` s of simulated time
+    - nan_effects: an effect descriptor is undefined (too few samples in the window)
+    - error: ...: an exception of the solver or the simulator
+
+    Args:
+        playground: the diagram (`systems.MakePlaygroundDiagram`), with or without a
+            Meshcat.
+        spec: what the trial does.
+        timeout: simulated seconds after which the trial is a timeout.
+        place: `place(playground, context, spec)` puts the objects; None:
+            `station.place_alone_on_table` (spec.object at spec.xy, spec.yaw_deg).
+        start_time: the context's clock at the start (recordings put several trials one
+            after the other on one Meshcat timeline).
+        on_step: called as `on_step(root_context, phase)` after every simulator step.
+
+    Returns:
+        The TrialResult: the row (features, effects, ground truth) and timings.
+    """
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import EventStatus
     from systems.primitives import ACT, ACTIONS, APPROACH
