@@ -49,7 +49,9 @@ def _load_discrete(args):
 def _settings(args, data):
     from baltazar_drake.affordances.model import LearnSettings, parse_edges
     return LearnSettings(method=args.method, samples=args.samples, burn_in=args.burn_in,
-                         chains=args.chains, ess=args.ess, seed=args.seed, choose=args.choose,
+                         chains=args.chains, seconds=args.seconds,
+                         candidates=args.candidates or LearnSettings.candidates,
+                         ess=args.ess, seed=args.seed, choose=args.choose,
                          roots=tuple(v.name for v in data.variables if v.role.interventional),
                          forbidden=parse_edges(args.forbid), required=parse_edges(args.require),
                          max_indegree=args.max_indegree)
@@ -66,7 +68,8 @@ def _format_table(rows: list[list], header: list[str]) -> str:
 def cmd_learn(args) -> None:
     from baltazar_drake.affordances.model import learn
     data = _load_discrete(args)
-    model = learn(data, _settings(args, data), getattr(args, "discretizer_json", None))
+    model = learn(data, _settings(args, data), getattr(args, "discretizer_json", None),
+                  workers=args.workers)
     if args.out:
         model.save(args.out)
     for path in args.export or []:
@@ -80,6 +83,10 @@ def cmd_learn(args) -> None:
               "diagnostics": model.posterior.diagnostics, "rows": data.n_rows,
               "model": args.out, "plot": args.plot}
 
+    warning = _convergence_warning(result["diagnostics"])
+    if warning:
+        print(f"baltazar learn: warning: {warning}", file=sys.stderr)
+
     def text(r):
         lines = [f"learned from {data.n_rows} trials of {args.table} ({r['method']}; roots "
                  f"{', '.join(r['roots']) or 'none'})", "", "chosen structure:"]
@@ -90,15 +97,22 @@ def cmd_learn(args) -> None:
         unlinked = [n for n in data.names if model.variable_edge_probability(n) < 0.05]
         if unlinked:
             lines += ["", "no edge (P < 0.05): " + ", ".join(unlinked)]
-        disagreement = r["diagnostics"].get("max_edge_disagreement_between_chains", 0)
-        if disagreement > 0.1:
-            lines += ["", f"warning: the MCMC chains disagree on an edge probability by "
-                      f"{disagreement:.2f}; run more --samples or --chains, or --method exact "
-                      "when the roots leave few free variables"]
         if args.out:
             lines += ["", f"model written to {args.out}"]
         return "\n".join(lines)
     _emit(args, result, text)
+
+
+def _convergence_warning(diagnostics: dict) -> str | None:
+    """What is wrong with an MCMC run that has not converged (None if it has, or exact)."""
+    if diagnostics.get("converged", True):
+        return None
+    rhat, ess = diagnostics["max_edge_rhat"], diagnostics["min_edge_ess"]
+    return (f"the MCMC chains have not converged (largest edge R-hat "
+            f"{'infinite' if rhat is None else f'{rhat:.2f}'}, want <= 1.1; smallest "
+            f"effective sample size {ess:.0f}, want >= 100; chains disagree on an edge by "
+            f"{diagnostics['max_edge_disagreement_between_chains']:.2f}): run more --samples "
+            "or --seconds, or --method exact when the roots leave few free variables")
 
 
 def _parse_assignments(text: str | None, what: str) -> dict[str, str]:
@@ -365,11 +379,19 @@ def _add_learning_options(p) -> None:
     p.add_argument("--roots", type=names,
                    help="interventional variables (no parents), comma separated; "
                    "default: the catalogue's Action, Height, Color, Shape, Size present; '' for none")
-    p.add_argument("--method", default="auto", choices=["auto", "mcmc", "exact"],
-                   help="auto: the exact posterior where enumeration is cheap, else MCMC")
-    p.add_argument("--samples", type=positive_int, default=5000)
+    p.add_argument("--method", default="auto", choices=["auto", "mcmc", "order", "exact"],
+                   help="auto: the exact posterior where enumeration is cheap, else MCMC; "
+                   "mcmc: partition MCMC (uniform prior over DAGs); order: order MCMC "
+                   "(mixes faster on large networks; order-modular prior)")
+    p.add_argument("--samples", type=positive_int, default=5000,
+                   help="MCMC samples per chain (exact: structures drawn)")
     p.add_argument("--burn-in", type=nonnegative_int, default=500)
     p.add_argument("--chains", type=positive_int, default=2)
+    p.add_argument("--seconds", type=positive_float,
+                   help="MCMC: sample for this wall time instead of --samples")
+    p.add_argument("--candidates", type=positive_int,
+                   help="MCMC: the most candidate parents per variable (default: "
+                   "LearnSettings.candidates)")
     p.add_argument("--ess", type=positive_float, default=1.0, help="BDeu equivalent sample size")
     p.add_argument("--choose", default="map", choices=["map", "average"],
                    help="chosen structure: MAP, or model averaging (edges with P >= 0.5)")
@@ -474,6 +496,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", type=output_file,
                    help="write the top structures and the posterior (Fig. 5.9) here")
     _add_learning_options(p)
+    p.add_argument("--workers", type=positive_int, default=1,
+                   help="processes for the MCMC chains (the result is the same)")
     _add_common(p)
     p.set_defaults(func=cmd_learn)
 
@@ -525,7 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=positive_float, default=5.0,
                    help="confidence in the demonstrator")
     p.add_argument("--steps", type=positive_int, default=5000, help="PolicyWalk steps per chain")
-    p.add_argument("--chains", type=positive_int, default=4)
+    p.add_argument("--chains", type=positive_int, default=2)
     p.add_argument("--out", type=output_file,
                    help="write the result (policy, reward, confidence) as JSON")
     _add_common(p)
@@ -573,7 +597,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=positive_float, default=5.0,
                    help="BIRL confidence in the demonstrator")
     p.add_argument("--steps", type=positive_int, default=5000, help="PolicyWalk steps per chain")
-    p.add_argument("--chains", type=positive_int, default=4)
+    p.add_argument("--chains", type=positive_int, default=2)
     _add_common(p)
     p.set_defaults(func=cmd_imitate_demos)
 

@@ -100,10 +100,9 @@ def roots_and_effects(n_roots, n_effects, n_rows, seed, dependence):
 ])
 def test_mcmc_posterior_is_exact_where_neighbourhood_sizes_vary(n_roots, n_effects, n_rows,
                                                                  seed, dependence):
-    """With max in-degree 1 a structure's number of legal moves varies fourfold; a sampler
-    without the Hastings factor |nbd(G)| / |nbd(G')| samples P(G | D) |nbd(G)| instead, off
-    by 0.26 and 0.16 on some edge here. The correct sampler is within 0.025 of exact (20
-    seeds), so the tolerance is 0.05."""
+    """With max in-degree 1 a structure's number of single-edge moves varies fourfold (a
+    single-edge sampler without its Hastings factor was off by 0.26 and 0.16 here); the
+    partition sampler, whose moves have Hastings ratios of their own, is within 0.05."""
     from baltazar_drake.affordances.structure import _Neighbourhood
     data = roots_and_effects(n_roots, n_effects, n_rows, seed, dependence)
     c = Constraints(data.codes.shape[1], frozenset(range(n_roots)), max_indegree=1)
@@ -114,17 +113,126 @@ def test_mcmc_posterior_is_exact_where_neighbourhood_sizes_vary(n_roots, n_effec
     error = np.abs(mcmc.edge_probabilities - exact.edge_probabilities).max()
     assert error < 0.05, f"an edge probability is {error:.3f} off the exact posterior"
     assert all(c.admits(g) for g in mcmc.graphs)        # no move breaks the in-degree bound
-    visits = mcmc.weights * 2 * 20000                   # 2 chains keep 20000 samples each
+    visits = mcmc.weights * 2 * 1000                    # 2 chains draw 1000 DAGs each
     np.testing.assert_allclose(visits, np.round(visits), atol=1e-6)
 
 
-def test_chain_disagreement_flags_slow_mixing_on_the_real_trials(real_trials):
-    """On the real trials the effects' orientations are nearly score-equivalent and the
-    single-edge sampler mixes slowly: at the chapter's 5000 samples the chains disagree,
-    and the diagnostic must say so (the exact posterior is the answer there)."""
+def test_four_chains_on_the_real_trials_give_the_exact_posterior(real_trials):
+    """The issue's check: 4 chains x 20000 samples, every edge within 0.05 of exact, and
+    the diagnostics say the chains have converged."""
     c = Constraints.for_data(real_trials)
-    mcmc = mcmc_posterior(real_trials, c, samples=5000, burn_in=500, chains=4, seed=5)
-    assert mcmc.diagnostics["max_edge_disagreement_between_chains"] > 0.2
+    exact = exact_posterior(real_trials, c)
+    mcmc = mcmc_posterior(real_trials, c, samples=20000, burn_in=1000, chains=4, seed=0)
+    assert np.abs(mcmc.edge_probabilities - exact.edge_probabilities).max() < 0.05
+    d = mcmc.diagnostics
+    assert d["converged"] and d["max_edge_rhat"] <= 1.1 and d["min_edge_ess"] >= 100
+    assert d["samples_per_chain"] == [20000] * 4 and d["draws_per_chain"] == 1000
+    assert exact.map_graph == mcmc.map_graph
+
+
+def ordered_partitions(nodes):
+    """Every ordered partition of `nodes` into non-empty parts, as lists of bitmasks."""
+    if not nodes:
+        yield []
+        return
+    for first in range(1, 1 << len(nodes)):
+        part = [v for k, v in enumerate(nodes) if first >> k & 1]
+        rest = [v for v in nodes if v not in part]
+        for tail in ordered_partitions(rest):
+            yield [sum(1 << v for v in part)] + tail
+
+
+def test_partitions_sum_every_dag_once():
+    """Each DAG has one partition, so the partitions' weights sum to the evidence over
+    all DAGs (brute force), with constraints."""
+    from baltazar_drake.affordances.samplers import _contexts, parent_sets
+    data = small_problem()
+    for c in (Constraints(5), Constraints(5, frozenset({0}), forbidden=frozenset({(2, 3)}),
+                                          required=frozenset({(1, 4)}), max_indegree=2)):
+        ps = parent_sets(BDeuScorer(data), c)
+        weights = []
+        for parts in ordered_partitions(list(range(5))):
+            context = _contexts(parts, True, 5)
+            weights.append(sum(ps.node_score(j, *context[j]) for j in range(5)))
+        _, log_z, _ = brute_force(data, c)
+        assert logsumexp(weights) == pytest.approx(log_z, abs=1e-9)
+
+
+def test_order_mcmc_samples_the_order_modular_prior():
+    """Order MCMC's target: each DAG weighted by its number of topological orders
+    (brute force over the 120 orders of 5 nodes); partition MCMC's: the uniform prior. On
+    20 rows the two posteriors differ by 0.22 on an edge."""
+    data = small_problem(n_rows=20)
+    c = Constraints(5, frozenset({0, 1}), max_indegree=2)
+    scorer = BDeuScorer(data)
+    graphs = [g for g in itertools.product(*[[m for m in range(32)
+                                               if (m & ~c.allowed[j]) == 0]
+                                              for j in range(5)]) if c.admits(g)]
+    orders = list(itertools.permutations(range(5)))
+
+    def extensions(g):
+        return sum(all(order.index(i) < order.index(j) for i, j in graph_edges(g))
+                   for order in orders)
+    log_w = np.array([scorer.structure(g) + np.log(extensions(g)) for g in graphs])
+    p = np.exp(log_w - logsumexp(log_w))
+    truth = np.zeros((5, 5))
+    for g, w in zip(graphs, p):
+        for i, j in graph_edges(g):
+            truth[i, j] += w
+    mcmc = mcmc_posterior(data, c, samples=20000, burn_in=500, chains=2, seed=5,
+                          sampler="order")
+    assert np.abs(mcmc.edge_probabilities - truth).max() < 0.03
+    uniform = exact_posterior(data, c).edge_probabilities
+    assert np.abs(truth - uniform).max() > 0.2
+    partition = mcmc_posterior(data, c, samples=20000, burn_in=500, chains=2, seed=5)
+    assert np.abs(partition.edge_probabilities - uniform).max() < 0.03
+
+
+def test_candidate_pruning_keeps_the_strongest_and_the_required_parents():
+    from baltazar_drake.affordances.samplers import candidate_parents
+    data = small_problem()
+    scorer = BDeuScorer(data)
+    c = Constraints(5, required=frozenset({(1, 3)}))
+    assert candidate_parents(scorer, c.allowed[3], c.required_masks[3], 3, 4) == [0, 1, 2, 4]
+    chosen = candidate_parents(scorer, c.allowed[3], c.required_masks[3], 3, 2)
+    assert chosen == [1, 2]               # required V1, then V2 (V3 is a noisy copy of it)
+    mcmc = mcmc_posterior(data, c, samples=3000, burn_in=100, seed=1, max_candidates=2)
+    assert all(g[3] & ~0b110 == 0 and g[3] & 0b10 for g in mcmc.graphs)
+
+
+def test_a_time_budget_instead_of_a_sample_count():
+    data = small_problem()
+    mcmc = mcmc_posterior(data, Constraints.for_data(data), samples=1, burn_in=10, chains=2,
+                          seed=2, seconds=1.0)
+    assert all(k > 100 for k in mcmc.diagnostics["samples_per_chain"])
+
+
+def test_rhat_and_effective_sample_size_on_known_chains():
+    from baltazar_drake.affordances.samplers import effective_sample_size, split_rhat
+    rng = np.random.default_rng(0)
+    iid = rng.normal(size=(4, 2000, 1))
+    assert split_rhat(iid)[0] == pytest.approx(1.0, abs=0.01)
+    assert effective_sample_size(iid[:, :, 0]) == pytest.approx(8000, rel=0.1)
+    shifted = iid + np.array([0, 0, 0, 2.0])[:, None, None]      # one chain elsewhere
+    assert split_rhat(shifted)[0] > 1.2
+    ar = np.zeros((4, 4000))                                     # AR(1), rho 0.9
+    for t in range(1, 4000):
+        ar[:, t] = 0.9 * ar[:, t - 1] + rng.normal(size=4)
+    assert effective_sample_size(ar) == pytest.approx(16000 * 0.1 / 1.9, rel=0.25)
+    stuck = np.zeros((2, 100, 2))
+    stuck[1] = 1                                                 # each chain constant
+    assert list(split_rhat(stuck)) == [np.inf, np.inf]
+    assert split_rhat(np.zeros((2, 100, 1)))[0] == 1.0           # never varies
+
+
+def test_chains_that_disagree_are_not_converged():
+    from baltazar_drake.affordances.samplers import ChainResult, edge_diagnostics
+    edges = np.zeros((2, 2))
+    one = ChainResult(edges, [(0, 1)] * 100, (0, 1), 0.0, 0.5, 100, 100)
+    other = ChainResult(edges + 1, [(0, 0)] * 100, (0, 0), 0.0, 0.5, 100, 100)
+    d = edge_diagnostics([one, other], 2)
+    assert d["max_edge_rhat"] == np.inf and d["varying_edges"] == 1
+    assert d["max_edge_disagreement_between_chains"] == 1.0
 
 
 def test_mcmc_respects_constraints_and_seed():
@@ -137,7 +245,7 @@ def test_mcmc_respects_constraints_and_seed():
     for g in a.graphs:
         assert c.admits(g)
         assert g[0] == 0 and g[1] == 0                  # roots get no parents
-    assert a.edge_probabilities[2, 3] == 0 and a.edge_probabilities[0, 4] == 1
+    assert a.edge_probabilities[2, 3] == 0 and a.edge_probabilities[0, 4] == pytest.approx(1)
 
 
 def test_real_trials_colour_gets_no_edge(real_trials):

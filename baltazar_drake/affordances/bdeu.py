@@ -17,6 +17,9 @@ from baltazar_drake.affordances.variables import Dataset
 from baltazar_drake.errors import BaltazarError
 
 
+DIRECT_COUNT_LIMIT = 1 << 20     # parent configurations x states counted in one array
+
+
 def mask_members(mask: int) -> list[int]:
     """The variable indices in a parent bitmask, ascending."""
     out, i = [], 0
@@ -60,10 +63,14 @@ class BDeuScorer:
             flat = flat * int(self.cards[p]) + self.codes[:, p]
             q *= int(self.cards[p])
         # Only observed parent configurations contribute (the others' terms cancel).
-        _, config = np.unique(flat, return_inverse=True)
-        n_configs = int(config.max()) + 1
-        n_ijk = np.bincount(config * r + self.codes[:, child],
-                            minlength=n_configs * r).reshape(n_configs, r)
+        if q * r <= DIRECT_COUNT_LIMIT:
+            n_ijk = np.bincount(flat * r + self.codes[:, child], minlength=q * r).reshape(q, r)
+            n_ijk = n_ijk[n_ijk.any(axis=1)]
+        else:
+            _, config = np.unique(flat, return_inverse=True)
+            n_configs = int(config.max()) + 1
+            n_ijk = np.bincount(config * r + self.codes[:, child],
+                                minlength=n_configs * r).reshape(n_configs, r)
         a_j = self.ess / q
         a_jk = a_j / r
         n_ij = n_ijk.sum(axis=1)

@@ -21,12 +21,15 @@ from baltazar_drake.affordances.network import (
 from baltazar_drake.affordances.structure import (
     EXACT_MAX_FREE, Constraints, StructurePosterior, exact_posterior, graph_edges,
     graph_from_edges, mcmc_posterior)
+from baltazar_drake.affordances.samplers import DEFAULT_CANDIDATES
 from baltazar_drake.affordances.variables import Dataset, Variable, parse_pairs
 from baltazar_drake.errors import BaltazarError, repeated
 from baltazar_drake.jsonfile import read_versioned, write_json
 
 FORMAT = "baltazar-affordance-model"
 VERSION = 1
+METHODS = ("auto", "mcmc", "order", "exact")
+PARTITION_MAX_VARIABLES = 20     # auto: partition MCMC up to this many variables, then order
 STORED_STRUCTURES = 200          # the most probable sampled structures kept in the file
 
 
@@ -38,11 +41,14 @@ class LearnSettings:
 
     Attributes:
         method: "auto" (the exact posterior where enumeration is cheap: few variables that
-            are not roots; else MCMC), "mcmc" or "exact".
+            are not roots; else "mcmc" up to PARTITION_MAX_VARIABLES variables, "order"
+            beyond, where partition chains mix too slowly), "mcmc" (partition MCMC: the uniform prior over
+            DAGs, as "exact"), "order" (order MCMC: faster mixing on large networks, under
+            the order-modular prior) or "exact".
         samples: MCMC samples kept per chain, or with "exact" the structures drawn from
             the exact posterior.
         burn_in: MCMC steps discarded at the start of each chain.
-        chains: MCMC chains, from random starts, pooled.
+        chains: MCMC chains, each from the partition of the required edges, pooled.
         ess: The BDeu equivalent sample size (the Dirichlet prior's weight), for the score
             and the CPDs.
         seed: The random seed of the sampling.
@@ -54,9 +60,12 @@ class LearnSettings:
         forbidden: (FROM, TO) edges the structure may not have.
         required: (FROM, TO) edges the structure must have.
         max_indegree: The most parents of a variable; None for no bound.
+        seconds: MCMC: a wall-time budget for the sampling instead of `samples`.
+        candidates: MCMC: the most candidate parents per variable (the others cannot be
+            its parents; all of them on networks this small).
     """
 
-    method: str = "auto"         # auto | mcmc | exact
+    method: str = "auto"         # auto | mcmc | order | exact
     samples: int = 5000
     burn_in: int = 500
     chains: int = 2
@@ -67,6 +76,8 @@ class LearnSettings:
     forbidden: tuple[tuple[str, str], ...] = ()
     required: tuple[tuple[str, str], ...] = ()
     max_indegree: int | None = None
+    seconds: float | None = None
+    candidates: int = DEFAULT_CANDIDATES
 
     def resolved_method(self, constraints: Constraints) -> str:
         """The method `learn` uses: `method`, with "auto" resolved.
@@ -75,17 +86,20 @@ class LearnSettings:
             constraints: The structural constraints of the data (its roots).
 
         Returns:
-            "exact" or "mcmc".
+            "exact", "mcmc" or "order".
 
         Raises:
             BaltazarError: An unknown method.
         """
-        if self.method not in ("auto", "mcmc", "exact"):
-            raise BaltazarError(f"unknown method {self.method!r}: use auto, mcmc or exact")
+        if self.method not in METHODS:
+            raise BaltazarError(f"unknown method {self.method!r}: use auto, mcmc, order or "
+                                "exact")
         if self.method != "auto":
             return self.method
         free = constraints.n - len(constraints.roots)
-        return "exact" if free <= EXACT_MAX_FREE - 1 else "mcmc"
+        if free <= EXACT_MAX_FREE - 1:
+            return "exact"
+        return "mcmc" if constraints.n <= PARTITION_MAX_VARIABLES else "order"
 
 
 @dataclass
@@ -279,7 +293,7 @@ class AffordanceModel:
 
 
 def learn(data: Dataset, settings: LearnSettings | None = None,
-          discretizer: dict | None = None) -> AffordanceModel:
+          discretizer: dict | None = None, workers: int = 1) -> AffordanceModel:
     """Structure posterior (exact where cheap, else MCMC), the chosen structure, its CPDs.
 
     Args:
@@ -287,6 +301,7 @@ def learn(data: Dataset, settings: LearnSettings | None = None,
         settings: How to learn; None: the defaults of LearnSettings.
         discretizer: The JSON (dict) of the Discretizer that made the states, kept in the
             model (and its file); None for none.
+        workers: Processes for the MCMC chains (the result does not depend on it).
 
     Returns:
         The AffordanceModel.
@@ -308,7 +323,10 @@ def learn(data: Dataset, settings: LearnSettings | None = None,
                                     settings.seed, scorer)
     else:
         posterior = mcmc_posterior(data, constraints, settings.samples, settings.burn_in,
-                                   settings.chains, 1, settings.ess, settings.seed, scorer)
+                                   settings.chains, settings.ess, settings.seed, scorer,
+                                   workers=workers, seconds=settings.seconds,
+                                   max_candidates=settings.candidates,
+                                   sampler="order" if method == "order" else "partition")
     graph = posterior.chosen(settings.choose, constraints)
     network = BayesNet.fit(data, [mask_members(m) for m in graph], settings.ess)
     provenance = {"source": data.source, "rows": data.n_rows}
@@ -451,12 +469,15 @@ def _settings(idx: dict, s: dict, ess: float) -> LearnSettings:
     s = dict(s)
     if "ess" in s and check_ess(s["ess"], "settings: ess") != ess:
         raise BaltazarError(f"settings: ess {s['ess']!r} is not the ess {ess:g} of the CPDs")
-    for key, low in (("samples", 1), ("burn_in", 0), ("chains", 1), ("seed", 0)):
+    for key, low in (("samples", 1), ("burn_in", 0), ("chains", 1), ("seed", 0),
+                     ("candidates", 1)):
         if key in s:
             check_integer(s[key], f"settings: {key}", low)
+    if s.get("seconds") is not None:
+        _number(s["seconds"], "settings: seconds", 0.0)
     if s.get("max_indegree") is not None:
         check_integer(s["max_indegree"], "settings: max_indegree", 0)
-    for key, allowed in (("method", ("auto", "mcmc", "exact")), ("choose", ("map", "average"))):
+    for key, allowed in (("method", METHODS), ("choose", ("map", "average"))):
         if key in s and s[key] not in allowed:
             raise BaltazarError(f"settings: {key} must be one of {', '.join(allowed)}, not "
                                 f"{s[key]!r}")

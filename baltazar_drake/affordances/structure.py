@@ -4,10 +4,9 @@ Graphs are tuples of parent bitmasks (`parents[j]` has bit i set when i -> j), w
 the moves, the acyclicity test and the cache keys a few integer operations each. The
 structure prior is uniform over the DAGs that the constraints allow, as in BNT.
 
-MCMC (as BNT's `learn_struct_mcmc`): a move is drawn uniformly from the legal neighbourhood
-of the current graph (add, delete or reverse one edge) and accepted with probability
-min(1, P(D|G') |nbd(G)| / (P(D|G) |nbd(G')|)) -- the Hastings correction for a neighbourhood
-whose size changes from graph to graph.
+MCMC is partition MCMC over parent-set scores computed once (`partition`), which samples
+that same posterior; greedy search climbs the single-edge neighbourhood (add, delete or
+reverse one edge).
 """
 
 from __future__ import annotations
@@ -24,11 +23,15 @@ import numpy as np
 from scipy.special import logsumexp
 
 from baltazar_drake.affordances.bdeu import BDeuScorer, mask_members
+from baltazar_drake.affordances.samplers import (DEFAULT_CANDIDATES, PROPOSALS, ChainResult,
+                                                 edge_diagnostics, parent_sets, run_chain)
 from baltazar_drake.affordances.variables import Dataset
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.executor import parallel_map
 
 Graph = tuple[int, ...]
+RHAT_CONVERGED = 1.1         # every edge indicator's R-hat at most this ...
+ESS_CONVERGED = 100          # ... and its effective sample size at least this: converged
 
 
 # --------------------------------------------------------------------------- constraints
@@ -271,91 +274,81 @@ class _Neighbourhood:
         return hit
 
 
-def _run_chain(scorer: BDeuScorer, c: Constraints, n_samples: int, burn_in: int, thin: int,
-               seed: int, start: Graph | None) -> tuple[list[Graph], float]:
-    """One Metropolis-Hastings chain; returns the kept samples and the acceptance rate."""
-    rng = random.Random(seed)
-    nbd = _Neighbourhood(c)
-    pairs = nbd.pairs
-    if not pairs:                                   # nothing may change: one graph
-        g = tuple(c.required_masks)
-        return [g] * n_samples, 0.0
-    graph = start if start is not None else random_dag(c, rng)
-    if not c.admits(graph):
-        raise BaltazarError("the MCMC start graph violates the constraints")
-    family = scorer.family
-    size, desc = nbd.info(graph)
-    n_pairs = len(pairs)
-    samples: list[Graph] = []
-    accepted = 0
-    total = burn_in + n_samples * thin
-    rand = rng.random
-    for it in range(total):
-        if size:
-            while True:                             # uniform over legal moves, by rejection
-                k = int(rand() * 2 * n_pairs)
-                reverse = k >= n_pairs
-                i, j = pairs[k - n_pairs if reverse else k]
-                if nbd.legal(graph, desc, reverse, i, j):
-                    break
-            new = list(graph)
-            bit_i, bit_j = 1 << i, 1 << j
-            if reverse:
-                new[j] &= ~bit_i
-                new[i] |= bit_j
-                delta = (family(j, new[j]) - family(j, graph[j])
-                         + family(i, new[i]) - family(i, graph[i]))
-            else:
-                new[j] ^= bit_i
-                delta = family(j, new[j]) - family(j, graph[j])
-            new_graph = tuple(new)
-            new_size, new_desc = nbd.info(new_graph)
-            log_alpha = delta + math.log(size) - math.log(new_size)
-            if log_alpha >= 0 or rand() < math.exp(log_alpha):
-                graph, size, desc = new_graph, new_size, new_desc
-                accepted += 1
-        if it >= burn_in and (it - burn_in) % thin == 0:
-            samples.append(graph)
-    return samples, accepted / max(total, 1)
-
-
-def _chain_job(job) -> tuple[list[Graph], float]:
-    return _run_chain(*job)
-
-
 def mcmc_posterior(data: Dataset, constraints: Constraints, samples: int = 5000,
-                   burn_in: int = 500, chains: int = 2, thin: int = 1, ess: float = 1.0,
-                   seed: int = 0, scorer: BDeuScorer | None = None,
-                   start: Graph | None = None, workers: int | None = 1) -> StructurePosterior:
-    """Structure MCMC with several chains from random starts; samples pooled after burn-in.
-    Chains run on the project's executor (in parallel with `workers` > 1, for long runs).
+                   burn_in: int = 500, chains: int = 2, ess: float = 1.0, seed: int = 0,
+                   scorer: BDeuScorer | None = None, workers: int | None = 1,
+                   seconds: float | None = None, max_candidates: int = DEFAULT_CANDIDATES,
+                   sampler: str = "partition") -> StructurePosterior:
+    """The structure posterior by MCMC (`baltazar_drake.affordances.samplers`): `chains`
+    chains of `samples` kept moves each after `burn_in`, on the project's executor (in
+    parallel with `workers` > 1). "partition" samples under the uniform prior over the
+    DAGs the constraints allow (as `exact_posterior`), "order" under the order-modular
+    prior (a DAG weighted by its number of topological orders), mixing faster.
 
-    Diagnostics: acceptance rate per chain and the largest disagreement of an edge
-    probability between any two chains (near 0 when the chains agree)."""
-    if samples < 1 or burn_in < 0 or chains < 1 or thin < 1:
-        raise BaltazarError(f"MCMC needs samples >= 1, burn-in >= 0, chains >= 1, thin >= 1 "
-                            f"(got {samples}, {burn_in}, {chains}, {thin})")
+    Args:
+        data: the discrete data set.
+        constraints: roots, forbidden and required edges, maximum in-degree.
+        samples: moves kept per chain (ignored with `seconds`).
+        burn_in: moves discarded at the start of each chain.
+        chains: independent chains, each from the partition of the required edges.
+        ess: BDeu's equivalent sample size.
+        seed: the chains' seeds derive from it.
+        scorer: a BDeuScorer of `data` to reuse (its cache), else a new one.
+        workers: processes for the chains (1: in this process).
+        seconds: a wall-time budget for the whole sampling instead of `samples` (the
+            result then depends on the machine's speed, not only the seed).
+        max_candidates: the most candidate parents per node (`samplers.candidate_parents`).
+        sampler: "partition" or "order".
+        sampler: "partition" or "order".
+
+    Returns:
+        The StructurePosterior: edge probabilities Rao-Blackwellised over every kept
+        move, the DAGs drawn at evenly spaced moves with their frequencies, the best DAG
+        found, and `diagnostics` (`samplers.edge_diagnostics`, acceptance, "converged":
+        every edge's R-hat <= RHAT_CONVERGED and effective sample size >= ESS_CONVERGED).
+
+    Raises:
+        BaltazarError: samples < 1, burn_in < 0, chains < 1, seconds <= 0,
+            max_candidates < 1 or an unknown sampler.
+    """
+    if sampler not in PROPOSALS:
+        raise BaltazarError(f"unknown MCMC sampler {sampler!r}: use {' or '.join(PROPOSALS)}")
+    if samples < 1 or burn_in < 0 or chains < 1 or max_candidates < 1 or (
+            seconds is not None and not seconds > 0):
+        raise BaltazarError(f"MCMC needs samples >= 1, burn-in >= 0, chains >= 1, "
+                            f"candidates >= 1 and seconds > 0 (got {samples}, {burn_in}, "
+                            f"{chains}, {max_candidates}, {seconds})")
     scorer = scorer or BDeuScorer(data, ess)
     n = constraints.n
+    sets = parent_sets(scorer, constraints, max_candidates)
+    rounds = -(-chains // max(workers or 1, 1))
+    budget = None if seconds is None else seconds / rounds
     seeds = np.random.SeedSequence(seed).generate_state(chains)
-    jobs = [(scorer, constraints, samples, burn_in, thin, int(s), start) for s in seeds]
-    pooled, per_chain_edges, acceptance = [], [], []
-    for chain, rate in parallel_map(_chain_job, jobs, workers, desc="MCMC chains",
-                                    progress=False):
-        pooled.extend(chain)
-        acceptance.append(rate)
-        e = np.zeros((n, n))
-        for g in chain:
-            for i, j in graph_edges(g):
-                e[i, j] += 1
-        per_chain_edges.append(e / len(chain))
-    disagreement = max((float(np.abs(a - b).max()) for a, b in
-                        itertools.combinations(per_chain_edges, 2)), default=0.0)
-    diagnostics = {"chains": chains, "samples_per_chain": samples, "burn_in": burn_in,
-                   "thin": thin, "acceptance": acceptance,
-                   "max_edge_disagreement_between_chains": disagreement,
-                   "distinct_structures": len(set(pooled))}
-    return _posterior_from_samples("mcmc", pooled, scorer, n, diagnostics)
+    jobs = [(sets, sampler, constraints.required_masks, samples, burn_in, int(s), budget)
+            for s in seeds]
+    results = parallel_map(_chain_job, jobs, workers, desc="MCMC chains", progress=False)
+    diagnostics = edge_diagnostics(results, n)
+    diagnostics.update({
+        "sampler": sampler, "chains": chains, "burn_in": burn_in,
+        "samples_per_chain": [r.samples for r in results],
+        "acceptance": [r.acceptance for r in results],
+        "max_candidates": max_candidates, "family_scores": scorer.cache_size,
+        "distinct_structures": len({g for r in results for g in r.draws})})
+    diagnostics["converged"] = bool(diagnostics["max_edge_rhat"] <= RHAT_CONVERGED and
+                                    diagnostics["min_edge_ess"] >= ESS_CONVERGED)
+    if not math.isfinite(diagnostics["max_edge_rhat"]):
+        diagnostics["max_edge_rhat"] = None        # JSON has no infinity: chains stuck apart
+    draws = [g for r in results for g in r.draws]
+    posterior = _posterior_from_samples("mcmc", draws, scorer, n, diagnostics)
+    posterior.edge_probabilities = np.mean([r.edge_probabilities for r in results], axis=0)
+    best = max(results, key=lambda r: r.best_score)
+    if best.best_score > scorer.structure(posterior.map_graph):
+        posterior.map_graph = best.best_graph
+    return posterior
+
+
+def _chain_job(job) -> ChainResult:
+    return run_chain(*job)
 
 
 # --------------------------------------------------------------------------- exact posterior
