@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from baltazar_drake.affordances.model import AffordanceModel, LearnSettings, learn, parse_edges
+from baltazar_drake.affordances.structure import Constraints
 from baltazar_drake.affordances.synthetic import playground_trials
 from baltazar_drake.errors import BaltazarError
 
@@ -23,10 +24,15 @@ def test_auto_uses_exact_with_the_chapter_roots(model):
 
 
 def test_auto_uses_mcmc_when_enumeration_is_too_big():
+    """Partition MCMC while at most 8 variables are not roots, order MCMC beyond."""
     data = playground_trials(200, seed=2)
     m = learn(data, LearnSettings(roots=("Action",), samples=300, burn_in=50))
-    assert m.posterior.method == "mcmc"
-    assert "max_edge_disagreement_between_chains" in m.posterior.diagnostics
+    assert m.posterior.method == "mcmc" and m.posterior.diagnostics["sampler"] == "partition"
+    for key in ("max_edge_rhat", "min_edge_ess", "max_edge_disagreement_between_chains"):
+        assert key in m.posterior.diagnostics
+    for free, method in ((4, "exact"), (5, "mcmc"), (8, "mcmc"), (9, "order")):
+        c = Constraints(12, frozenset(range(12 - free)))
+        assert LearnSettings().resolved_method(c) == method
 
 
 def test_model_file_round_trip(tmp_path, model):

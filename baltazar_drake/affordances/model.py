@@ -29,7 +29,7 @@ from baltazar_drake.jsonfile import read_versioned, write_json
 FORMAT = "baltazar-affordance-model"
 VERSION = 1
 METHODS = ("auto", "mcmc", "order", "exact")
-PARTITION_MAX_VARIABLES = 20     # auto: partition MCMC up to this many variables, then order
+PARTITION_MAX_FREE = 8           # auto: partition MCMC up to this many non-roots, then order
 STORED_STRUCTURES = 200          # the most probable sampled structures kept in the file
 
 
@@ -41,8 +41,8 @@ class LearnSettings:
 
     Attributes:
         method: "auto" (the exact posterior where enumeration is cheap: few variables that
-            are not roots; else "mcmc" up to PARTITION_MAX_VARIABLES variables, "order"
-            beyond, where partition chains mix too slowly), "mcmc" (partition MCMC: the uniform prior over
+            are not roots; else "mcmc" up to PARTITION_MAX_FREE of them, "order" beyond,
+            where partition chains mix too slowly), "mcmc" (partition MCMC: the uniform prior over
             DAGs, as "exact"), "order" (order MCMC: faster mixing on large networks, under
             the order-modular prior) or "exact".
         samples: MCMC samples kept per chain, or with "exact" the structures drawn from
@@ -99,7 +99,7 @@ class LearnSettings:
         free = constraints.n - len(constraints.roots)
         if free <= EXACT_MAX_FREE - 1:
             return "exact"
-        return "mcmc" if constraints.n <= PARTITION_MAX_VARIABLES else "order"
+        return "mcmc" if free <= PARTITION_MAX_FREE else "order"
 
 
 @dataclass

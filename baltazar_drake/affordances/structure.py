@@ -11,7 +11,6 @@ reverse one edge).
 
 from __future__ import annotations
 
-import itertools
 import math
 import random
 from collections import Counter
