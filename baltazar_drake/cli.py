@@ -145,6 +145,19 @@ def cmd_query(args) -> None:
     targets = parse_names(args.target)
     if not targets:
         raise BaltazarError("--target names at least one variable")
+    if args.table:
+        if args.evidence or args.soft:
+            raise BaltazarError("--table gives the evidence row by row: drop --evidence "
+                                "and --soft")
+        from baltazar_drake.affordances.queries import query_table
+        from baltazar_drake.affordances.variables import read_frame
+        answers = query_table(model.network, targets, read_frame(args.table), args.table)
+        result = {"target": ",".join(targets),
+                  "rows": [{"distribution": d.to_dict()} for d in answers]}
+        _emit(args, result, lambda r: "\n".join(
+            f"row {k + 1}: " + ", ".join(f"{s} {p:.3f}" for s, p in row["distribution"].items())
+            for k, row in enumerate(r["rows"])))
+        return
     evidence = _parse_assignments(args.evidence, "evidence")
     dist = InferenceEngine(model.network).query(targets, evidence, _parse_soft(args.soft))
     result = {"targets": targets, "evidence": evidence, "distribution": dist.to_dict()}
@@ -506,6 +519,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", required=True, type=names, help="X or X,Y (joint)")
     p.add_argument("--evidence", help="V=v,W=w")
     p.add_argument("--soft", help="soft evidence: V=l1:l2:..,W=.. (a likelihood per state)")
+    p.add_argument("--table", type=input_file,
+                   help="one query per row of this table (CSV/TSV/Parquet): its non-empty "
+                   "cells are the row's evidence, empty or '?' cells unobserved")
     _add_common(p)
     p.set_defaults(func=cmd_query)
 

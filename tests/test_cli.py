@@ -48,6 +48,17 @@ def test_learn_end_to_end_on_the_real_trials(capsys, tmp_path, real_trials_path)
     code, out, _ = run(capsys, "query", str(model), "--target", "Action,Contact", "--json")
     assert "grasp,long" in json.loads(out)["distribution"]
 
+    rows = tmp_path / "rows.csv"
+    rows.write_text("Shape,ObjVel,Contact\ncircle,fast,short\n,slow,?\n")
+    code, out, _ = run(capsys, "query", str(model), "--target", "Action", "--table",
+                       str(rows), "--json")
+    r = json.loads(out)
+    assert code == 0 and r["target"] == "Action" and len(r["rows"]) == 2
+    assert r["rows"][0]["distribution"] == pytest.approx(dist)        # the row above
+    code, out, _ = run(capsys, "query", str(model), "--target", "Action", "--evidence",
+                       "ObjVel=slow", "--json")
+    assert r["rows"][1]["distribution"] == pytest.approx(json.loads(out)["distribution"])
+
 
 def test_learn_defaults_the_roots_from_the_catalogue(capsys, synthetic_csv, tmp_path):
     code, out, _ = run(capsys, "learn", str(synthetic_csv), "--json")
@@ -81,12 +92,18 @@ def test_evaluate_loo_and_convergence(capsys, synthetic_csv, tmp_path):
      "unknown state 'sideways'"),
     (["query", "{model}", "--target", "Action", "--evidence", "Contact"], "VARIABLE=state"),
     (["learn", "{csv}", "--forbid", "Action-Contact"], "FROM->TO"),
+    (["query", "{model}", "--target", "Action", "--table", "{rows}"],
+     "column 'Exp' is not a variable of the model"),
+    (["query", "{model}", "--target", "Action", "--table", "{rows}", "--evidence", "Size=s0"],
+     "drop --evidence"),
 ])
 def test_bad_input_is_one_clear_line(capsys, synthetic_csv, tmp_path, argv, message):
     model = tmp_path / "m.json"
     assert main(["learn", str(synthetic_csv), "--out", str(model), "--json"]) == 0
     capsys.readouterr()
-    argv = [a.format(csv=synthetic_csv, model=model) for a in argv]
+    rows = tmp_path / "rows.csv"
+    rows.write_text("Exp,Shape\n1,s0\n")
+    argv = [a.format(csv=synthetic_csv, model=model, rows=rows) for a in argv]
     code, out, err = run(capsys, *argv)
     assert code == 2 and message in err and "Traceback" not in err
 

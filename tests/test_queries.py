@@ -141,3 +141,41 @@ def test_queries_accept_a_network_and_reject_conflicting_evidence():
         predict_effects(net, "tap", {"Action": "grasp"})
     with pytest.raises(BaltazarError, match="cannot be both target and evidence"):
         recognise_action(net, {"ObjVel": "fast"}, {"Action": "tap"})
+
+
+def test_a_table_is_one_query_per_row_in_row_order():
+    """Each row's non-empty cells are its evidence (empty and '?' unobserved), rows of
+    different patterns keep their order, and the target's own column is left out."""
+    import pandas as pd
+    from baltazar_drake.affordances.queries import query_table
+    net = affordance_network()
+    engine = InferenceEngine(net)
+    frame = pd.DataFrame({"Action": ["tap", "", "grasp", "touch"],
+                          "Shape": ["ball", "box", "", "?"],
+                          "ObjVel": ["fast", "", "slow", "fast"],
+                          "Contact": ["", "long", "?", ""]})
+    answers = query_table(engine, ["Action"], frame, "rows.csv")
+    expected = [{"Shape": "ball", "ObjVel": "fast"}, {"Shape": "box", "Contact": "long"},
+                {"ObjVel": "slow"}, {"ObjVel": "fast"}]
+    assert len(answers) == 4
+    for answer, evidence in zip(answers, expected):
+        np.testing.assert_allclose(answer.probabilities,
+                                   engine.query(["Action"], evidence).probabilities)
+    joint = query_table(net, ["ObjVel", "HandVel"], frame.drop(columns=["ObjVel"]), "rows.csv")
+    assert list(joint[0].to_dict()) == ["slow,slow", "slow,fast", "fast,slow", "fast,fast"]
+    np.testing.assert_allclose(joint[1].probabilities, engine.query(
+        ["ObjVel", "HandVel"], {"Shape": "box", "Contact": "long"}).probabilities)
+
+
+def test_a_table_with_a_column_or_state_the_model_lacks_is_refused():
+    import pandas as pd
+    from baltazar_drake.affordances.queries import query_table
+    net = affordance_network()
+    with pytest.raises(BaltazarError, match=r"rows.csv: column 'Exp' is not a variable"):
+        query_table(net, ["Action"], pd.DataFrame({"Shape": ["box"], "Exp": ["1"]}), "rows.csv")
+    with pytest.raises(BaltazarError,
+                       match=r"rows.csv: column 'Shape', row 2: unknown state 'cube'"):
+        query_table(net, ["Action"], pd.DataFrame({"Shape": ["box", "cube"],
+                                                   "Size": ["big", "small"]}), "rows.csv")
+    with pytest.raises(BaltazarError, match="unknown variable 'Nope'"):
+        query_table(net, ["Nope"], pd.DataFrame({"Shape": ["box"]}), "rows.csv")

@@ -185,3 +185,67 @@ def controller_optimisation(engine: Model, parameter: str = "Height",
     totals = joint.probabilities.sum(axis=1)
     return {state: Distribution((parameter_var,), joint.probabilities[k] / totals[k])
             for k, state in enumerate(over_var.states) if totals[k] > 0}
+
+
+UNOBSERVED = ("", "?")          # the cells of a table that say "not observed"
+
+
+def query_table(engine: Model, targets: Sequence[str], frame, source: str = "<table>"
+                ) -> list[Distribution]:
+    """P(targets | the observed cells of each row of a table), one answer per row.
+
+    Every non-empty cell (neither empty nor "?") of a row is evidence; the targets'
+    own columns, when the table has them, are left out, so a table of trials can be
+    asked what it already records. Rows with the same observed columns are answered in
+    one batch.
+
+    Args:
+        engine: The network, or an InferenceEngine on it.
+        targets: The target variables (several: their joint distribution).
+        frame: A pandas DataFrame of state names, one column per variable (as
+            `variables.read_frame` reads a file).
+        source: The table's name in error messages (its file).
+
+    Returns:
+        One Distribution per row, in row order.
+
+    Raises:
+        BaltazarError: A target or column that is not a variable of the network, naming
+            it; a cell whose state the variable does not have, naming column and row; a
+            row whose evidence has probability zero.
+    """
+    engine = _engine(engine)
+    targets = list(targets)
+    target_vars = tuple(engine.variable(t) for t in targets)
+    known = set(engine.net.names)
+    for column in frame.columns:
+        if column not in known:
+            raise BaltazarError(f"{source}: column {column!r} is not a variable of the model "
+                                f"(its variables are {engine.net.names})")
+    columns = [c for c in frame.columns if c not in targets]
+    codes = np.full((len(frame), len(columns)), -1, dtype=np.int64)
+    for k, column in enumerate(columns):
+        variable = engine.variable(column)
+        lookup = {s: i for i, s in enumerate(variable.states)}
+        for row, cell in enumerate(frame[column].tolist()):
+            cell = "" if cell is None or cell != cell else str(cell).strip()
+            if cell in UNOBSERVED:
+                continue
+            if cell not in lookup:
+                raise BaltazarError(f"{source}: column {column!r}, row {row + 1}: unknown "
+                                    f"state {cell!r}; the states are {list(variable.states)}")
+            codes[row, k] = lookup[cell]
+    answers: list[Distribution | None] = [None] * len(frame)
+    observed = codes >= 0
+    patterns, which = np.unique(observed, axis=0, return_inverse=True)
+    for p, pattern in enumerate(patterns):
+        rows = np.flatnonzero(which.ravel() == p)
+        names = [c for c, seen in zip(columns, pattern) if seen]
+        try:
+            probabilities = engine.query_batch(targets, names, codes[np.ix_(rows, pattern)])
+        except BaltazarError as e:
+            raise BaltazarError(f"{source}: {e}; rows {[int(r) + 1 for r in rows[:5]]}"
+                                " have this evidence pattern") from None
+        for r, table in zip(rows, probabilities):
+            answers[r] = Distribution(target_vars, table)
+    return answers
