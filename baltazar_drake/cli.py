@@ -31,7 +31,7 @@ def _roots(args, names) -> list[str]:
     return parse_names(args.roots) if args.roots is not None else default_roots(names)
 
 
-def _load_discrete(args):
+def _load_discrete(args, missing: bool = False):
     """The discrete table; with --discretizer its states are the discretizer's (so a state
     that no row shows still exists) and the discretizer goes into the model file."""
     from baltazar_drake.affordances.variables import load_table
@@ -39,10 +39,10 @@ def _load_discrete(args):
     if discretizer:
         from baltazar_drake.affordances.discretize import Discretizer
         disc = Discretizer.load(discretizer)
-        data = load_table(args.table, variables=disc.variables)
+        data = load_table(args.table, variables=disc.variables, allow_missing=missing)
         args.discretizer_json = disc.to_json()
     else:
-        data = load_table(args.table)
+        data = load_table(args.table, allow_missing=missing)
     return data.with_roles(_roots(args, data.names))
 
 
@@ -67,7 +67,7 @@ def _format_table(rows: list[list], header: list[str]) -> str:
 
 def cmd_learn(args) -> None:
     from baltazar_drake.affordances.model import learn
-    data = _load_discrete(args)
+    data = _load_discrete(args, missing=True)
     model = learn(data, _settings(args, data), getattr(args, "discretizer_json", None),
                   workers=args.workers)
     if args.out:

@@ -107,7 +107,6 @@ def test_an_operating_system_error_at_run_time_is_one_line(capsys, tmp_path, tab
     ("dup.csv", b"Action,Action,Shape\ngrasp,tap,ball\ntap,tap,box\n",
      "['Action'] appear more than once"),
     ("noname.csv", b"Action,,Shape\ngrasp,x,ball\ntap,y,box\n", "column 2 of the header"),
-    ("gap.csv", b"Action,Shape\ngrasp,ball\ntap,\ngrasp,box\n", "column 'Shape', row 2"),
     ("kick.csv", b"Action,Shape\ngrasp,ball\ntap,box\nkick,box\n",
      "row 3: unknown action 'kick'"),
     ("header.csv", b"Action,Shape\n", "no rows"),
@@ -116,6 +115,15 @@ def test_unreadable_or_silently_wrong_tables(capsys, tmp_path, name, content, ex
     path = tmp_path / name
     path.write_bytes(content)
     one_clear_line(capsys, ["learn", path], str(path), expected)
+
+
+def test_an_empty_cell_is_unobserved_for_learn_and_an_error_elsewhere(capsys, tmp_path):
+    path = tmp_path / "gap.csv"
+    path.write_text("Action,Shape\ngrasp,ball\ntap,\ngrasp,box\ntouch,ball\n")
+    one_clear_line(capsys, ["evaluate", "loo", path, "--target", "Action"], str(path),
+                   "column 'Shape', row 2")
+    assert main(["learn", str(path), "--json"]) == 0        # EM: the cell is unobserved
+    assert json.loads(capsys.readouterr().out)["diagnostics"]["em"]["unobserved_cells"] == 1
 
 
 def test_none_na_and_null_are_state_names_not_missing(capsys, tmp_path):

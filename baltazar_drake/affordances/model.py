@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from baltazar_drake.affordances.bdeu import BDeuScorer, mask_members
+from baltazar_drake.affordances.em import structural_em
 from baltazar_drake.affordances.network import (
     CPD_SUM_TOLERANCE, BayesNet, check_acyclic, check_cpd, check_ess, check_integer, cpd_entry,
     is_finite_number)
@@ -316,20 +317,27 @@ def learn(data: Dataset, settings: LearnSettings | None = None,
     constraints = Constraints.for_data(data, settings.roots, settings.forbidden,
                                        settings.required, settings.max_indegree)
     settings = replace(settings, roots=tuple(data.names[i] for i in sorted(constraints.roots)))
-    scorer = BDeuScorer(data, settings.ess)
     method = settings.resolved_method(constraints)
-    if method == "exact":
-        posterior = exact_posterior(data, constraints, settings.ess, settings.samples,
-                                    settings.seed, scorer)
-    else:
-        posterior = mcmc_posterior(data, constraints, settings.samples, settings.burn_in,
-                                   settings.chains, settings.ess, settings.seed, scorer,
-                                   workers=workers, seconds=settings.seconds,
-                                   max_candidates=settings.candidates,
-                                   sampler="order" if method == "order" else "partition")
-    graph = posterior.chosen(settings.choose, constraints)
-    network = BayesNet.fit(data, [mask_members(m) for m in graph], settings.ess)
+
+    def structure(table: Dataset, scorer: BDeuScorer):
+        if method == "exact":
+            posterior = exact_posterior(table, constraints, settings.ess, settings.samples,
+                                        settings.seed, scorer)
+        else:
+            posterior = mcmc_posterior(table, constraints, settings.samples, settings.burn_in,
+                                       settings.chains, settings.ess, settings.seed, scorer,
+                                       workers=workers, seconds=settings.seconds,
+                                       max_candidates=settings.candidates,
+                                       sampler="order" if method == "order" else "partition")
+        return posterior, posterior.chosen(settings.choose, constraints)
+
     provenance = {"source": data.source, "rows": data.n_rows}
+    if data.has_unobserved:
+        network, posterior, report = structural_em(data, structure, settings.ess)
+        posterior.diagnostics["em"] = report
+        return AffordanceModel(network, posterior, settings, discretizer, provenance)
+    posterior, graph = structure(data, BDeuScorer(data, settings.ess))
+    network = BayesNet.fit(data, [mask_members(m) for m in graph], settings.ess)
     return AffordanceModel(network, posterior, settings, discretizer, provenance)
 
 

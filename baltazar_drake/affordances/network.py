@@ -144,14 +144,16 @@ def cpd_entry(variables: Sequence[Variable], child: int, parents: Sequence[int],
 
 
 def family_counts(codes: np.ndarray, cards: np.ndarray, child: int,
-                  parents: Sequence[int]) -> np.ndarray:
-    """N_ijk as an array of shape (parent cards..., child card), by one bincount."""
+                  parents: Sequence[int], weights: np.ndarray | None = None) -> np.ndarray:
+    """N_ijk as an array of shape (parent cards..., child card), by one bincount (of the
+    rows' `weights` when given)."""
     parents = list(parents)
     shape = tuple(int(cards[p]) for p in parents) + (int(cards[child]),)
     flat = np.zeros(codes.shape[0], dtype=np.int64)
     for v in parents + [child]:
         flat = flat * int(cards[v]) + codes[:, v]
-    return np.bincount(flat, minlength=int(np.prod(shape))).reshape(shape).astype(float)
+    return np.bincount(flat, weights=weights,
+                       minlength=int(np.prod(shape))).reshape(shape).astype(float)
 
 
 @dataclass
@@ -213,7 +215,8 @@ class BayesNet:
                                 f"{len(data.variables)} variables")
         check_acyclic(data.variables, parents)
         cards = data.cardinalities
-        counts = tuple(family_counts(data.codes, cards, i, ps) for i, ps in enumerate(parents))
+        counts = tuple(family_counts(data.codes, cards, i, ps, data.weights)
+                       for i, ps in enumerate(parents))
         return BayesNet._from_counts(tuple(data.variables), parents, counts, float(ess))
 
     @staticmethod

@@ -158,6 +158,9 @@ class Dataset:
         codes: An (N, n) integer array of state codes, N trials by n variables (stored as a
             contiguous int64 array).
         source: Where the rows came from (a file name), for messages; not compared.
+        weights: A weight per row (counts are weighted sums), or None for 1 each; EM's
+            completed tables carry them. Code -1 marks an unobserved cell
+            (`load_table(allow_missing=True)`).
 
     Raises:
         BaltazarError: `codes` of a shape that does not match `variables`, or a variable
@@ -167,6 +170,7 @@ class Dataset:
     variables: tuple[Variable, ...]
     codes: np.ndarray
     source: str = field(default="<memory>", compare=False)
+    weights: np.ndarray | None = field(default=None, compare=False)
 
     def __post_init__(self):
         codes = np.asarray(self.codes)
@@ -182,6 +186,11 @@ class Dataset:
     def names(self) -> list[str]:
         """The variables' names, in column order."""
         return [v.name for v in self.variables]
+
+    @property
+    def has_unobserved(self) -> bool:
+        """Whether some cell is unobserved (code -1)."""
+        return bool((self.codes < 0).any())
 
     @property
     def n_rows(self) -> int:
@@ -454,7 +463,8 @@ def _check_action_states(column: str, values, source: str) -> None:
 def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] | None = None,
                        roles: Mapping[str, Role] | None = None,
                        variables: Sequence[Variable] | None = None,
-                       index_columns: Sequence[str] | None = None) -> Dataset:
+                       index_columns: Sequence[str] | None = None,
+                       allow_missing: bool = False) -> Dataset:
     """Code a table of state names. With `variables`, the states are fixed (a model's) and any
     other value is an error naming its row; otherwise the states are the values seen."""
     if frame.shape[0] == 0:
@@ -479,30 +489,43 @@ def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] | No
     out_vars = []
     for j, col in enumerate(columns):
         values = frame[col]
-        bad = values.isna().to_numpy() | (values.astype(str).str.strip() == "").to_numpy()
-        if bad.any():
+        stripped = values.astype(str).str.strip()
+        bad = values.isna().to_numpy() | (stripped == "").to_numpy()
+        if allow_missing:
+            bad |= (stripped == "?").to_numpy()
+            if bad.all():
+                raise BaltazarError(f"{source}: column {col!r} has no observed cell: nothing "
+                                    "can be learned about it (drop it)")
+        elif bad.any():
             row = int(np.flatnonzero(bad)[0])
             raise BaltazarError(f"{source}: column {col!r}, row {row + 1} (data row): empty or "
-                                f"NaN value; every trial needs a state for every variable")
-        values = values.astype(str).str.strip().to_numpy()
+                                f"NaN value; every trial needs a state for every variable "
+                                f"here (`baltazar learn` learns from unobserved cells)")
+        observed = ~bad
+        values = stripped.to_numpy()
         if variables is not None:
             var = variables[j]
             lookup = {s: k for k, s in enumerate(var.states)}
             for r, v in enumerate(values):
-                if v not in lookup:
+                if observed[r] and v not in lookup:
                     raise BaltazarError(f"{source}: column {col!r}, row {r + 1}: unknown state "
                                         f"{v!r}; the states are {list(var.states)}")
-            codes[:, j] = [lookup[v] for v in values]
+            codes[:, j] = [lookup[v] if seen else -1 for v, seen in zip(values, observed)]
         else:
-            _check_action_states(col, values, source)
-            states = order_states(values)
+            values_seen = values[observed]
+            _check_action_states(col, values_seen, source)
+            states = order_states(values_seen)
             if len(states) < 2:
                 raise BaltazarError(f"{source}: column {col!r} has a single state {states[0]!r} "
                                     "in every row; it carries no information (drop it)")
             var = Variable(col, states, Role.EFFECT)
             lookup = {s: k for k, s in enumerate(states)}
-            codes[:, j] = [lookup[v] for v in values]
+            codes[:, j] = [lookup[v] if seen else -1 for v, seen in zip(values, observed)]
         out_vars.append(var)
+    empty_rows = np.flatnonzero((codes < 0).all(axis=1)) if len(columns) else []
+    if len(empty_rows):
+        raise BaltazarError(f"{source}: row {int(empty_rows[0]) + 1} (data row) has no "
+                            "observed cell")
     data = Dataset(tuple(out_vars), codes, source)
     if variables is not None:
         return data
@@ -512,7 +535,8 @@ def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] | No
 def load_table(path: str | Path, roots: Sequence[str] | None = None,
                roles: Mapping[str, Role] | None = None,
                variables: Sequence[Variable] | None = None,
-               index_columns: Sequence[str] | None = None) -> Dataset:
+               index_columns: Sequence[str] | None = None,
+               allow_missing: bool = False) -> Dataset:
     """Load a discrete table: one column per variable, state names as values.
 
     Only an empty cell is missing (`None`, `NA` or `null` are state names like any other).
@@ -532,17 +556,20 @@ def load_table(path: str | Path, roots: Sequence[str] | None = None,
             and `index_columns` are then not used. None: the states are the values seen.
         index_columns: Columns that number the rows, dropped. None: every integer column
             with a distinct value in every row (such as a trial index).
+        allow_missing: Empty and "?" cells are unobserved (code -1) instead of an error;
+            a column or a row with no observed cell is still one.
 
     Returns:
         The coded table, a Dataset whose source is `path`.
 
     Raises:
         BaltazarError: The file is missing, unreadable or empty; a column name repeats or
-            is empty; a cell is empty; a column has a single state; a named column is
+            is empty; a cell is empty (unless `allow_missing`); a column has a single state; a named column is
             missing; a value is not a state of the fixed `variables`; an Action column that
             uses the catalogue's action names has another name.
     """
-    return dataset_from_frame(read_frame(path), str(path), roots, roles, variables, index_columns)
+    return dataset_from_frame(read_frame(path), str(path), roots, roles, variables, index_columns,
+                              allow_missing)
 
 
 def parse_names(text: str | None) -> list[str]:

@@ -1,0 +1,101 @@
+"""Learning from tables with unobserved cells: EM for the parameters, structural EM for the
+structure (§5.2.3, learning by observation)."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from baltazar_drake.affordances.em import Completions, parameter_em
+from baltazar_drake.affordances.inference import InferenceEngine
+from baltazar_drake.affordances.model import LearnSettings, learn
+from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.synthetic import playground_network
+from baltazar_drake.affordances.variables import Dataset, dataset_from_frame, load_table
+from baltazar_drake.cli import main
+from baltazar_drake.errors import BaltazarError
+
+
+def watched(data: Dataset, fraction: float, seed: int, hidden=("Action", "Contact")):
+    """`data` with `hidden` unobserved in a random `fraction` of the rows."""
+    codes = data.codes.copy()
+    rows = np.random.default_rng(seed).random(data.n_rows) < fraction
+    for name in hidden:
+        codes[rows, data.index(name)] = -1
+    return Dataset(data.variables, codes, "watched")
+
+
+@pytest.fixture(scope="module")
+def sampled():
+    return playground_network().sample(1500, seed=4)
+
+
+def test_completions_weigh_each_row_by_its_posterior(sampled):
+    """The E-step's weights are P(unobserved cells | observed cells), and its likelihood
+    is the product over rows of P(observed cells), as inference computes them."""
+    net = playground_network()
+    data = watched(sampled, 0.5, seed=1)
+    completions = Completions(data)
+    completed, log_lik = completions.e_step(net)
+    sums = np.bincount(completions.row, weights=completed.weights)
+    np.testing.assert_allclose(sums, 1.0)
+    engine = InferenceEngine(net)
+    expected = 0.0
+    for r in range(data.n_rows):
+        evidence = {v.name: v.states[c] for v, c in zip(data.variables, data.codes[r]) if c >= 0}
+        expected += np.log(engine.probability_of_evidence(evidence))
+    assert log_lik == pytest.approx(expected, rel=1e-9)
+
+
+def test_em_never_decreases_the_log_posterior_and_nears_the_complete_data_fit(sampled):
+    net = playground_network()
+    data = watched(sampled, 0.6, seed=2)
+    network, trace = parameter_em(Completions(data), net.parents, 1.0)
+    assert len(trace) > 3 and np.all(np.diff(trace) >= -1e-9)
+    full = BayesNet.fit(sampled, net.parents, 1.0)
+    hand = data.index("HandVel")
+    assert np.abs(network.cpts[hand] - full.cpts[hand]).max() < 0.08
+
+
+def test_a_fully_observed_table_learns_todays_model(real_trials_path):
+    today = learn(load_table(real_trials_path))
+    again = learn(load_table(real_trials_path, allow_missing=True))
+    assert again.to_json() == today.to_json()
+    assert "em" not in today.posterior.diagnostics
+
+
+def test_structural_em_finds_the_actions_effects_when_the_action_is_mostly_unseen(sampled):
+    data = watched(sampled, 0.7, seed=3).with_roles(["Action", "Height", "Color", "Shape",
+                                                     "Size"])
+    model = learn(data, LearnSettings(seed=1))
+    report = model.posterior.diagnostics["em"]
+    assert report["converged"] and report["unobserved_cells"] == int((data.codes < 0).sum())
+    for it in report["iterations"]:
+        assert np.all(np.diff(it["log_posterior"]) >= -1e-9)
+    edges = {tuple(e) for e in model.structure_edges()}
+    assert {("Action", "HandVel"), ("Action", "Contact")} <= edges
+    assert model.to_json() == learn(data, LearnSettings(seed=1)).to_json()     # seeded
+
+
+def test_unobserved_cells_that_leave_nothing_to_learn_are_refused():
+    frame = pd.DataFrame({"Action": ["tap", "", "grasp"], "Contact": ["long", "?", "short"]})
+    with pytest.raises(BaltazarError, match=r"row 2 \(data row\) has no observed cell"):
+        dataset_from_frame(frame, "t.csv", allow_missing=True)
+    frame = pd.DataFrame({"Action": ["tap", "grasp"], "Contact": ["?", ""]})
+    with pytest.raises(BaltazarError, match="column 'Contact' has no observed cell"):
+        dataset_from_frame(frame, "t.csv", allow_missing=True)
+    with pytest.raises(BaltazarError, match="column 'Contact', row 2"):
+        dataset_from_frame(frame, "t.csv")                 # elsewhere a cell is required
+
+
+def test_baltazar_learn_reports_em_in_its_json(capsys, tmp_path, real_trials_path):
+    table = tmp_path / "watched.csv"
+    frame = pd.read_csv(real_trials_path, sep="\t", dtype=str)
+    frame.loc[frame.index % 3 == 0, ["Action", "Contact"]] = ""
+    frame.to_csv(table, index=False)
+    assert main(["learn", str(table), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    em = result["diagnostics"]["em"]
+    assert em["converged"] and em["unobserved_cells"] == 2 * len(frame.index[::3])
+    assert ["Action", "Contact"] in result["structure"]
