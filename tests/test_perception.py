@@ -426,3 +426,73 @@ def test_touching_objects_of_two_colours_are_two_blobs(colours):
     blobs = segment(img)
     assert len(blobs) == 2
     assert all(_best_iou(b, masks) >= 0.85 for b in blobs)
+
+
+def test_the_synthetic_table_is_nearly_uniform_and_lit_from_the_top_left():
+    """The renderer's background: within 9% of the table's colour everywhere, the top left
+    brightest (a gentle gradient, as the station's lights give)."""
+    from baltazar_drake.perception.synthetic import TABLE_RGB
+    rgba, _ = render(Scene(objects=[], robot_region=None, noise=0.0))
+    table = rgba[..., :3].astype(float) / np.asarray(TABLE_RGB, float)
+    assert table.min() > 0.91 and table.max() <= 1.0 + 1 / 236
+    assert rgba[0, 0, 0] > rgba[-1, -1, 0]
+
+
+def test_a_synthetic_cube_shows_its_top_and_two_shaded_sides():
+    """Seen from above at 50 degrees and yawed, a cube's silhouette is its bright top face
+    and, below it, a lit and a dark side face."""
+    cube = SceneObject("cube", "blue", (160, 120), 20, angle=np.deg2rad(30))
+    rgba, (mask,) = render(Scene(objects=[cube], robot_region=None, noise=0.0,
+                                 supersample=1))
+    rgb = rgba[..., :3].astype(float)
+    shade = rgb[mask] / cube.rgb
+    levels = np.round(shade.mean(axis=1), 2)
+    top = (np.abs(levels - 1.0) < 0.02).sum()
+    lit = (np.abs(levels - 0.55) < 0.02).sum()
+    dark = (np.abs(levels - 0.15) < 0.02).sum()
+    assert top > 0 and lit > 0.2 * top and dark > 0.2 * top
+    assert top + lit + dark > 0.95 * mask.sum()
+
+
+def _ray_cast_box(cam, lo, hi, rgb, shades=(1.0, 0.6, 0.3)):
+    """An image of the table (z = lo[2], white) with an axis-aligned box [lo, hi] on it,
+    by casting each pixel's ray: the top face shaded shades[0], faces along x shades[1],
+    along y shades[2] (a flat face is uniformly lit, as the station renders it)."""
+    k = cam.intrinsics
+    v, u = np.mgrid[0:k.height, 0:k.width]
+    origin, d = cam.rays(np.column_stack([u.ravel(), v.ravel()]).astype(float))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = (np.asarray(lo) - origin) / d
+        t1 = (np.asarray(hi) - origin) / d
+    near = np.minimum(t0, t1).max(axis=1)
+    far = np.maximum(t0, t1).min(axis=1)
+    hit = (near <= far) & (far > 0)
+    axis = np.argmax(np.minimum(t0, t1), axis=1)          # the slab entered last: the face
+    image = np.full((len(d), 3), 236.0)
+    for a, shade in zip((2, 0, 1), shades):
+        on = hit & (axis == a)
+        image[on] = shade * np.asarray(rgb, float)
+    return image.reshape(k.height, k.width, 3).clip(0, 255).astype(np.uint8)
+
+
+def test_a_box_on_the_table_is_placed_by_its_lit_top_face():
+    """Two eyes 6 cm apart look down at a box standing on the table: the centre found
+    from the top face's two centroids is the box's within 5 mm (the faces' pixel edges:
+    the station's boxes come out within 2-5 mm too); lifted off the table, the rule does
+    not apply."""
+    from baltazar_drake.perception.stereo import resting_centre
+    k = CameraIntrinsics.from_fov_y(320, 240, np.deg2rad(45))
+    target = np.array([0.0, 0.45, 0.0])
+    cams = [PinholeCamera(k, look_at([x, 0.0, 0.35], target)) for x in (-0.03, 0.03)]
+    lo, hi = np.array([0.02, 0.42, 0.0]), np.array([0.07, 0.48, 0.05])   # off the axis
+    blobs = [max(segment(_ray_cast_box(cam, lo, hi, (40, 60, 220))), key=lambda b: b.area)
+             for cam in cams]
+    found = resting_centre(cams[0], blobs[0], cams[1], blobs[1], table_z=0.0)
+    assert found is not None
+    centre, gap = found
+    np.testing.assert_allclose(centre, 0.5 * (lo + hi), atol=5e-3)
+    assert gap < 5e-3
+    lifted = [max(segment(_ray_cast_box(cam, lo + [0, 0, 0.03], hi + [0, 0, 0.03],
+                                        (40, 60, 220))), key=lambda b: b.area)
+              for cam in cams]
+    assert resting_centre(cams[0], lifted[0], cams[1], lifted[1], table_z=0.0) is None
