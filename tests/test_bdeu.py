@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from baltazar_drake.affordances.bdeu import BDeuScorer
+from baltazar_drake.affordances.synthetic import playground_trials
 from baltazar_drake.affordances.variables import Dataset, Variable
 from baltazar_drake.errors import BaltazarError
 
@@ -45,3 +46,14 @@ def test_bad_equivalent_sample_size(ess):
     """network.check_ess: a finite number > 0 (ess = inf made every family score NaN)."""
     with pytest.raises(BaltazarError, match="equivalent sample size.*finite number > 0"):
         BDeuScorer(random_dataset(np.random.default_rng(0)), ess=ess)
+
+
+def test_many_parent_configurations_are_counted_alike(monkeypatch):
+    """Past DIRECT_COUNT_LIMIT configurations the counts go through np.unique: the same
+    scores as one bincount over every configuration."""
+    from baltazar_drake.affordances import bdeu
+    data = playground_trials(300, seed=5)
+    direct = [BDeuScorer(data).family(j, m) for j, m in ((5, 0b111), (8, 0b11111), (6, 0))]
+    monkeypatch.setattr(bdeu, "DIRECT_COUNT_LIMIT", 0)
+    unique = [BDeuScorer(data).family(j, m) for j, m in ((5, 0b111), (8, 0b11111), (6, 0))]
+    np.testing.assert_allclose(unique, direct, rtol=1e-12)

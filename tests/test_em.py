@@ -13,7 +13,6 @@ from baltazar_drake.affordances.model import LearnSettings, learn
 from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.synthetic import playground_network
 from baltazar_drake.affordances.variables import Dataset, dataset_from_frame, load_table
-from baltazar_drake.cli import main
 from baltazar_drake.errors import BaltazarError
 
 
@@ -90,6 +89,7 @@ def test_unobserved_cells_that_leave_nothing_to_learn_are_refused():
 
 
 def test_baltazar_learn_reports_em_in_its_json(capsys, tmp_path, real_trials_path):
+    from baltazar_drake.cli import main
     table = tmp_path / "watched.csv"
     frame = pd.read_csv(real_trials_path, sep="\t", dtype=str)
     frame.loc[frame.index % 3 == 0, ["Action", "Contact"]] = ""

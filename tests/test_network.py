@@ -67,3 +67,13 @@ def test_bad_structures():
         BayesNet.from_edges(data, [("Nope", "Contact")])
     with pytest.raises(BaltazarError, match="not learned from data"):
         playground_network().update(data)
+
+
+def test_a_bad_cpd_entry_is_named_as_a_probability_or_a_count():
+    from baltazar_drake.affordances.network import check_cpd
+    from baltazar_drake.affordances.variables import Variable
+    variables = (Variable("A", ("a0", "a1")), Variable("B", ("b0", "b1")))
+    with pytest.raises(BaltazarError, match=r"CPD of B: probability -0.5 of .* is negative"):
+        check_cpd(variables, 1, (0,), [[1.5, -0.5], [0.5, 0.5]])
+    with pytest.raises(BaltazarError, match=r"CPD of B: count -1 of .* is negative"):
+        check_cpd(variables, 1, (0,), [[3, -1], [2, 2]], kind="counts")

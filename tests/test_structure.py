@@ -219,6 +219,8 @@ def test_rhat_and_effective_sample_size_on_known_chains():
     for t in range(1, 4000):
         ar[:, t] = 0.9 * ar[:, t - 1] + rng.normal(size=4)
     assert effective_sample_size(ar) == pytest.approx(16000 * 0.1 / 1.9, rel=0.25)
+    sticky = np.repeat(rng.integers(0, 2, (4, 20)), 100, axis=1)   # runs of 100 draws
+    assert effective_sample_size(sticky) < 300                       # of 8000 draws
     stuck = np.zeros((2, 100, 2))
     stuck[1] = 1                                                 # each chain constant
     assert list(split_rhat(stuck)) == [np.inf, np.inf]
@@ -325,3 +327,12 @@ def test_parallel_chains_equal_serial_chains():
     parallel = mcmc_posterior(data, c, samples=1000, burn_in=100, chains=2, seed=9, workers=2)
     assert serial.graphs == parallel.graphs
     np.testing.assert_array_equal(serial.edge_probabilities, parallel.edge_probabilities)
+
+
+def test_hamming_distance_counts_a_reversed_edge_once():
+    chain = (0, 0b001, 0b010)                       # 0 -> 1 -> 2
+    assert structural_hamming_distance(chain, chain) == 0
+    assert structural_hamming_distance(chain, (0b010, 0, 0b010)) == 1       # 1 -> 0
+    assert structural_hamming_distance(chain, (0, 0b001, 0)) == 1           # 1 -> 2 gone
+    assert structural_hamming_distance(chain, (0b100, 0b001, 0b010)) == 1   # 2 -> 0 added
+    assert structural_hamming_distance(chain, (0b010, 0b100, 0)) == 2       # both reversed

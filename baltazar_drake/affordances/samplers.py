@@ -419,8 +419,7 @@ def split_rhat(x: np.ndarray) -> np.ndarray:
     var_plus = (half - 1) / half * within + between / half
     with np.errstate(divide="ignore", invalid="ignore"):
         rhat = np.sqrt(var_plus / within)
-    rhat[(within == 0) & (between == 0)] = 1.0
-    rhat[(within == 0) & (between > 0)] = np.inf
+    rhat[(within == 0) & (between == 0)] = 1.0      # (chains constant and apart: inf)
     return rhat
 
 
