@@ -28,6 +28,15 @@ ROW_SUM_TOLERANCE = 1e-6
 TIE_TOLERANCE = 1e-9
 
 
+def _position(names: tuple[str, ...], name: str, kind: str) -> int:
+    """The index of `name` among `names`; an unknown one is an error listing them."""
+    try:
+        return names.index(name)
+    except ValueError:
+        raise BaltazarError(f"unknown {kind} {name!r}; the MDP's {kind}s are "
+                            f"{list(names)}") from None
+
+
 @dataclass(frozen=True, eq=False)
 class MDP:
     """A finite MDP without its reward: states, actions, transitions and discount.
@@ -114,11 +123,7 @@ class MDP:
         Raises:
             BaltazarError: An unknown state (the message lists the states).
         """
-        try:
-            return self.states.index(name)
-        except ValueError:
-            raise BaltazarError(f"unknown state {name!r}; the MDP's states are "
-                                f"{list(self.states)}") from None
+        return _position(self.states, name, "state")
 
     def action_index(self, name: str) -> int:
         """The index of an action.
@@ -132,11 +137,7 @@ class MDP:
         Raises:
             BaltazarError: An unknown action (the message lists the actions).
         """
-        try:
-            return self.actions.index(name)
-        except ValueError:
-            raise BaltazarError(f"unknown action {name!r}; the MDP's actions are "
-                                f"{list(self.actions)}") from None
+        return _position(self.actions, name, "action")
 
     def named_policy(self, policy: np.ndarray) -> dict[str, str]:
         """State name -> action name.
