@@ -196,7 +196,8 @@ def cmd_evaluate(args) -> None:
 
 def cmd_discretize(args) -> None:
     from baltazar_drake.affordances.discretize import discretize_file
-    r = discretize_file(args.raw, args.out, args.model, seed=args.seed)
+    r = discretize_file(args.raw, args.out, args.model, seed=args.seed,
+                        allow_missing=args.allow_missing)
 
     def text(r):
         lines = [f"{r['ok_rows']} of the {r['rows']} trials of {r['raw']} discretized "
@@ -319,6 +320,14 @@ def cmd_explore(args) -> None:
     _keep_open(args, meshcat)
 
 
+def cmd_watch(args) -> None:
+    from baltazar_drake.experiments.exploration import format_summary
+    from baltazar_drake.experiments.watching import watch
+    r = watch(args.trials, args.seed, args.workers, args.out, resume=args.resume,
+              scheduler=args.scheduler, scenario_path=args.scenario)
+    _emit(args, r, format_summary)
+
+
 def cmd_play(args) -> None:
     from baltazar_drake.experiments.recycling import load_policy, make_config, play_recycling
     from baltazar_drake.imitation.taskspec import load_task_spec
@@ -417,7 +426,7 @@ def cmd_reproduce(args) -> None:
     from baltazar_drake.affordances.variables import parse_names
     from baltazar_drake.experiments.reproduce import ReproduceSettings, reproduce
     settings = ReproduceSettings(Path(args.out), args.trials, args.seed, args.workers,
-                                 args.scheduler)
+                                 args.scheduler, watched=args.watched, held_out=args.held_out)
     r = reproduce(settings, fresh=args.fresh,
                   redo=parse_names(args.redo) if args.redo else ())
 
@@ -477,6 +486,20 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scheduler(p)
     _add_common(p)
     p.set_defaults(func=cmd_explore)
+
+    p = sub.add_parser("watch", help="the demonstrator acts on random objects while Baltazar "
+                       "watches: exploration's rows, with the action and the contact empty "
+                       "(learning by observation, §5.2.3)")
+    p.add_argument("--trials", type=positive_int, default=270)
+    p.add_argument("--workers", type=positive_int, default=2)
+    p.add_argument("--out", required=True, type=output_file,
+                   help="raw trial table (CSV), appended as demonstrations end")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted --out")
+    p.add_argument("--scenario", type=input_file,
+                   help="scenario YAML (default: models/scenarios/demonstration.yaml)")
+    _add_scheduler(p)
+    _add_common(p)
+    p.set_defaults(func=cmd_watch)
 
     p = sub.add_parser("play", help="Baltazar plays the recycling game (§5.5.3) with a policy "
                        "in simulation, from each of the 15 start states with an object")
@@ -546,6 +569,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, type=output_file, help="discrete table to write (CSV)")
     p.add_argument("--model", required=True, type=output_file,
                    help="discretizer file to write (JSON)")
+    p.add_argument("--allow-missing", action="store_true",
+                   help="a row's empty cells are unobserved (the action and contact of "
+                   "`baltazar watch`): left empty in --out, for `baltazar learn`")
     _add_common(p)
     p.set_defaults(func=cmd_discretize)
 
@@ -630,6 +656,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=positive_int, default=300)
     p.add_argument("--workers", type=positive_int, default=2)
     _add_scheduler(p)
+    p.add_argument("--watched", type=positive_int, default=270,
+                   help="demonstrations watched for learning by observation (stage observe)")
+    p.add_argument("--held-out", type=positive_int, default=100,
+                   help="own trials held out from its learners, for their log-likelihood")
     p.add_argument("--fresh", action="store_true", help="redo every stage")
     p.add_argument("--redo", type=names,
                    help="redo these stages (comma-separated) and those after them "

@@ -642,14 +642,15 @@ def load_demonstration_params(path=DEMONSTRATION_SCENARIO) -> DemonstrationParam
                          DemonstrationParams(playground=load_playground_params()))
 
 
-def MakeDemonstrationDiagram(scenario, model, discretizer=None, meshcat=None,
+def MakeDemonstrationDiagram(scenario, model=None, discretizer=None, meshcat=None,
                              params: DemonstrationParams = None) -> "DemonstrationDiagram":
     """Builds the demonstration scene for `scenario` around a learned affordance model.
 
     Args:
         scenario: the station's scenario; its directives must add the demonstrator's
             hand (e.g. models/scenarios/demonstration.yaml).
-        model: the learned affordance model (an AffordanceModel) of the affordance block.
+        model: the learned affordance model (an AffordanceModel) of the affordance block;
+            None: no block (Baltazar watches without recognising).
         discretizer: the model's discretizer, when the model does not carry its own.
         meshcat: a Meshcat for the station; None: none.
         params: what the scene is tuned with; None: `load_demonstration_params()`.
@@ -664,31 +665,34 @@ class DemonstrationDiagram(LoopDiagram):
     """The demonstration scene: Baltazar's loop (`AddBaltazarLoop`)
     with the demonstrator acting in it, Baltazar watching it (the glove, the watched
     object, its gaze held in the demonstrator's window, the features recorded in the
-    demonstrator's settle stage) and the affordance block. No trial state.
+    demonstrator's settle stage) and, given a model, the affordance block that
+    recognises what it sees (without one, Baltazar only watches: `watch`). No trial
+    state.
 
     Inputs   "command" 3            Baltazar's primitives [action, λ, sequence]
              "demonstrator.command" 3, "demonstrator.object" 1 (BodyIndex)
              "requested_target" 1   a track id for Baltazar to watch / act on
                                     (optional: automatic)
-             "goal_effects"         abstract: the games' goal (AffordanceNetwork block)
+             "goal_effects"         abstract: the games' goal (with a model only)
     Outputs  "objects" (scene objects, without the glove), "target_id" 1,
              "target_position" 3, "hand_image_position" 2 (the glove, from vision),
              "demo_effects" 4 (contact NaN), "own_effects" 4, "features" 22,
-             "feature_frames" 1, "action_posterior", "recognised_action" 1,
-             "best_choice" (abstract), "demonstrator.phase" / ".window" / ".done" /
+             "feature_frames" 1, with a model "action_posterior", "recognised_action" 1
+             and "best_choice" (abstract), "demonstrator.phase" / ".window" / ".done" /
              ".record_features" / ".reference", "phase", "done", "window" (Baltazar's),
              "left_eye.rgb", "right_eye.rgb".
 
     Args:
         scenario: the station's scenario (with the demonstrator's hand).
-        model: the learned affordance model of the block (`AffordanceNetworkSystem`).
+        model: the learned affordance model of the block (`AffordanceNetworkSystem`);
+            None: no block (Baltazar watches without recognising).
         discretizer: the model's discretizer, when the model does not carry its own.
         meshcat: a Meshcat for the station; None: none.
         params: what the scene is tuned with (copied); None:
             `load_demonstration_params()`.
     """
 
-    def __init__(self, scenario, model, discretizer=None, meshcat=None,
+    def __init__(self, scenario, model=None, discretizer=None, meshcat=None,
                  params: DemonstrationParams = None):
         super().__init__()
         from systems.affordance_block import AffordanceNetworkSystem
@@ -728,20 +732,10 @@ class DemonstrationDiagram(LoopDiagram):
             builder.Connect(source, demo_effects.GetInputPort(port))
         self.demo_effects = demo_effects
 
-        block = builder.AddNamedSystem("affordances", AffordanceNetworkSystem(
-            model, discretizer, observed_effects=params.observed_effects))
-        builder.Connect(loop.features.GetOutputPort("features"),
-                        block.GetInputPort("object_descriptors"))
-        builder.Connect(demo_effects.GetOutputPort("effects"), block.GetInputPort("effects"))
-        builder.Connect(glove.GetOutputPort("scene_objects"),
-                        block.GetInputPort("candidates"))
-        self.affordances = block
-
         builder.ExportInput(loop.primitives.GetInputPort("command"), "command")
         builder.ExportInput(demonstrator.GetInputPort("command"), "demonstrator.command")
         builder.ExportInput(demonstrator.GetInputPort("object_index"), "demonstrator.object")
         builder.ExportInput(watch.GetInputPort("requested_id"), "requested_target")
-        builder.ExportInput(block.GetInputPort("goal_effects"), "goal_effects")
         for name, port in (
                 ("objects", glove.GetOutputPort("scene_objects")),
                 ("target_id", watch.GetOutputPort("target_id")),
@@ -750,11 +744,23 @@ class DemonstrationDiagram(LoopDiagram):
                 ("demo_effects", demo_effects.GetOutputPort("effects")),
                 ("own_effects", loop.effects.GetOutputPort("effects")),
                 ("features", loop.features.GetOutputPort("features")),
-                ("feature_frames", loop.features.GetOutputPort("feature_frames")),
-                ("action_posterior", block.GetOutputPort("action_posterior")),
-                ("recognised_action", block.GetOutputPort("recognised_action")),
-                ("best_choice", block.GetOutputPort("best_choice"))):
+                ("feature_frames", loop.features.GetOutputPort("feature_frames"))):
             builder.ExportOutput(port, name)
+
+        self.affordances = None
+        if model is not None:
+            block = builder.AddNamedSystem("affordances", AffordanceNetworkSystem(
+                model, discretizer, observed_effects=params.observed_effects))
+            builder.Connect(loop.features.GetOutputPort("features"),
+                            block.GetInputPort("object_descriptors"))
+            builder.Connect(demo_effects.GetOutputPort("effects"),
+                            block.GetInputPort("effects"))
+            builder.Connect(glove.GetOutputPort("scene_objects"),
+                            block.GetInputPort("candidates"))
+            builder.ExportInput(block.GetInputPort("goal_effects"), "goal_effects")
+            for name in ("action_posterior", "recognised_action", "best_choice"):
+                builder.ExportOutput(block.GetOutputPort(name), name)
+            self.affordances = block
         for name in ("phase", "window", "done", "record_features", "reference"):
             builder.ExportOutput(demonstrator.GetOutputPort(name), f"demonstrator.{name}")
         for name in ("phase", "done", "window"):

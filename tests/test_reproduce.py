@@ -301,13 +301,14 @@ def test_only_the_sizes_a_run_changes_enter_the_stage_keys(tmp_path):
     default = ReproduceSettings(tmp_path)
     assert all(default.sizes(stage) == {} for stage in STAGES)
     small = ReproduceSettings(tmp_path, controller_trials=6, games="a", demo_steps=1,
-                              birl_steps=100, fig516_trials=2, play_starts=["box|small_ball"])
+                              birl_steps=100, fig516_trials=2, play_starts=["box|small_ball"],
+                              watched=9)
     assert small.games == ("a",) and small.play_starts == ("box|small_ball",)
     assert {stage: small.sizes(stage) for stage in SIZES} == {
         "controller": {"controller_trials": 6}, "evaluate": {}, "games": {"games": ["a"]},
         "imitation": {"demo_steps": 1, "birl_steps": 100},
         "fig516": {"fig516_trials": 2, "birl_steps": 100},
-        "play": {"play_starts": ["box|small_ball"]}}
+        "play": {"play_starts": ["box|small_ball"]}, "observe": {"watched": 9}}
 
 
 def test_bad_sizes(tmp_path):
@@ -317,6 +318,8 @@ def test_bad_sizes(tmp_path):
             ReproduceSettings(tmp_path, **{name: 0})
     with pytest.raises(BaltazarError, match=r"play_starts must be some of \['empty\|big_ball'"):
         ReproduceSettings(tmp_path, play_starts=("box|ball",))
+    with pytest.raises(BaltazarError, match="watched must be >= 1, got 0"):
+        ReproduceSettings(tmp_path, watched=0)
     with pytest.raises(BaltazarError, match="play_starts"):
         ReproduceSettings(tmp_path, play_starts=())
     with pytest.raises(BaltazarError, match=r"games must be some of \['a', 'b', 'c', 'd'\]"):
@@ -334,7 +337,7 @@ def test_bad_sizes(tmp_path):
 # rest: every stage's cost is simulated time with the eyes rendering).
 SMALL = dict(trials=30, controller_trials=2, convergence_repeats=2, games=("a",),
              demonstrations=1, demo_steps=1, birl_steps=50, fig516_trials=1,
-             play_starts=("big_ball|small_ball",))
+             play_starts=("big_ball|small_ball",), observed_own=10, watched=4, held_out=4)
 # What each stage writes into the report directory (besides stages/<stage>.json).
 STAGE_FILES = {
     "explore": ("raw.csv", "raw.csv.json", "exploration.html"),
@@ -345,6 +348,7 @@ STAGE_FILES = {
     "evaluate": ("fig-5-10.png",), "games": (), "demonstrator": (),
     "imitation": ("demos/demo1.csv", "demos/demo2.csv"),
     "fig516": ("fig-5-16.png",), "play": ("recycling.html",),
+    "observe": ("watched.csv", "held-out.csv", "fig-observation.png"),
     "report": ("index.html", "results.json")}
 TASK_ACTIONS = {"TcL", "TcR", "TpL", "TpR", "GrL", "GrR"}
 
@@ -387,8 +391,18 @@ def test_a_small_run_writes_every_stages_outputs(small_run):
     assert [g["start"] for g in stages["play"]["games"]] == ["big_ball|small_ball"]
     assert [g["start"] for g in stages["play"]["tap_right_probe"]["games"]] == \
         ["big_ball|small_ball"]
+    import pandas as pd
+    observe = stages["observe"]
+    assert (observe["n_own"], observe["n_watched"], observe["n_held_out"]) == (10, 4, 4)
+    assert observe["watch"]["trials"] == 4 and observe["watch"]["out"] == "watched.csv"
+    assert observe["held_out_table"]["trials"] == 4
+    assert list(observe["learners"]) == ["own 10", "own 10 + watched 4", "own 14"]
+    assert observe["learners"]["own 10 + watched 4"]["watched_rows"] == 4
+    watched_rows = pd.read_csv(out / "watched.csv", keep_default_na=False)
+    assert (watched_rows["action"] == "").all() and (watched_rows["contact"] == "").all()
     page = (out / "index.html").read_text()
     assert "Fig. 5.16" in page and "recycling.html" in page
+    assert "Learning by observation" in page and "fig-observation.png" in page
 
 
 @pytest.mark.slow

@@ -370,6 +370,22 @@ def read_raw_table(path: str | Path):
     return frame
 
 
+def observed_positions(frame, columns: Sequence[str], positions: np.ndarray,
+                       source: str) -> np.ndarray:
+    """The positions (of `positions`) whose cells of `columns` are all filled: a group of
+    a row is observed or not as a whole (a watched row has no action and no contact); a
+    row with some of a group's cells empty and others filled is an error naming one."""
+    empty = np.column_stack([frame[c].iloc[positions].fillna("").astype(str).str.strip()
+                             .to_numpy() == "" for c in columns])
+    partial = np.flatnonzero(empty.any(1) & ~empty.all(1))
+    if len(partial):
+        k = partial[0]
+        column = columns[int(np.argmax(empty[k]))]
+        raise BaltazarError(f"{_where(source, column, positions[k])}: empty, while the "
+                            f"row's other cells of {_span(columns)} are filled")
+    return positions[~empty.all(1)]
+
+
 def string_column(frame, column: str, positions, source: str) -> np.ndarray:
     raw = frame[column].iloc[positions]
     values = raw.fillna("").astype(str).str.strip().to_numpy(dtype=object)
@@ -833,8 +849,8 @@ class Discretizer:
 
     @classmethod
     def fit(cls, frame, seed: int = 0, k_min: int = 2, k_max: int | None = None,
-            n_init: int = 4, covariance: str = "full", source: str = "<frame>"
-            ) -> "Discretizer":
+            n_init: int = 4, covariance: str = "full", source: str = "<frame>",
+            allow_missing: bool = False) -> "Discretizer":
         """Learn the discretization from the rows with status "ok" of a raw trial table.
 
         Groups with no columns in the table are skipped; a group with only some of its
@@ -857,6 +873,9 @@ class Discretizer:
                 splits every cluster whose spread is not isotropic (z-scored shape
                 descriptors, normalised hue histograms); for 1-D groups both are the same.
             source: The table's name in messages.
+            allow_missing: A group's cells all empty in a row are unobserved (watched
+                rows: no action, no contact); each group is fitted on the rows that
+                observe it. Otherwise an empty cell is an error.
 
         Returns:
             The fitted Discretizer.
@@ -877,14 +896,21 @@ class Discretizer:
             if missing:
                 raise BaltazarError(f"{source}: {entry.name} needs columns {missing} (the table "
                                     f"has {present} of {_span(entry.raw_columns)})")
+            rows = positions
+            if allow_missing:
+                rows = observed_positions(frame, entry.raw_columns, positions, source)
+                if not len(rows):
+                    raise BaltazarError(f"{source}: {entry.name} (columns "
+                                        f"{_span(entry.raw_columns)}) is empty in every ok "
+                                        "row: nothing to learn its states from")
             if entry.role is Role.ACTION:
-                groups.append(_Categories.fit(entry, frame, positions, source))
+                groups.append(_Categories.fit(entry, frame, rows, source))
             elif entry.role is Role.PARAMETER:
-                groups.append(_Grid.fit(entry, frame, positions, source))
+                groups.append(_Grid.fit(entry, frame, rows, source))
             else:
                 bound = k_max if k_max is not None else (
                     max(k_min, len(entry.state_names)) if entry.state_names else DEFAULT_K_MAX)
-                groups.append(_Clusters.fit(entry, frame, positions, source, seed, k_min,
+                groups.append(_Clusters.fit(entry, frame, rows, source, seed, k_min,
                                             bound, n_init, covariance))
         if not groups:
             raise BaltazarError(f"{source}: no columns of the variable catalogue; expected some "
@@ -892,7 +918,8 @@ class Discretizer:
                                 f"the table has {list(frame.columns)}")
         return cls(tuple(groups), seed)
 
-    def transform(self, frame, source: str = "<frame>") -> Dataset:
+    def transform(self, frame, source: str = "<frame>",
+                  allow_missing: bool = False) -> Dataset:
         """The ok rows of a raw table as states, each row by its nearest fitted centre
         (in the metric of the group's pooled covariance: `_Clusters`).
 
@@ -900,6 +927,8 @@ class Discretizer:
             frame: A raw trial table as a pandas DataFrame, with the columns of every
                 fitted group (new trials, or the table the discretizer was fitted on).
             source: The table's name in messages and in the Dataset.
+            allow_missing: A group's cells all empty in a row make that cell unobserved
+                (code -1: `baltazar learn` learns by EM); otherwise an error.
 
         Returns:
             A Dataset of the ok rows, one variable per group.
@@ -917,7 +946,11 @@ class Discretizer:
                 raise BaltazarError(f"{source}: missing column {missing[0]!r} needed by the "
                                     f"fitted variable {g.variable.name}")
         positions = ok_positions(frame, source)
-        codes = np.column_stack([g.encode(frame, positions, source) for g in self.groups])
+        codes = np.full((len(positions), len(self.groups)), -1, dtype=np.int64)
+        for j, g in enumerate(self.groups):
+            rows = (observed_positions(frame, g.columns, positions, source) if allow_missing
+                    else positions)
+            codes[np.isin(positions, rows), j] = g.encode(frame, rows, source)
         return Dataset(self.variables, codes, source)
 
     def summary(self, data: Dataset) -> dict:
@@ -931,10 +964,11 @@ class Discretizer:
         """
         out = {}
         for g in self.groups:
-            counts = np.bincount(data.codes[:, data.index(g.variable.name)],
-                                 minlength=g.variable.cardinality)
+            column = data.codes[:, data.index(g.variable.name)]
+            counts = np.bincount(column[column >= 0], minlength=g.variable.cardinality)
             out[g.variable.name] = {**g.describe(), "states": list(g.variable.states),
-                                    "counts": dict(zip(g.variable.states, counts.tolist()))}
+                                    "counts": dict(zip(g.variable.states, counts.tolist())),
+                                    "unobserved": int((column < 0).sum())}
         return out
 
     def to_json(self) -> dict:
@@ -1018,7 +1052,7 @@ def as_discretizer(discretizer) -> Discretizer | None:
 
 def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str | Path,
                     seed: int = 0, k_min: int = 2, k_max: int | None = None,
-                    covariance: str = "full") -> dict:
+                    covariance: str = "full", allow_missing: bool = False) -> dict:
     """The whole `baltazar discretize` job: fit on a raw trial table, write the discrete
     table and the discretizer, and return the summary the CLI prints.
 
@@ -1032,6 +1066,8 @@ def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str 
         k_max: The most clusters of every clustered group; None bounds each group by the
             catalogue (`Discretizer.fit`).
         covariance: The BIC's model: "full" or "spherical" (`Discretizer.fit`).
+        allow_missing: Empty groups of a row are unobserved (`Discretizer.fit`), e.g. the
+            action and contact of `baltazar watch`'s rows.
 
     Returns:
         The summary, a dict: the three paths, the seed, the number of rows and of ok rows,
@@ -1044,8 +1080,8 @@ def discretize_file(raw_path: str | Path, out_path: str | Path, model_path: str 
     frame = read_raw_table(raw_path)
     source = str(raw_path)
     discretizer = Discretizer.fit(frame, seed, k_min, k_max, covariance=covariance,
-                                  source=source)
-    data = discretizer.transform(frame, source)
+                                  source=source, allow_missing=allow_missing)
+    data = discretizer.transform(frame, source, allow_missing)
     Path(out_path).parent.mkdir(parents=True, exist_ok=True)
     data.save(out_path)
     discretizer.save(model_path)

@@ -300,9 +300,10 @@ class Dataset:
         return {v.name: v.states[c] for v, c in zip(self.variables, self.codes[row])}
 
     def to_frame(self):
-        """The table as a pandas DataFrame of state names, one column per variable."""
+        """The table as a pandas DataFrame of state names, one column per variable; an
+        unobserved cell is empty (as `load_table(allow_missing=True)` reads it)."""
         import pandas as pd
-        return pd.DataFrame({v.name: np.asarray(v.states, dtype=object)[self.codes[:, i]]
+        return pd.DataFrame({v.name: np.asarray(v.states + ("",), dtype=object)[self.codes[:, i]]
                              for i, v in enumerate(self.variables)})
 
     def save(self, path: str | Path) -> None:

@@ -48,7 +48,7 @@ class DemonstrationConfig:
     """Everything a worker needs to build its diagram (picklable)."""
 
     scenario_yaml: str
-    model: typing.Any                      # AffordanceModel
+    model: typing.Any                      # AffordanceModel; None: watch only
     discretizer: typing.Any = None         # its JSON dict, when the model has none
     params: typing.Any = None              # systems.demonstrator.DemonstrationParams
     lambda_range: tuple = ()               # m (make_config: the exploration's range)
@@ -62,8 +62,9 @@ class DemonstrationConfig:
             return self.digest
         import json
         from pydrake.common.yaml import yaml_dump_typed
+        model = None if self.model is None else self.model.to_json()
         text = (self.scenario_yaml + yaml_dump_typed(self.params)
-                + json.dumps(self.model.to_json(), sort_keys=True, default=str)
+                + json.dumps(model, sort_keys=True, default=str)
                 + json.dumps(self.discretizer, sort_keys=True, default=str))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -82,12 +83,12 @@ def make_config(model, discretizer=None, scenario_path=None, params=None,
     from systems.scenario import DEMONSTRATION_SCENARIO, load_scenario, scenario_to_yaml
     from baltazar_drake.affordances.discretize import Discretizer
     from baltazar_drake.affordances.model import AffordanceModel
-    if not isinstance(model, AffordanceModel):
+    if model is not None and not isinstance(model, AffordanceModel):
         raise BaltazarError(f"the affordance model must be an AffordanceModel (learn() or "
                             f"AffordanceModel.load()), not {type(model).__name__}")
     if isinstance(discretizer, Discretizer):
         discretizer = discretizer.to_json()
-    if discretizer is None and model.discretizer is None:
+    if model is not None and discretizer is None and model.discretizer is None:
         raise BaltazarError("the model carries no discretizer: pass the discretizer its "
                             "discrete table was made with")
     path = Path(scenario_path) if scenario_path else DEMONSTRATION_SCENARIO
@@ -145,7 +146,8 @@ def _simulate_until(diagram, context, done_port: str, timeout: float):
 def watch_demonstration(diagram, context, name: str, action: str, height: float,
                         timeout: float = DEFAULT_TIMEOUT, sequence: float = 1.0) -> dict:
     """The demonstrator does `action`(height) on object `name` (already on the table in
-    `context`) while Baltazar watches; returns what Baltazar saw and recognised."""
+    `context`) while Baltazar watches; returns what Baltazar saw and (when the diagram
+    has an affordance block) recognised."""
     from systems.primitives import ACTIONS
     block = diagram.affordances
     diagram.GetInputPort("demonstrator.command").FixValue(
@@ -166,7 +168,7 @@ def watch_demonstration(diagram, context, name: str, action: str, height: float,
     out = {"status": status, "effects": dict(zip(EFFECT_NAMES, effects.tolist())),
            "features": dict(zip(DESCRIPTOR_NAMES, features.tolist())),
            "feature_frames": frames, "sim_time": context.get_time()}
-    if frames >= 1:
+    if frames >= 1 and block is not None:
         posterior = diagram.port_value(context, "action_posterior")
         out["posterior"] = dict(zip(block.action_states, map(float, posterior)))
         out["recognised"] = block.action_states[int(np.argmax(posterior))]

@@ -323,7 +323,10 @@ def _height_range(value, name: str) -> None:
         raise BaltazarError(f"{name} must be two finite heights low < high (m), got {value}")
 
 
-def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
+def run_provenance(kind: str, scenario_name: str, scenario_yaml: str, seed: int,
+                   trials: int, settings: ExplorationSettings, params) -> dict:
+    """The sidecar of a table of trials run on a scenario (exploration's, watching's): what
+    a resumed run must share (`TrialTableWriter`) and the versions it ran with."""
     from importlib import metadata
     from baltazar_drake import __version__ as version
 
@@ -333,12 +336,11 @@ def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
         except metadata.PackageNotFoundError:
             return "unknown"
 
-    digest = hashlib.sha256(trial_scenario(config.scenario_yaml).encode()).hexdigest()[:16]
-    params, settings = config.params, config.settings
+    digest = hashlib.sha256(trial_scenario(scenario_yaml).encode()).hexdigest()[:16]
     return {
-        "kind": "baltazar-drake/exploration", "seed": int(seed), "trials": int(trials),
-        "scenario": f"{config.scenario_name}@sha256:{digest}",
-        "scenario_yaml": config.scenario_yaml,
+        "kind": kind, "seed": int(seed), "trials": int(trials),
+        "scenario": f"{scenario_name}@sha256:{digest}",
+        "scenario_yaml": scenario_yaml,
         "lambda_range_m": list(settings.lambda_range),
         "action_lambda_ranges_m": {a: list(r)
                                    for a, r in settings.action_lambda_ranges.items()},
@@ -350,6 +352,11 @@ def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
                      "python": sys.version.split()[0]},
         "columns": list(TRIAL_COLUMNS),
     }
+
+
+def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
+    return run_provenance("baltazar-drake/exploration", config.scenario_name,
+                          config.scenario_yaml, seed, trials, config.settings, config.params)
 
 
 def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
@@ -413,9 +420,24 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
         print(f"baltazar explore: {notes[-1]}", file=sys.stderr)
         workers, scheduler = 1, None
     out = Path(out)
-    writer = TrialTableWriter(out, provenance(config, seed, trials), resume=resume)
+    summary = fill_trial_table(explore_trial, config, provenance(config, seed, trials), out,
+                               resume, workers, scheduler, meshcat, progress, "explore")
+    summary["notes"] = notes
+    if record_html:
+        summary["recording"] = record_trials(config, seed, trials, record_html, meshcat,
+                                             table=out)
+    return summary
+
+
+def fill_trial_table(job, config, provenance: dict, out: Path, resume: bool, workers: int,
+                     scheduler, meshcat, progress: bool, desc: str) -> dict:
+    """Runs `job((trial, seed, config))` on the executor for every trial of the run
+    (`provenance` gives its seed and number of trials) not already in `out`, appends each
+    row as it finishes, and sorts the table at the end (a failure keeps the rows so far
+    for --resume). Returns `summarize`'s counts and timings with the run's paths."""
+    seed, trials = provenance["seed"], provenance["trials"]
+    writer = TrialTableWriter(out, provenance, resume=resume)
     todo = pending(range(trials), writer.done)
-    skipped = trials - len(todo)
     stats = []
 
     def on_result(index, result):
@@ -424,8 +446,8 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
 
     start = time.perf_counter()
     try:
-        parallel_map(explore_trial, [(t, seed, config) for t in todo], workers=workers,
-                     scheduler=scheduler, desc=f"explore ({workers if not scheduler else 'dask'})",
+        parallel_map(job, [(t, seed, config) for t in todo], workers=workers,
+                     scheduler=scheduler, desc=f"{desc} ({workers if not scheduler else 'dask'})",
                      on_result=on_result, initializer=init_worker,
                      initargs=(config,) if meshcat is None else (config, meshcat),
                      progress=progress)
@@ -433,14 +455,10 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
         writer.close(sort=False)       # the rows so far stay; --resume continues
         raise
     writer.close(sort=True)
-    wall = time.perf_counter() - start
-    summary = summarize(out, stats, wall)
-    summary.update(out=str(out), sidecar=str(sidecar_path(out)), seed=seed,
-                   trials=trials, resumed=skipped, ran=len(todo),
-                   workers=workers if not scheduler else "dask", notes=notes)
-    if record_html:
-        summary["recording"] = record_trials(config, seed, trials, record_html, meshcat,
-                                             table=out)
+    summary = summarize(out, stats, time.perf_counter() - start)
+    summary.update(out=str(out), sidecar=str(sidecar_path(out)), seed=seed, trials=trials,
+                   resumed=trials - len(todo), ran=len(todo),
+                   workers=workers if not scheduler else "dask")
     return summary
 
 
@@ -478,6 +496,7 @@ def summarize(out, stats, wall: float) -> dict:
     ok = status.get("ok", 0)
     by_action = {a: sum(1 for r in rows if r["action"] == a and r["status"] == "ok")
                  for a in ACTION_NAMES}
+    acted = [s.get("action", s["row"]["action"]) for s in stats]    # watched: unseen in rows
     result = {"rows": len(rows), "ok": ok, "failed": len(rows) - ok,
               "failure_rate": (len(rows) - ok) / len(rows) if rows else 0.0,
               "status": status, "ok_by_action": by_action, "wall_sec": wall}
@@ -493,7 +512,7 @@ def summarize(out, stats, wall: float) -> dict:
             median_trial_wall_sec=statistics.median(s["wall_time"] for s in stats),
             median_trial_wall_sec_by_action={
                 a: statistics.median(v) for a in ACTION_NAMES
-                if (v := [s["wall_time"] for s in stats if s["row"]["action"] == a])},
+                if (v := [s["wall_time"] for s, b in zip(stats, acted) if b == a])},
             trials_per_minute=60 * len(stats) / wall if wall > 0 else None)
     return result
 

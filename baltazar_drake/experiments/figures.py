@@ -1,4 +1,5 @@
-"""Figures of the experiments (matplotlib, Agg): Fig. 5.7, 5.8b, 5.9 a-d, 5.10, 5.11, 5.16."""
+"""Figures of the experiments (matplotlib, Agg): Fig. 5.7, 5.8b, 5.9 a-d, 5.10, 5.11, 5.16,
+and learning by observation."""
 
 from __future__ import annotations
 
@@ -303,3 +304,42 @@ def plot_figure_5_16(result: dict, path: str | Path):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     return fig
+
+
+def plot_observation(result: dict, path: str | Path, min_probability: float = 0.2) -> None:
+    """Learning by observation: per learner (`watching.learning_by_observation`) the
+    leave-one-out action recognition on the own trials (with and without contact), the
+    held-out own table's log-likelihood per row, and the probability of every edge that
+    some learner gives at least `min_probability`."""
+    plt = _pyplot()
+    learners = list(result["learners"])
+    values = list(result["learners"].values())
+    edges = sorted({e for v in values for e, p in v["edges"].items() if p >= min_probability})
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2),
+                             gridspec_kw={"width_ratios": [1.1, 0.8, 1.6]})
+    x = np.arange(len(learners))
+    for k, (key, label) in enumerate((("loo_with_contact", "with contact"),
+                                      ("loo_without_contact", "without contact"))):
+        axes[0].bar(x + (k - 0.5) * 0.38, [100 * v[key] for v in values], 0.38, label=label)
+    axes[0].set_ylabel("LOO action recognition on own trials (%)")
+    axes[0].set_ylim(0, 105)
+    axes[0].legend(fontsize=8, loc="lower right")
+    axes[1].bar(x, [v["held_out_log_likelihood_per_row"] for v in values], 0.6, color="0.5")
+    axes[1].set_ylabel(f"held-out log-likelihood per row ({result['n_held_out']} own trials)")
+    for ax in axes[:2]:
+        ax.set_xticks(x, [n.replace(" + ", "\n+ ") for n in learners], fontsize=8)
+        ax.grid(alpha=0.3, axis="y")
+    y = np.arange(len(edges))
+    for k, (name, v) in enumerate(zip(learners, values)):
+        axes[2].barh(y + (k - (len(learners) - 1) / 2) * 0.8 / len(learners),
+                     [v["edges"].get(e, 0.0) for e in edges], 0.8 / len(learners), label=name)
+    axes[2].set_yticks(y, edges, fontsize=8)
+    axes[2].invert_yaxis()
+    axes[2].set_xlim(0, 1)
+    axes[2].set_xlabel("edge posterior probability")
+    axes[2].legend(fontsize=8, loc="lower right")
+    axes[2].grid(alpha=0.3, axis="x")
+    fig.suptitle("Learning by observation: own trials, watched ones (no action, no contact)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

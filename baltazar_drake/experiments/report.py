@@ -344,6 +344,29 @@ def _play(out, r) -> str:
         "(self-contained page).</p>", _chapter(CHAPTER["fig_5_15"]))
 
 
+def _observation(out, r) -> str:
+    o = r.get("observe")
+    if not o:
+        return ""
+    rows = [[_e(name), v["rows"], v["watched_rows"], _percent(v["loo_with_contact"]),
+             _percent(v["loo_without_contact"]), f"{v['held_out_log_likelihood']:.1f}",
+             f"{v['held_out_log_likelihood_per_row']:.3f}",
+             _e(", ".join(f"{a}->{b}" for a, b in v["structure"]))]
+            for name, v in o["learners"].items()]
+    return _section(
+        "Learning by observation (§5.2.3)",
+        f"<p>The demonstrator did {o['watch']['trials']} random actions on random objects while "
+        f"Baltazar watched (watched.csv: {o['n_watched']} rows it saw whole, with the action "
+        "and the contact empty: what its eyes cannot tell). Each learner learns the network "
+        "(structural EM where cells are unobserved) with the exploration's discretizer; "
+        f"leave-one-out recognition is on the first {o['n_own']} own trials (the other rows "
+        f"stay in every fold), the log-likelihood on {o['n_held_out']} own trials none of "
+        "them saw (held-out.csv).</p>",
+        _table(["learner", "rows", "watched", "LOO with contact", "LOO without contact",
+                "held-out log-lik", "per row", "chosen structure"], rows),
+        _figure(out, "fig-observation.png", "Learning by observation"))
+
+
 def write_report(out: Path, results: dict, headline: dict, walls: dict) -> Path:
     """DIR/index.html from the stages' results (see reproduce.py)."""
     out = Path(out)
@@ -370,6 +393,7 @@ def write_report(out: Path, results: dict, headline: dict, walls: dict) -> Path:
         _controller(out, results), _evaluation(out, results), _games(out, results),
         _demonstrator(out, results),
         _table54(out, results, headline), _fig516(out, results), _play(out, results),
+        _observation(out, results),
         '<p><a href="results.json">results.json</a> · <a href="model.json">model.json</a> · '
         '<a href="raw.csv">raw.csv</a> · <a href="discrete.csv">discrete.csv</a></p>'])
     path = out / "index.html"

@@ -22,13 +22,13 @@ from baltazar_drake.imitation.birl import DEFAULT_STEPS as BIRL_STEPS
 from baltazar_drake.jsonfile import read_json, write_json
 
 STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games",
-          "demonstrator", "imitation", "fig516", "play", "report")
+          "demonstrator", "imitation", "fig516", "play", "observe", "report")
 # What each stage reads from the stages before it.
 NEEDS = {"explore": (), "discretize": ("explore",), "learn": ("discretize",),
          "controller": ("discretize",), "evaluate": ("learn",), "games": ("learn",),
          "demonstrator": ("learn",),
          "imitation": ("learn", "controller"), "fig516": ("learn", "controller"),
-         "play": ("controller", "imitation"),
+         "play": ("controller", "imitation"), "observe": ("explore", "discretize"),
          "report": STAGES[:-1]}
 TAP_RIGHT_PROBE = ("big_ball|small_ball", "small_ball|small_ball", "box|small_ball")
 DEFAULT_TRIALS = 300
@@ -36,12 +36,18 @@ CONTROLLER_TRIALS = 100            # grasps on balls, for Fig. 5.8
 DEFAULT_DEMONSTRATIONS = 10        # per action, for the recognition figures
 CONVERGENCE_REPEATS = 100          # random subsets per length, for Fig. 5.10
 FIG516_TRIALS = 100                # noisy demonstrations per error rate, for Fig. 5.16
+# Learning by observation (§5.2.3): own trials, the demonstrator's watched beside them, and
+# own trials none of the learners sees.
+OBSERVED_OWN = 30
+WATCHED = 270
+HELD_OUT = 100
 # The sizes a smaller run may set (a quick check: tests/test_reproduce.py's smoke run);
 # a stage's key holds those that differ from the default run's, so that a default run's
 # finished stages stay reusable.
 SIZES = {"controller": ("controller_trials",), "evaluate": ("convergence_repeats",),
          "games": ("games",), "imitation": ("demo_steps", "birl_steps"),
-         "fig516": ("fig516_trials", "birl_steps"), "play": ("play_starts",)}
+         "fig516": ("fig516_trials", "birl_steps"), "play": ("play_starts",),
+         "observe": ("observed_own", "watched", "held_out")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,6 +74,10 @@ class ReproduceSettings:
         play_starts: The recycling start states played, by the learned policy and (those
             of TAP_RIGHT_PROBE among them) by the tap-right probe; None: all 15 (and the
             whole probe).
+        observed_own: Own trials of the learners by observation (the first of the
+            exploration's).
+        watched: Demonstrations Baltazar watches (`baltazar watch`) for them.
+        held_out: Own trials explored (with seed + 1) for their held-out log-likelihood.
 
     Raises:
         BaltazarError: `out` exists and is not a directory; `trials` < 30; `workers`,
@@ -90,6 +100,9 @@ class ReproduceSettings:
     # Start states played, by the learned policy and (those of TAP_RIGHT_PROBE among them)
     # by the tap-right probe; None: all 15 (and the whole probe).
     play_starts: tuple[str, ...] | None = None
+    observed_own: int = OBSERVED_OWN
+    watched: int = WATCHED
+    held_out: int = HELD_OUT
 
     def __post_init__(self):
         if Path(self.out).exists() and not Path(self.out).is_dir():
@@ -102,9 +115,9 @@ class ReproduceSettings:
         if int(self.demonstrations) < 1:
             raise BaltazarError(f"demonstrations must be >= 1 per action, got "
                                 f"{self.demonstrations}")
-        for name in ("controller_trials", "convergence_repeats", "birl_steps",
-                     "fig516_trials") + (("demo_steps",) if self.demo_steps is not None
-                                         else ()):
+        sizes = ("controller_trials", "convergence_repeats", "birl_steps", "fig516_trials",
+                 "observed_own", "watched", "held_out")
+        for name in sizes + (("demo_steps",) if self.demo_steps is not None else ()):
             if int(getattr(self, name)) < 1:
                 raise BaltazarError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.games is not None:
@@ -323,15 +336,15 @@ def _controller(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
 
 
 def _evaluate(s: ReproduceSettings, progress: bool) -> dict:
-    from baltazar_drake.affordances.evaluation import convergence, leave_one_out
+    from baltazar_drake.affordances.evaluation import convergence, leave_one_out_each
     from baltazar_drake.affordances.exploration_model import exploration_dataset
     from baltazar_drake.experiments.figures import plot_convergence
     data, settings = exploration_dataset(s.out / "discrete.csv",
                                          s.out / "discretizer.json", s.seed)
     common = dict(settings=settings, workers=s.workers, scheduler=s.scheduler,
                   progress=progress)
-    with_contact = leave_one_out(data, "Action", **common)
-    without_contact = leave_one_out(data, "Action", hide=("Contact",), **common)
+    with_contact, without_contact = leave_one_out_each(data, [(), ("Contact",)], "Action",
+                                                       **common)
     curve = convergence(data, repeats=s.convergence_repeats, seed=s.seed, **common)
     plot_convergence(curve, s.out / "fig-5-10.png")
     return {"loo_with_contact": with_contact, "loo_without_contact": without_contact,
@@ -413,6 +426,29 @@ def grasp_heights(controller: dict, discretizer) -> dict:
     return heights
 
 
+def _observe(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
+    from baltazar_drake.affordances.discretize import Discretizer, read_raw_table
+    from baltazar_drake.affordances.exploration_model import exploration_dataset
+    from baltazar_drake.experiments.exploration import explore
+    from baltazar_drake.experiments.figures import plot_observation
+    from baltazar_drake.experiments.watching import learning_by_observation, watch
+    common = dict(resume=True, scheduler=s.scheduler, progress=progress)
+    watched_csv = _start_table(s.out / "watched.csv", restart)
+    held_out_csv = _start_table(s.out / "held-out.csv", restart)
+    watching = watch(s.watched, s.seed, s.workers, watched_csv, **common)
+    held = explore(s.held_out, s.seed + 1, s.workers, held_out_csv, **common)
+    discretizer = Discretizer.load(s.out / "discretizer.json")
+    own, settings = exploration_dataset(s.out / "discrete.csv", discretizer, s.seed)
+    watched = discretizer.transform(read_raw_table(watched_csv), "watched.csv",
+                                    allow_missing=True)
+    held_out = discretizer.transform(read_raw_table(held_out_csv), "held-out.csv")
+    result = learning_by_observation(own, watched, held_out, settings, s.observed_own,
+                                     s.workers, s.scheduler, progress)
+    plot_observation(result, s.out / "fig-observation.png")
+    return {**result, "watch": _relative(s.out, watching),
+            "held_out_table": _relative(s.out, held)}
+
+
 def _play(s: ReproduceSettings, imitation: dict, controller: dict, progress: bool) -> dict:
     from baltazar_drake.experiments.recycling import play_recycling
     model, discretizer = _load_model(s)
@@ -484,6 +520,10 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     - fig516: Fig. 5.16: wrong actions vs recognition errors, on the same MDP
     - play: the recycling game from the 15 start states with Demo1's policy (Fig. 5.15),
       grasping at the controller stage's best height
+    - observe: learning by observation (§5.2.3): Baltazar watches the demonstrator
+      (watched.csv: no action, no contact), and learners from its own first trials, those
+      and the watched ones, and as many own trials are compared (held-out.csv: own trials
+      none of them sees): fig-observation.png
     - report: index.html and results.json (the headline figures)
 
     Args:
@@ -524,6 +564,9 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     stages.run("fig516", {**common, **s.sizes("fig516")}, lambda: _fig516(s, controller))
     stages.run("play", {**common, **s.sizes("play")},
                lambda: _play(s, imitation, controller, progress))
+    observe_settings = {**common, **explore_settings, **s.sizes("observe")}
+    restart = stages.restarting("observe", observe_settings)
+    stages.run("observe", observe_settings, lambda: _observe(s, progress, restart))
 
     def report():
         walls = {k: v for k, v in stages.walls.items() if k != "report"}
