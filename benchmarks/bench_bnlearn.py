@@ -60,6 +60,8 @@ import sys
 import time
 import warnings
 
+from baltazar_drake.affordances.structure import shd
+
 NETWORKS = ("asia", "sachs", "child", "insurance", "alarm", "hailfinder")
 LEARNERS = ("ours-order", "ours-partition", "pgmpy-hc", "pgmpy-pc")
 CHAINS = 4
@@ -67,22 +69,6 @@ STARTUP_SECONDS = 600            # a child's start and imports, before its timeo
 
 
 # --------------------------------------------------------------------------- graphs
-
-def shd(true_edges, learned_edges) -> tuple[int, int]:
-    """(skeleton SHD, oriented SHD) of directed edges (a, b) against the true ones.
-
-    Asia's 8 edges with asia -> tub dropped, smoke -> xray added and bronc -> dysp
-    reversed: the skeletons differ by 2 pairs (asia-tub, smoke-xray), one common pair has
-    the other orientation, so (2, 3).
-    """
-    true_edges, learned_edges = set(true_edges), set(learned_edges)
-    true_pairs = {frozenset(e) for e in true_edges}
-    learned_pairs = {frozenset(e) for e in learned_edges}
-    assert len(learned_pairs) == len(learned_edges), "an edge in both directions"
-    skeleton = len(true_pairs ^ learned_pairs)
-    reversed_ = sum(1 for a, b in learned_edges if (b, a) in true_edges)
-    return skeleton, skeleton + reversed_
-
 
 def thresholded_edges(p, names) -> list[tuple[str, str]]:
     """Pairs with P(i->j) + P(j->i) >= 0.5, oriented by the larger (i -> j on a tie)."""

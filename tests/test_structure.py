@@ -6,7 +6,7 @@ from scipy.special import logsumexp
 
 from baltazar_drake.affordances.bdeu import BDeuScorer
 from baltazar_drake.affordances.structure import (
-    Constraints, exact_posterior, graph_edges, greedy_search, is_acyclic, mcmc_posterior,
+    Constraints, exact_posterior, graph_edges, greedy_search, is_acyclic, mcmc_posterior, shd,
     structural_hamming_distance)
 from baltazar_drake.affordances.synthetic import playground_network, playground_trials
 from baltazar_drake.affordances.variables import Dataset, Role, Variable
@@ -336,3 +336,14 @@ def test_hamming_distance_counts_a_reversed_edge_once():
     assert structural_hamming_distance(chain, (0, 0b001, 0)) == 1           # 1 -> 2 gone
     assert structural_hamming_distance(chain, (0b100, 0b001, 0b010)) == 1   # 2 -> 0 added
     assert structural_hamming_distance(chain, (0b010, 0b100, 0)) == 2       # both reversed
+
+
+def test_shd_of_named_edges_counts_the_skeleton_and_the_orientations():
+    asia = [("asia", "tub"), ("smoke", "lung"), ("smoke", "bronc"), ("tub", "either"),
+            ("lung", "either"), ("either", "xray"), ("either", "dysp"), ("bronc", "dysp")]
+    learned = [e for e in asia if e not in (("asia", "tub"), ("bronc", "dysp"))]
+    learned += [("smoke", "xray"), ("dysp", "bronc")]
+    assert shd(asia, learned) == (2, 3)
+    assert shd(asia, asia) == (0, 0)
+    with pytest.raises(BaltazarError, match="both directions"):
+        shd(asia, [("a", "b"), ("b", "a")])

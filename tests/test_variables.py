@@ -78,3 +78,19 @@ def test_dataset_shape_mismatch_and_default_roots():
     with pytest.raises(BaltazarError, match="do not match"):
         Dataset((Variable("A", ("a", "b")),), np.zeros((3, 2), dtype=int))
     assert default_roots(["Action", "Color", "ObjVel", "Contact", "H"]) == ["Action", "Color", "H"]
+
+
+def test_hidden_cells_are_saved_empty_and_load_unobserved(tmp_path):
+    data = Dataset((Variable("A", ("x", "y")), Variable("B", ("u", "v", "w"))),
+                   np.array([[0, 2], [1, 0], [1, 1]]))
+    hidden = data.hide(["B"], [0, 2])
+    np.testing.assert_array_equal(hidden.codes, [[0, -1], [1, 0], [1, -1]])
+    np.testing.assert_array_equal(data.codes[:, 1], [2, 0, 1])         # a copy
+    assert hidden.to_frame()["B"].tolist() == ["", "u", ""]
+    assert hidden.states_of(0) == {"A": "x"}
+    hidden.save(tmp_path / "t.csv")
+    again = load_table(tmp_path / "t.csv", variables=data.variables, allow_missing=True)
+    np.testing.assert_array_equal(again.codes, hidden.codes)
+    assert (data.hide(["A", "B"], slice(1, 2)).codes[1] == -1).all()
+    with pytest.raises(BaltazarError, match="no variable 'C'"):
+        data.hide(["C"])

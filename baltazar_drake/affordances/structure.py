@@ -141,11 +141,41 @@ def graph_from_edges(n: int, edges: Iterable[tuple[int, int]]) -> Graph:
     return tuple(masks)
 
 
+def shd(true_edges: Iterable[tuple], learned_edges: Iterable[tuple]) -> tuple[int, int]:
+    """The structural Hamming distances of directed edges (a, b) to the true ones.
+
+    Asia's 8 edges with asia -> tub dropped, smoke -> xray added and bronc -> dysp
+    reversed: the skeletons differ by 2 pairs (asia-tub, smoke-xray), one common pair has
+    the other orientation, so (2, 3).
+
+    Args:
+        true_edges: The true graph's edges, (parent, child) pairs of names or indices.
+        learned_edges: The learned graph's edges, in the same terms.
+
+    Returns:
+        (skeleton SHD, oriented SHD): the unordered pairs adjacent in one graph and not in
+        the other (missing plus extra edges, orientation ignored); that plus the pairs
+        adjacent in both with the other orientation (a reversed edge counts 1).
+
+    Raises:
+        BaltazarError: A graph with an edge in both directions.
+    """
+    graphs = []
+    for edges in (true_edges, learned_edges):
+        edges = set(edges)
+        pairs = {frozenset(e) for e in edges}
+        if len(pairs) < len(edges):
+            raise BaltazarError(f"{sorted(edges)} has an edge in both directions")
+        graphs.append((edges, pairs))
+    (true_edges, true_pairs), (learned_edges, learned_pairs) = graphs
+    skeleton = len(true_pairs ^ learned_pairs)
+    return skeleton, skeleton + sum(1 for a, b in learned_edges if (b, a) in true_edges)
+
+
 def structural_hamming_distance(a: Graph, b: Graph) -> int:
-    """Edges to add, delete or reverse to turn `a` into `b` (a reversal counts once)."""
-    ea, eb = set(graph_edges(a)), set(graph_edges(b))
-    reversed_ = {(i, j) for i, j in ea - eb if (j, i) in eb}
-    return len(ea ^ eb) - len(reversed_)
+    """Edges to add, delete or reverse to turn `a` into `b` (a reversal counts once): the
+    oriented `shd` of their edges."""
+    return shd(graph_edges(a), graph_edges(b))[1]
 
 
 def random_dag(c: Constraints, rng: random.Random, edge_probability: float = 0.2) -> Graph:

@@ -289,20 +289,42 @@ class Dataset:
         return Dataset(tuple(new), self.codes, self.source)
 
     def states_of(self, row: int) -> dict[str, str]:
-        """One trial by state names.
+        """One trial by state names: its observed cells.
 
         Args:
             row: The row's index.
 
         Returns:
-            A dict variable name -> state name.
+            A dict variable name -> state name, without the unobserved cells (code -1).
         """
-        return {v.name: v.states[c] for v, c in zip(self.variables, self.codes[row])}
+        return {v.name: v.states[c] for v, c in zip(self.variables, self.codes[row])
+                if c >= 0}
+
+    def hide(self, names: Sequence[str], rows=None) -> "Dataset":
+        """The same table with some cells unobserved (code -1).
+
+        Args:
+            names: The variables whose cells to hide.
+            rows: The rows in which to hide them: anything that indexes the first axis of
+                a numpy array (indices, a slice, a boolean mask); None for every row.
+
+        Returns:
+            A new Dataset with the same variables and source.
+
+        Raises:
+            BaltazarError: A name that is not a variable of the data set.
+        """
+        codes = self.codes.copy()
+        for column in [self.index(n) for n in names]:
+            codes[slice(None) if rows is None else rows, column] = -1
+        return Dataset(self.variables, codes, self.source)
 
     def to_frame(self):
-        """The table as a pandas DataFrame of state names, one column per variable."""
+        """The table as a pandas DataFrame of state names, one column per variable; an
+        unobserved cell (code -1) is empty, as `load_table(allow_missing=True)` reads it."""
         import pandas as pd
-        return pd.DataFrame({v.name: np.asarray(v.states, dtype=object)[self.codes[:, i]]
+        # Code -1 indexes the last entry: the empty name appended after the states.
+        return pd.DataFrame({v.name: np.asarray((*v.states, ""), dtype=object)[self.codes[:, i]]
                              for i, v in enumerate(self.variables)})
 
     def save(self, path: str | Path) -> None:
