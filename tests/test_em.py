@@ -18,11 +18,7 @@ from baltazar_drake.errors import BaltazarError
 
 def watched(data: Dataset, fraction: float, seed: int, hidden=("Action", "Contact")):
     """`data` with `hidden` unobserved in a random `fraction` of the rows."""
-    codes = data.codes.copy()
-    rows = np.random.default_rng(seed).random(data.n_rows) < fraction
-    for name in hidden:
-        codes[rows, data.index(name)] = -1
-    return Dataset(data.variables, codes, "watched")
+    return data.hide(hidden, np.random.default_rng(seed).random(data.n_rows) < fraction)
 
 
 @pytest.fixture(scope="module")
@@ -32,13 +28,17 @@ def sampled():
 
 def test_completions_weigh_each_row_by_its_posterior(sampled):
     """The E-step's weights are P(unobserved cells | observed cells), and its likelihood
-    is the product over rows of P(observed cells), as inference computes them."""
+    is the product over rows of P(observed cells), as inference computes them. Contact,
+    a leaf, is barren where it is unobserved: those rows count nothing in its family."""
     net = playground_network()
     data = watched(sampled, 0.5, seed=1)
     completions = Completions(data)
     completed, log_lik = completions.e_step(net)
-    sums = np.bincount(completions.row, weights=completed.weights)
+    sums = np.bincount(completions.row, weights=completed.family_weights(data.index("Action")))
     np.testing.assert_allclose(sums, 1.0)
+    contact = data.index("Contact")
+    sums = np.bincount(completions.row, weights=completed.family_weights(contact))
+    np.testing.assert_allclose(sums, data.codes[:, contact] >= 0)
     engine = InferenceEngine(net)
     expected = 0.0
     for r in range(data.n_rows):
@@ -55,6 +55,19 @@ def test_em_never_decreases_the_log_posterior_and_nears_the_complete_data_fit(sa
     full = BayesNet.fit(sampled, net.parents, 1.0)
     hand = data.index("HandVel")
     assert np.abs(network.cpts[hand] - full.cpts[hand]).max() < 0.08
+
+
+def test_rows_that_leave_a_leaf_and_its_parent_unseen_do_not_dilute_its_cpt(sampled):
+    """Contact has no children: the rows that hide it say nothing about its CPT, which is
+    then the fit of the rows that show it, from the first iteration on (their Action is
+    observed too), not the slow pull of imputed counts towards it."""
+    net = playground_network()
+    data = watched(sampled, 0.9, seed=5)
+    network, trace = parameter_em(Completions(data), net.parents, 1.0)
+    shown = data.rows(data.codes[:, data.index("Contact")] >= 0)
+    contact = data.index("Contact")
+    np.testing.assert_allclose(network.cpts[contact],
+                               BayesNet.fit(shown, net.parents, 1.0).cpts[contact])
 
 
 def test_a_fully_observed_table_learns_todays_model(real_trials_path):

@@ -40,7 +40,6 @@ class BDeuScorer:
             raise BaltazarError(f"{data.source}: no rows to learn from")
         self.data = data
         self.codes = data.codes
-        self.weights = data.weights
         self.cards = data.cardinalities
         self.n_variables = len(data.variables)
         self._cache: dict[tuple[int, int], float] = {}
@@ -57,6 +56,7 @@ class BDeuScorer:
 
     def _score(self, child: int, parent_mask: int) -> float:
         parents = mask_members(parent_mask)
+        weights = self.data.family_weights(child)
         r = int(self.cards[child])
         q = 1
         flat = np.zeros(self.codes.shape[0], dtype=np.int64)
@@ -65,13 +65,13 @@ class BDeuScorer:
             q *= int(self.cards[p])
         # Only observed parent configurations contribute (the others' terms cancel).
         if q * r <= DIRECT_COUNT_LIMIT:
-            n_ijk = np.bincount(flat * r + self.codes[:, child], weights=self.weights,
+            n_ijk = np.bincount(flat * r + self.codes[:, child], weights=weights,
                                 minlength=q * r).reshape(q, r)
             n_ijk = n_ijk[n_ijk.any(axis=1)]
         else:
             _, config = np.unique(flat, return_inverse=True)
             n_configs = int(config.max()) + 1
-            n_ijk = np.bincount(config * r + self.codes[:, child], weights=self.weights,
+            n_ijk = np.bincount(config * r + self.codes[:, child], weights=weights,
                                 minlength=n_configs * r).reshape(n_configs, r)
         a_j = self.ess / q
         a_jk = a_j / r

@@ -5,7 +5,13 @@ A row whose cells are not all observed stands for every joint state of its unobs
 cells; the E-step weights each completion by its posterior given the row's observed
 cells under the current network (computed exactly from the CPTs, so a row may leave a
 few variables out, as watching leaves out the action and the contact). Counts are then
-weighted sums over the completed table.
+weighted sums over the completed table, with one exception: an unobserved variable with
+no observed descendant in the row (barren: Contact, a leaf, in a watched row) sums out
+of the row's likelihood exactly, so its family counts nothing from that row. EM has the
+same fixed points either way, but with imputed counts a barren variable's CPT would
+near its fixed point slowly (each iteration closing the share of the gap that the rows
+showing it have among all rows: 3% with 30 own trials beside 1000 watched ones), and
+the structure step would score its family on rows the current network made up.
 
 Parameter EM maximises the log posterior log P(D_obs | θ) + sum_ijk α_ijk log θ_ijk (the
 Dirichlet(α + 1) density, α the BDeu pseudo-counts), whose maximiser given counts N is
@@ -20,10 +26,9 @@ from __future__ import annotations
 
 import itertools
 import numpy as np
-from scipy.special import logsumexp
 
 from baltazar_drake.affordances.bdeu import BDeuScorer, mask_members
-from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.network import BayesNet, topological_order
 from baltazar_drake.affordances.variables import Dataset
 from baltazar_drake.errors import BaltazarError
 
@@ -35,11 +40,13 @@ STRUCTURE_ITERATIONS = 20      # structural EM, at most
 
 class Completions:
     """Every row of `data` with its unobserved cells filled in every joint way: `codes`
-    (one row per completion, grouped by original row) and `row` (the original row)."""
+    (one row per completion, grouped by original row), `row` (the original row), and
+    `pattern`, the index of its row's unobserved cells in `patterns` (the distinct ones,
+    one boolean row each)."""
 
     def __init__(self, data: Dataset):
         cards = data.cardinalities
-        blocks, rows = [], []
+        blocks, rows, kinds = [], [], []
         missing = data.codes < 0
         patterns, which = np.unique(missing, axis=0, return_inverse=True)
         which = which.ravel()
@@ -59,24 +66,45 @@ class Completions:
                 block[:, hidden] = np.tile(states, (members.size, 1))
             blocks.append(block)
             rows.append(np.repeat(members, k))
+            kinds.append(np.full(members.size * k, p))
         self.row = np.concatenate(rows)
         order = np.argsort(self.row, kind="stable")
         self.row = self.row[order]
         self.codes = np.concatenate(blocks)[order]
+        self.patterns = patterns
+        self.pattern = np.concatenate(kinds)[order]
         self.starts = np.flatnonzero(np.r_[True, self.row[1:] != self.row[:-1]])
         self.data = data
 
+    def counted(self, net: BayesNet) -> np.ndarray:
+        """Per pattern of unobserved cells (a row of `patterns`), the variables that are
+        observed or have an observed descendant in `net`. The others are barren: summed out
+        of the row exactly (their CPTs sum to 1), so their families count nothing from it."""
+        below = ~self.patterns
+        for i in reversed(topological_order(net.parents)):
+            for p in net.parents[i]:
+                below[:, p] |= below[:, i]
+        return below
+
     def e_step(self, net: BayesNet) -> tuple[Dataset, float]:
         """The completed table weighted by each completion's posterior under `net`, and
-        log P(observed cells | net)."""
+        log P(observed cells | net). Where a row has barren variables (`counted`), the
+        table's weights are per family (`Dataset.family_weights`): 0 in theirs."""
         log_p = np.zeros(len(self.codes))
         for i, (cpt, parents) in enumerate(zip(net.cpts, net.parents)):
             index = tuple(self.codes[:, p] for p in parents) + (self.codes[:, i],)
             with np.errstate(divide="ignore"):
                 log_p += np.log(cpt[index])
-        ends = np.r_[self.starts[1:], len(log_p)]
-        log_rows = np.array([logsumexp(log_p[a:b]) for a, b in zip(self.starts, ends)])
-        weights = np.exp(log_p - np.repeat(log_rows, ends - self.starts))
+        sizes = np.diff(np.r_[self.starts, len(log_p)])
+        top = np.maximum.reduceat(log_p, self.starts)       # log-sum-exp per original row
+        top[~np.isfinite(top)] = 0.0
+        with np.errstate(divide="ignore"):
+            log_rows = top + np.log(np.add.reduceat(np.exp(log_p - np.repeat(top, sizes)),
+                                                    self.starts))
+        weights = np.exp(log_p - np.repeat(log_rows, sizes))
+        counted = self.counted(net)
+        if not counted.all():
+            weights = weights[:, None] * counted[self.pattern]
         completed = Dataset(self.data.variables, self.codes, self.data.source, weights)
         return completed, float(log_rows.sum())
 

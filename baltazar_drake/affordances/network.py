@@ -215,7 +215,7 @@ class BayesNet:
                                 f"{len(data.variables)} variables")
         check_acyclic(data.variables, parents)
         cards = data.cardinalities
-        counts = tuple(family_counts(data.codes, cards, i, ps, data.weights)
+        counts = tuple(family_counts(data.codes, cards, i, ps, data.family_weights(i))
                        for i, ps in enumerate(parents))
         return BayesNet._from_counts(tuple(data.variables), parents, counts, float(ess))
 

@@ -159,7 +159,9 @@ class Dataset:
             contiguous int64 array).
         source: Where the rows came from (a file name), for messages; not compared.
         weights: A weight per row (counts are weighted sums), or None for 1 each; EM's
-            completed tables carry them. Code -1 marks an unobserved cell
+            completed tables carry them. An (N, n) array weighs each family on its own:
+            column i weighs the rows in the counts of variable i's family
+            (`family_weights`). Code -1 marks an unobserved cell
             (`load_table(allow_missing=True)`).
 
     Raises:
@@ -186,6 +188,18 @@ class Dataset:
     def names(self) -> list[str]:
         """The variables' names, in column order."""
         return [v.name for v in self.variables]
+
+    def family_weights(self, child: int) -> np.ndarray | None:
+        """The rows' weights in the counts of a family.
+
+        Args:
+            child: The column of the family's child.
+
+        Returns:
+            An (N,) array, or None for 1 each.
+        """
+        w = self.weights
+        return w[:, child] if w is not None and w.ndim == 2 else w
 
     @property
     def has_unobserved(self) -> bool:
