@@ -11,12 +11,13 @@ from baltazar_drake.affordances.em import Completions, parameter_em
 from baltazar_drake.affordances.inference import InferenceEngine
 from baltazar_drake.affordances.model import LearnSettings, learn
 from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.observation import WATCHED_UNSEEN
 from baltazar_drake.affordances.synthetic import playground_network
 from baltazar_drake.affordances.variables import Dataset, dataset_from_frame, load_table
 from baltazar_drake.errors import BaltazarError
 
 
-def watched(data: Dataset, fraction: float, seed: int, hidden=("Action", "Contact")):
+def watched(data: Dataset, fraction: float, seed: int, hidden=WATCHED_UNSEEN):
     """`data` with `hidden` unobserved in a random `fraction` of the rows."""
     return data.hide(hidden, np.random.default_rng(seed).random(data.n_rows) < fraction)
 

@@ -241,6 +241,41 @@ def _joint_table(net: BayesNet) -> np.ndarray:
     return joint
 
 
+def kl_divergence(p: BayesNet, q: BayesNet, given: Sequence[str] = ()) -> float:
+    """KL(p || q) in nats, exactly, from the two networks' joints; with `given`, the
+    conditional KL of the other variables given those, averaged under p:
+    sum_x p(x) log(p(x_rest | x_given) / q(x_rest | x_given)).
+
+    Args:
+        p: The reference network (the truth).
+        q: The approximating network, with p's variables and states in p's order.
+        given: The variables to condition on; () for the KL of the joints.
+
+    Returns:
+        The divergence, a float >= 0 (inf where q gives probability 0 to what p does not).
+
+    Raises:
+        BaltazarError: Networks over other variables or states; a joint of more than
+            JOINT_LIMIT entries; an unknown variable in `given`.
+    """
+    if [(v.name, v.states) for v in p.variables] != [(v.name, v.states) for v in q.variables]:
+        raise BaltazarError(f"KL of networks over other variables or states: {p.names} and "
+                            f"{q.names}")
+    size = math.prod(int(c) for c in p.cardinalities)
+    if size > JOINT_LIMIT:
+        raise BaltazarError(f"the joint of {p.names} has {size} entries, more than the "
+                            f"{JOINT_LIMIT} the exact KL enumerates")
+    rest = tuple(sorted(set(range(len(p.variables))) - {p.index(n) for n in given}))
+    joints = _joint_table(p), _joint_table(q)
+    logs = []
+    for joint in joints:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            log = np.log(joint) - np.log(joint.sum(axis=rest, keepdims=True))
+        logs.append(np.where(np.isnan(log), -np.inf, log))     # 0 / 0: q gives it nothing
+    seen = joints[0] > 0
+    return float(np.sum(joints[0][seen] * (logs[0][seen] - logs[1][seen])))
+
+
 def _einsum_step(ids, operand_labels, output_labels):
     """One np.einsum call, with labels renumbered from 0 (einsum takes at most 52 labels)."""
     local = {label: k for k, label in enumerate(sorted(set().union(*operand_labels)))}

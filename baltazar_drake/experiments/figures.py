@@ -1,4 +1,5 @@
-"""Figures of the experiments (matplotlib, Agg): Fig. 5.7, 5.8b, 5.9 a-d, 5.10, 5.11, 5.16."""
+"""Figures of the experiments (matplotlib, Agg): Fig. 5.7, 5.8b, 5.9 a-d, 5.10, 5.11, 5.16,
+and learning by observation."""
 
 from __future__ import annotations
 
@@ -27,6 +28,40 @@ def plot_convergence(result: dict, path: str | Path) -> None:
     ax.set_ylabel("log P(all data | learned structure)")
     ax.set_title(f"Convergence ({result['repeats']} subsets per length)")
     ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_observation(study: dict, path: str | Path) -> None:
+    """Learning by observation (`affordances.observation.observation_study`): skeleton SHD,
+    KL and action recognition against the labelled rows, one line per setting, error bars
+    of one standard error over the seeds; the truth's own recognition as a dotted line."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.5))
+    panels = (("skeleton_shd", "skeleton SHD to the truth"),
+              ("kl", "KL(truth || learned), effects | roots"),
+              ("recognition", f"{study['target']} recognised, unlabelled rows"))
+    styles = {"labelled": dict(marker="o"), "labelled+unlabelled": dict(marker="s"),
+              "all labelled": dict(marker=".", ls="--", color="0.5")}
+    names = {"labelled+unlabelled": f"labelled + {study['unlabelled']} unlabelled",
+             "all labelled": "all rows labelled (reference)"}
+    root_n = np.sqrt(len(study["seeds"]))
+    for ax, (metric, label) in zip(axes, panels):
+        for setting, style in styles.items():
+            rows = [r for r in study["summary"] if r["setting"] == setting]
+            ax.errorbar([r["labelled"] for r in rows], [r[metric] for r in rows],
+                        yerr=[r[f"{metric}_sd"] / root_n for r in rows], capsize=3,
+                        label=names.get(setting, setting), **style)
+        if metric == "recognition":
+            ax.axhline(study["truth_recognition"], color="0.3", ls=":", label="the truth")
+        ax.set_xlabel("labelled rows")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[1].set_yscale("log")
+    axes[2].legend(fontsize=7)
+    fig.suptitle(f"Learning by observation: {', '.join(study['hidden'])} unobserved in the "
+                 f"unlabelled rows ({len(study['seeds'])} seeds)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
