@@ -430,7 +430,7 @@ def _observe(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     from baltazar_drake.affordances.discretize import Discretizer, read_raw_table
     from baltazar_drake.affordances.exploration_model import exploration_dataset
     from baltazar_drake.experiments.exploration import explore
-    from baltazar_drake.experiments.figures import plot_observation
+    from baltazar_drake.experiments.figures import plot_watching
     from baltazar_drake.experiments.watching import learning_by_observation, watch
     common = dict(resume=True, scheduler=s.scheduler, progress=progress)
     watched_csv = _start_table(s.out / "watched.csv", restart)
@@ -444,7 +444,7 @@ def _observe(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     held_out = discretizer.transform(read_raw_table(held_out_csv), "held-out.csv")
     result = learning_by_observation(own, watched, held_out, settings, s.observed_own,
                                      s.workers, s.scheduler, progress)
-    plot_observation(result, s.out / "fig-observation.png")
+    plot_watching(result, s.out / "fig-observation.png")
     return {**result, "watch": _relative(s.out, watching),
             "held_out_table": _relative(s.out, held)}
 
