@@ -189,8 +189,10 @@ def test_three_learners_by_observation():
     own, _ = _playground(60, 60, seed=1)
     _, mixed = _playground(60, 0, seed=2)
     held_out = playground_trials(30, seed=3)
+    truth = [own.variables[0].states[c] for c in playground_trials(60, 2).codes[:40, 0]]
     result = learning_by_observation(own, mixed.rows(np.arange(40)), held_out,
-                                     LearnSettings(roots=TRUE_ROOTS), 6, progress=False)
+                                     LearnSettings(roots=TRUE_ROOTS), 6, truth,
+                                     progress=False)
     assert list(result["learners"]) == ["own 6", "own 6 + watched 40", "own 46"]
     assert (result["n_own"], result["n_watched"], result["n_held_out"]) == (6, 40, 30)
     rows = {k: (v["rows"], v["watched_rows"]) for k, v in result["learners"].items()}
@@ -198,8 +200,10 @@ def test_three_learners_by_observation():
     for v in result["learners"].values():
         assert 0 <= v["loo_with_contact"] <= 1 and 0 <= v["loo_without_contact"] <= 1
         assert v["held_out_log_likelihood"] < 0
+        assert 0 <= v["watched_recognition"] <= 1
         assert v["held_out_log_likelihood_per_row"] == pytest.approx(
             v["held_out_log_likelihood"] / 30)
+    assert result["learners"]["own 46"]["watched_recognition"] > 0.5     # chance: 1/3
     assert result["learners"]["own 6"]["em"] is None
     assert result["learners"]["own 6 + watched 40"]["em"]["rows"] == 46
     # More own rows of the true network explain held-out rows of it better.

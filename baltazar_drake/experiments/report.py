@@ -351,6 +351,7 @@ def _observation(out, r) -> str:
     rows = [[_e(name), v["rows"], v["watched_rows"], _percent(v["loo_with_contact"]),
              _percent(v["loo_without_contact"]), f"{v['held_out_log_likelihood']:.1f}",
              f"{v['held_out_log_likelihood_per_row']:.3f}",
+             "—" if v.get("watched_recognition") is None else _percent(v["watched_recognition"]),
              _e(", ".join(f"{a}->{b}" for a, b in v["structure"]))]
             for name, v in o["learners"].items()]
     return _section(
@@ -361,9 +362,11 @@ def _observation(out, r) -> str:
         "(structural EM where cells are unobserved) with the exploration's discretizer; "
         f"leave-one-out recognition is on the first {o['n_own']} own trials (the other rows "
         f"stay in every fold), the log-likelihood on {o['n_held_out']} own trials none of "
-        "them saw (held-out.csv).</p>",
+        "them saw (held-out.csv), and the recognition of the watched rows' actions (what "
+        "the demonstrator did, which the rows do not hold) from what Baltazar saw.</p>",
         _table(["learner", "rows", "watched", "LOO with contact", "LOO without contact",
-                "held-out log-lik", "per row", "chosen structure"], rows),
+                "held-out log-lik", "per row", "watched actions recognised",
+                "chosen structure"], rows),
         _figure(out, "fig-observation.png", "Learning by observation"))
 
 

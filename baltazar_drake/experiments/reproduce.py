@@ -431,7 +431,8 @@ def _observe(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
     from baltazar_drake.affordances.exploration_model import exploration_dataset
     from baltazar_drake.experiments.exploration import explore
     from baltazar_drake.experiments.figures import plot_watching
-    from baltazar_drake.experiments.watching import learning_by_observation, watch
+    from baltazar_drake.experiments.watching import (learning_by_observation, watch,
+                                                     watched_actions)
     common = dict(resume=True, scheduler=s.scheduler, progress=progress)
     watched_csv = _start_table(s.out / "watched.csv", restart)
     held_out_csv = _start_table(s.out / "held-out.csv", restart)
@@ -443,7 +444,8 @@ def _observe(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
                                     allow_missing=True)
     held_out = discretizer.transform(read_raw_table(held_out_csv), "held-out.csv")
     result = learning_by_observation(own, watched, held_out, settings, s.observed_own,
-                                     s.workers, s.scheduler, progress)
+                                     watched_actions(watched_csv, s.seed), s.workers,
+                                     s.scheduler, progress)
     plot_watching(result, s.out / "fig-observation.png")
     return {**result, "watch": _relative(s.out, watching),
             "held_out_table": _relative(s.out, held)}

@@ -171,13 +171,15 @@ def watched_actions(table, seed: int, config: WatchConfig = None) -> list[str]:
 
 # ------------------------------------------------------------------------- learning from it
 def learning_by_observation(own, watched, held_out, settings, n_own: int,
-                            workers: int = 1, scheduler=None, progress: bool = True) -> dict:
+                            watched_truth=None, workers: int = 1, scheduler=None,
+                            progress: bool = True) -> dict:
     """Three learners from the same discretization: the first `n_own` own trials; those
     and the watched rows (action and contact unobserved: learned by structural EM); and
     as many own trials as the two together (when `own` has them). Each is scored on the
     first `n_own` own trials by leave-one-out action recognition (with and without
     contact: the other rows stay in every fold), by the log-likelihood of the held-out
-    own table, and by its edge probabilities.
+    own table, by its edge probabilities, and (given the demonstrator's actions) by how
+    often it recognises the action of a watched row from what Baltazar saw.
 
     Args:
         own: Baltazar's own trials (Dataset, fully observed), in trial order.
@@ -185,16 +187,20 @@ def learning_by_observation(own, watched, held_out, settings, n_own: int,
         held_out: Own trials none of the learners sees (Dataset, fully observed).
         settings: How each learner learns (LearnSettings: the catalogue's roots).
         n_own: The own trials of the first two learners.
+        watched_truth: The action the demonstrator did in each watched row
+            (`watched_actions`); None: not scored.
         workers, scheduler, progress: The leave-one-out folds' executor.
 
     Returns:
         {"learners": {name: {...}}, "n_own", "n_watched", "n_held_out"}: per learner its
         rows, leave-one-out accuracies, held-out log-likelihood (total and per row), the
-        edges with probability > 0 and the EM report when it had unobserved cells.
+        watched rows' recognition (None without `watched_truth`), the edges with
+        probability > 0 and the EM report when it had unobserved cells.
     """
     from baltazar_drake.affordances.em import Completions
     from baltazar_drake.affordances.evaluation import leave_one_out_each
     from baltazar_drake.affordances.model import learn
+    from baltazar_drake.affordances.observation import recognise
     from baltazar_drake.affordances.variables import Dataset
 
     def stacked(*tables):
@@ -208,6 +214,9 @@ def learning_by_observation(own, watched, held_out, settings, n_own: int,
     n_same = n_own + watched.n_rows
     if own.n_rows >= n_same and watched.n_rows:
         learners[f"own {n_same}"] = own.rows(np.arange(n_same))
+    action = own.variables[own.index("Action")]
+    truth = None if watched_truth is None else np.array(
+        [action.states.index(a) for a in watched_truth])
     out = {}
     for name, data in learners.items():
         model = learn(data, settings)
@@ -220,6 +229,8 @@ def learning_by_observation(own, watched, held_out, settings, n_own: int,
                      "loo_without_contact": without_contact["accuracy"],
                      "held_out_log_likelihood": log_lik,
                      "held_out_log_likelihood_per_row": log_lik / held_out.n_rows,
+                     "watched_recognition": None if truth is None or not watched.n_rows
+                     else float(np.mean(recognise(model.network, watched) == truth)),
                      "edges": {f"{e['from']}->{e['to']}": e["probability"]
                                for e in model.edge_list()},
                      "structure": model.structure_edges(),
