@@ -113,3 +113,17 @@ def test_baltazar_learn_reports_em_in_its_json(capsys, tmp_path, real_trials_pat
     em = result["diagnostics"]["em"]
     assert em["converged"] and em["unobserved_cells"] == 2 * len(frame.index[::3])
     assert ["Action", "Contact"] in result["structure"]
+
+
+def test_a_row_may_leave_exactly_the_most_completions_unobserved():
+    """MAX_COMPLETIONS joint states are allowed; one binary variable more is the error."""
+    from baltazar_drake.affordances.em import MAX_COMPLETIONS
+    from baltazar_drake.affordances.variables import Dataset, Variable
+    n = MAX_COMPLETIONS.bit_length() - 1                  # n binary variables: 2**n states
+    variables = tuple(Variable(f"B{i}", ("no", "yes")) for i in range(n + 2))
+    codes = np.zeros((1, n + 2), dtype=np.int64)
+    codes[0, :n] = -1
+    assert len(Completions(Dataset(variables, codes)).codes) == MAX_COMPLETIONS
+    codes[0, n] = -1
+    with pytest.raises(BaltazarError, match=r"row 1 leaves .* more than the 65536"):
+        Completions(Dataset(variables, codes))

@@ -25,7 +25,9 @@ def test_the_study_is_seeded_and_reports_every_count_and_setting(study):
     learned = [r for r in study["runs"] if r["setting"] != "truth"]
     assert sorted((r["seed"], r["labelled"], r["setting"]) for r in learned) == sorted(
         (s, n, setting) for s in (0, 1) for n in (20, 40) for setting in SETTINGS)
+    rows = {setting: n for setting, n in zip(SETTINGS, (0, 120, 120))}
     for r in learned:
+        assert r["rows"] == r["labelled"] + rows[r["setting"]]
         assert r["kl"] > 0 and 0 <= r["recognition"] <= 1
         assert r["skeleton_shd"] <= r["shd"]
         # EM runs exactly where the rows leave cells unobserved.

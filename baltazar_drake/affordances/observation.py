@@ -99,7 +99,7 @@ def _seed_runs(job: _SeedJob) -> list[dict]:
             skeleton, oriented = shd(truth.edges, model.network.edges)
             em = model.posterior.diagnostics.get("em")
             runs.append({
-                "seed": job.seed, "labelled": n, "setting": setting,
+                "seed": job.seed, "labelled": n, "setting": setting, "rows": data.n_rows,
                 "kl": kl_divergence(truth, model.network, roots),
                 "skeleton_shd": skeleton, "shd": oriented,
                 "recognition": float(np.mean(recognise(model.network, watched, job.target)
