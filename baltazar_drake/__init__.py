@@ -47,10 +47,15 @@ _EXPORTS = {
     "build_task_mdp": "baltazar_drake.imitation.taskspec",
     "birl": "baltazar_drake.imitation.birl",
     "BirlResult": "baltazar_drake.imitation.birl",
+    "Teacher": "baltazar_drake.imitation.active",
+    "ask_states": "baltazar_drake.imitation.active",
+    "active_learning_curves": "baltazar_drake.imitation.active",
+    "active_learning_experiments": "baltazar_drake.imitation.active",
     # the experiments (these import pydrake when called)
     "TrialSpec": "baltazar_drake.experiments.exploration",
     "run_trial": "baltazar_drake.experiments.exploration",
     "explore": "baltazar_drake.experiments.exploration",
+    "teach": "baltazar_drake.experiments.teaching",
     "ReproduceSettings": "baltazar_drake.experiments.reproduce",
     "reproduce": "baltazar_drake.experiments.reproduce",
 }

@@ -49,6 +49,14 @@ def positive_float(text: str) -> float:
     return value
 
 
+def share(text: str) -> float:
+    """A number in (0, 1]."""
+    value = positive_float(text)
+    if value > 1:
+        _fail(f"{text}: give a number in (0, 1]")
+    return value
+
+
 def names(text: str) -> str:
     """A comma-separated list of names with none empty (`A,,B` and `,` are refused); the empty
     string is kept (it means "none")."""

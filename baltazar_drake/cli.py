@@ -12,7 +12,8 @@ from typing import Callable
 
 from baltazar_drake.arguments import (input_file, integers, names, names_among,
                                       nonnegative_int, output_file, output_folder,
-                                      positive_float, positive_int, scheduler_address)
+                                      positive_float, positive_int, scheduler_address,
+                                      share)
 from baltazar_drake.errors import BaltazarError, repeated
 
 
@@ -230,15 +231,28 @@ def cmd_imitate(args) -> None:
     from baltazar_drake.imitation.mdp import MDP, load_demonstration
     mdp = MDP.load(args.mdp)
     demo = load_demonstration(args.demo, mdp)
+    if args.ask is not None:
+        from baltazar_drake.imitation.active import action_entropy, ask_states, check_ask_count
+        check_ask_count(args.ask, mdp.n_states, "--ask")       # before BIRL's work
     result = birl(mdp, demo, eta=args.eta, steps=args.steps, seed=args.seed,
                   chains=args.chains)
+    out = result.to_json(mdp)
+    if args.ask is not None:
+        out["ask"] = [mdp.states[x] for x in ask_states(result.action_frequency, demo.states,
+                                                        args.ask, args.seed)]
+        out["entropy"] = dict(zip(mdp.states, action_entropy(result.action_frequency).tolist()))
     if args.out:
         from baltazar_drake.jsonfile import write_json
-        write_json(args.out, result.to_json(mdp))
-    if args.json:
-        _emit(args, result.to_json(mdp), str)
-    else:
-        print(result.format(mdp))
+        write_json(args.out, out)
+
+    def text(r):
+        lines = [result.format(mdp)]
+        if "ask" in r:
+            lines.append(f"ask next ({len(r['ask'])}, most informative first; entropy of the "
+                         "optimal action): " + (", ".join(
+                             f"{s} {r['entropy'][s]:.2f}" for s in r["ask"]) or "none"))
+        return "\n".join(lines)
+    _emit(args, out, text)
 
 
 def cmd_games(args) -> None:
@@ -280,6 +294,26 @@ def cmd_imitate_demos(args) -> None:
     write_json(result["out"], result)
     _emit(args, result, lambda r: format_recycling_demonstrations(r)
           + f"\nresult written to {r['out']}")
+
+
+def cmd_teach(args) -> None:
+    from baltazar_drake.affordances.model import AffordanceModel
+    from baltazar_drake.experiments.recycling import load_policy
+    from baltazar_drake.experiments.teaching import format_teach, teach
+    from baltazar_drake.imitation.taskspec import load_task_spec
+    model = AffordanceModel.load(args.model)
+    teacher = load_policy(args.teacher, load_task_spec("recycling"))
+    discretizer = None
+    if args.discretizer:
+        from baltazar_drake.affordances.discretize import Discretizer
+        discretizer = Discretizer.load(args.discretizer)
+    meshcat = _meshcat(args)
+    result = teach(model, teacher, args.out, budget=args.budget, strategy=args.strategy,
+                   seed=args.seed, confidence=args.confidence, discretizer=discretizer,
+                   workers=args.workers, eta=args.eta, birl_steps=args.steps,
+                   chains=args.chains, record_html=args.record, meshcat=meshcat)
+    _emit(args, result, format_teach)
+    _keep_open(args, meshcat)
 
 
 def _meshcat(args):
@@ -436,6 +470,13 @@ def cmd_reproduce(args) -> None:
     _emit(args, r, text)
 
 
+def _add_birl_options(p) -> None:
+    p.add_argument("--eta", type=positive_float, default=5.0,
+                   help="BIRL's confidence in the demonstrator")
+    p.add_argument("--steps", type=positive_int, default=5000, help="PolicyWalk steps per chain")
+    p.add_argument("--chains", type=positive_int, default=2)
+
+
 def _add_scheduler(p) -> None:
     p.add_argument("--scheduler", type=scheduler_address,
                    help="Dask scheduler address, tcp://HOST:PORT or tls://HOST:PORT with Dask's "
@@ -562,12 +603,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mdp", required=True, type=input_file, help="MDP file (JSON)")
     p.add_argument("--demo", required=True, type=input_file,
                    help="demonstration CSV with columns state,action")
-    p.add_argument("--eta", type=positive_float, default=5.0,
-                   help="confidence in the demonstrator")
-    p.add_argument("--steps", type=positive_int, default=5000, help="PolicyWalk steps per chain")
-    p.add_argument("--chains", type=positive_int, default=2)
+    _add_birl_options(p)
     p.add_argument("--out", type=output_file,
                    help="write the result (policy, reward, confidence) as JSON")
+    p.add_argument("--ask", type=nonnegative_int, metavar="K",
+                   help="also the K states whose demonstration would tell the most (highest "
+                   "entropy of the optimal action; demonstrated states last): \"ask\"")
     _add_common(p)
     p.set_defaults(func=cmd_imitate)
 
@@ -610,12 +651,45 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", type=positive_int,
                    help="only the first N steps of each demonstration "
                    "(a quick check)")
-    p.add_argument("--eta", type=positive_float, default=5.0,
-                   help="BIRL confidence in the demonstrator")
-    p.add_argument("--steps", type=positive_int, default=5000, help="PolicyWalk steps per chain")
-    p.add_argument("--chains", type=positive_int, default=2)
+    _add_birl_options(p)
     _add_common(p)
     p.set_defaults(func=cmd_imitate_demos)
+
+    p = sub.add_parser(
+        "teach", help="Baltazar asks the demonstrator for the recycling states it is least "
+        "sure of (active BIRL) in simulation, recognises the actions through its "
+        "affordances and learns the task",
+        description="Baltazar asks for a start state; the scene is set to it and the "
+        "demonstrator performs the teacher's action there; Baltazar perceives the state and "
+        "recognises the action (no contact); BIRL learns from the pairs so far, and Baltazar "
+        "asks again until every start state's learned action has posterior share >= "
+        "--confidence or the budget is spent. Writes OUT/teach.json (per step: the state "
+        "asked, the action shown and recognised, the policy and per-state entropy after it) "
+        "and OUT/policy.json (the learned policy, as `baltazar imitate --out` writes it).")
+    p.add_argument("--model", required=True, type=input_file,
+                   help="affordance model file (JSON) learned from Baltazar's exploration")
+    p.add_argument("--teacher", required=True, type=input_file,
+                   help="POLICY.json: the demonstrator's policy, {state: action} or what "
+                   "`baltazar imitate --json` prints")
+    p.add_argument("--out", required=True, type=output_folder, help="output folder")
+    p.add_argument("--budget", type=positive_int, default=20,
+                   help="the most demonstrations")
+    p.add_argument("--strategy", default="active", choices=["active", "random"],
+                   help="active: the state whose optimal action is most uncertain; random: "
+                   "the start states in a random order")
+    p.add_argument("--confidence", type=share, default=0.9,
+                   help="stop when every start state's learned action has at least this "
+                   "posterior share")
+    p.add_argument("--discretizer", type=input_file,
+                   help="the discretizer JSON the model's table was made with "
+                   "(needed when the model file carries none)")
+    p.add_argument("--workers", type=positive_int, default=1,
+                   help="processes simulating a random learner's next steps (an active "
+                   "learner asks one at a time)")
+    _add_birl_options(p)
+    _add_meshcat(p, "demonstrations")
+    _add_common(p)
+    p.set_defaults(func=cmd_teach)
 
     p = sub.add_parser("synthetic", help="sample a discrete trial table from the known "
                        "playground network (a data set for users without a robot)")

@@ -70,6 +70,9 @@ def test_an_output_under_a_regular_file_or_naming_a_folder(capsys, tmp_path, tab
     ["synthetic", "--out", "{dir}"],
     ["reproduce", "--out", "{file}"],
     ["imitate-demos", "--model", "{file}", "--out", "{file}"],
+    ["teach", "--model", "{file}", "--teacher", "{file}", "--out", "{file}"],
+    ["teach", "--model", "{file}", "--teacher", "{file}", "--out", "{dir}/t", "--record",
+     "{file}/rec.html"],
 ])
 def test_every_command_checks_its_outputs_before_it_starts(capsys, tmp_path, argv):
     blocker = tmp_path / "a-file"

@@ -8,8 +8,8 @@ import pytest
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.imitation.birl import birl, birl_batch, log_acceptance, log_likelihood
-from baltazar_drake.imitation.mdp import (MDP, Demonstration, optimal_actions, policy_iteration,
-                                          value_iteration)
+from baltazar_drake.imitation.mdp import (Demonstration, grid_world, optimal_actions,
+                                          policy_iteration, value_iteration)
 from test_mdp import two_state_mdp
 
 
@@ -71,23 +71,6 @@ def test_map_is_the_best_reward_of_all_chains():
     for r in (pooled, first):
         q = policy_iteration(mdp, r.map_reward).q
         assert log_likelihood(q, demo.counts(mdp), 5.0) == pytest.approx(r.map_log_likelihood)
-
-
-def grid_world(size=3, slip=0.1, gamma=0.9) -> MDP:
-    """A size x size grid; N/S/E/W move one cell (or stay at a wall), slipping in place with
-    probability `slip`; the far corner is absorbing."""
-    cells = list(itertools.product(range(size), range(size)))
-    moves = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}
-    p = np.zeros((len(cells), len(moves), len(cells)))
-    for x, (i, j) in enumerate(cells):
-        for a, (di, dj) in enumerate(moves.values()):
-            if (i, j) == (size - 1, size - 1):
-                p[x, a, x] = 1.0
-                continue
-            ni, nj = min(max(i + di, 0), size - 1), min(max(j + dj, 0), size - 1)
-            p[x, a, cells.index((ni, nj))] += 1 - slip
-            p[x, a, x] += slip
-    return MDP(tuple(f"{i}{j}" for i, j in cells), tuple(moves), p, gamma)
 
 
 def test_birl_recovers_the_optimal_policy_from_its_demonstration():

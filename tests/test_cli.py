@@ -168,6 +168,84 @@ def test_imitate_bad_demonstration(capsys, tmp_path, real_trials_path):
     assert code == 2 and "row 2: unknown action 'Jump'" in err
 
 
+@pytest.fixture
+def grid_files(tmp_path):
+    """A 3 x 3 grid world's MDP file and a one-pair demonstration."""
+    from baltazar_drake.imitation.mdp import grid_world
+    mdp_path, demo = tmp_path / "grid.json", tmp_path / "demo.csv"
+    grid_world().save(mdp_path)
+    demo.write_text("state,action\n11,S\n")
+    return mdp_path, demo
+
+
+def test_imitate_ask_names_the_states_to_demonstrate_next(capsys, grid_files, tmp_path):
+    mdp_path, demo = grid_files
+    argv = ["imitate", "--mdp", str(mdp_path), "--demo", str(demo), "--steps", "400"]
+    code, out, _ = run(capsys, *argv, "--ask", "3", "--json", "--out", str(tmp_path / "r.json"))
+    r = json.loads(out)
+    assert code == 0 and len(r["ask"]) == len(set(r["ask"])) == 3
+    assert "11" not in r["ask"] and "22" not in r["ask"]    # demonstrated; certain (absorbing)
+    entropy = [r["entropy"][s] for s in r["ask"]]
+    assert entropy == sorted(entropy, reverse=True) and entropy[-1] > 0
+    assert max(v for s, v in r["entropy"].items() if s not in r["ask"] + ["11"]) <= entropy[-1]
+    assert json.loads((tmp_path / "r.json").read_text())["ask"] == r["ask"]
+    assert set(r["policy"]) == set(r["entropy"])
+    code, text, _ = run(capsys, *argv, "--ask", "2")
+    assert code == 0 and "ask next (2, most informative first" in text
+    assert all(s in text for s in r["ask"][:2])
+    code, out, _ = run(capsys, *argv, "--json")
+    assert "ask" not in json.loads(out)
+
+
+@pytest.mark.parametrize("k, expected", [("10", "cannot ask for 10 states (--ask): give 0 to 9"),
+                                         ("-1", "--ask: -1 is below 0")])
+def test_imitate_bad_ask(capsys, grid_files, k, expected):
+    mdp_path, demo = grid_files
+    code, out, err = run(capsys, "imitate", "--mdp", str(mdp_path), "--demo", str(demo),
+                         "--ask", k)
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert expected in err and "Traceback" not in err
+
+
+def test_teach_passes_its_options_and_checks_the_teacher(capsys, tmp_path, monkeypatch,
+                                                       real_trials_path):
+    """`baltazar teach` on the real trials' model, the simulated loop stubbed (tests/
+    test_teaching.py runs it): the options reach `teach`, its result is printed; a bad
+    teacher or confidence is one line."""
+    from baltazar_drake.experiments import teaching
+    from baltazar_drake.imitation.chapter import OPTIMAL_ACTIONS
+    model, teacher = tmp_path / "m.json", tmp_path / "teacher.json"
+    assert main(["learn", str(real_trials_path), "--out", str(model)]) == 0
+    teacher.write_text(json.dumps({s: good[0] for s, good in OPTIMAL_ACTIONS.items()}))
+    capsys.readouterr()
+    seen = {}
+
+    def fake(model, teacher, out_dir, **options):
+        seen.update(options, teacher=teacher, out_dir=out_dir)
+        return {"steps": [], "policy": teacher, "stopped": "budget", "demonstrations": 0,
+                "pairs": 0, "wrong_states": 0, "strategy": options["strategy"]}
+    monkeypatch.setattr(teaching, "teach", fake)
+    argv = ["teach", "--model", str(model), "--teacher", str(teacher), "--out",
+            str(tmp_path / "t")]
+    code, out, _ = run(capsys, *argv, "--budget", "3", "--strategy", "random", "--seed", "2",
+                       "--json")
+    assert code == 0 and json.loads(out)["strategy"] == "random"
+    assert (seen["budget"], seen["strategy"], seen["seed"], seen["confidence"]) == \
+        (3, "random", 2, 0.9)
+    assert seen["teacher"]["box|small_ball"] == "GrL" and seen["out_dir"] == str(tmp_path / "t")
+    code, text, _ = run(capsys, *argv)
+    assert code == 0 and "active questions: stopped (budget)" in text
+    monkeypatch.undo()
+    code, _, err = run(capsys, *argv, "--confidence", "1.5")
+    assert code == 2 and "--confidence: 1.5: give a number in (0, 1]" in err
+    assert len(err.strip().splitlines()) == 1
+    teacher.write_text(json.dumps({**{s: good[0] for s, good in OPTIMAL_ACTIONS.items()},
+                                   "box|small_ball": "Jump"}))
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and "action 'Jump' in state 'box|small_ball'" in err
+    assert "Traceback" not in err
+
+
 @pytest.fixture(scope="module")
 def explored(tmp_path_factory):
     """A trial table of one trial, made by `baltazar explore --json`, and its output."""

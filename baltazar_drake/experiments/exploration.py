@@ -25,7 +25,7 @@ import numpy as np
 from baltazar_drake.affordances.variables import ACTION_NAMES
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.executor import parallel_map
-from baltazar_drake.experiments.workers import init_worker, worker_scene
+from baltazar_drake.experiments.workers import init_worker, record_runs, worker_scene
 from baltazar_drake.perception.descriptors import DESCRIPTOR_NAMES
 from baltazar_drake.perception.effects import EFFECT_NAMES
 from baltazar_drake.trials import (TRIAL_COLUMNS, TrialTableWriter, failed_row, pending,
@@ -534,31 +534,20 @@ def record_trials(config: ExplorationConfig, run_seed: int, trials: int, html_pa
         f"{s.trial} ({s.action})" for s in specs) + f" again to record them in {html_path}",
         file=sys.stderr, flush=True)
     html_path = Path(html_path)
-    html_path.parent.mkdir(parents=True, exist_ok=True)
-    fps = 1.0 / playground.station.scenario.visualization.publish_period
-    meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
-    recording = meshcat.get_mutable_recording()
-    offset, segments, rows, figures = 0.0, [], [], []
-    for spec in specs:
+    rows, figures = [], []
+
+    def run(spec):
         grabber = CameraGrabber(playground)
-        # Each trial runs from t = 0, exactly as in the table (a shifted clock would
-        # round the periodic events' times differently, and contact amplifies that);
-        # its frames go `offset` later on the recording's timeline: the animation's
-        # start time only maps times to frames, it is not sent to Meshcat.
-        recording.set_start_time(-offset)
         result = run_trial(playground, spec, config.settings.timeout, on_step=grabber)
-        segments.append({"trial": spec.trial, "action": spec.action, "object": spec.object,
-                         "height": spec.height, "status": result.row["status"],
-                         "start_sec": offset, "end_sec": offset + result.sim_time})
         rows.append(result.row)
         png = html_path.with_name(f"{html_path.stem}-{spec.trial}-{spec.action}.png")
         save_camera_views(playground.params.perception, grabber.frames, spec, png)
         figures.append(str(png))
-        offset = math.ceil(offset + result.sim_time) + 1.0   # a second between trials
-    recording.set_start_time(0.0)
-    meshcat.StopRecording()
-    meshcat.PublishRecording()
-    html_path.write_text(meshcat.StaticHtml())
+        return ({"trial": spec.trial, "action": spec.action, "object": spec.object,
+                 "height": spec.height, "status": result.row["status"]}, result.sim_time)
+
+    segments = record_runs(meshcat, playground.station.scenario.visualization.publish_period,
+                           html_path, specs, run)
     summary = {"html": str(html_path), "segments": segments, "camera_views": figures}
     if table is not None:
         summary["matches_table"] = _compare_rows(rows, table)

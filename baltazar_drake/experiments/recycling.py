@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
 import sys
 import time
 import typing
@@ -27,7 +26,7 @@ from baltazar_drake.errors import BaltazarError
 from baltazar_drake.jsonfile import read_json
 from baltazar_drake.executor import parallel_map
 from baltazar_drake.experiments.exploration import load_exploration_settings
-from baltazar_drake.experiments.workers import init_worker, worker_scene
+from baltazar_drake.experiments.workers import init_worker, record_runs, worker_scene
 from baltazar_drake.imitation.taskspec import EMPTY, INVALID, SLOT_SEPARATOR
 from baltazar_drake.trials import trial_seed
 
@@ -395,21 +394,13 @@ def record_games(config: RecyclingConfig, games: typing.Sequence[tuple], html_pa
           + f" again to record them in {html_path}", file=sys.stderr, flush=True)
     meshcat = meshcat if meshcat is not None else StartMeshcat()
     game = config.build(meshcat)
-    fps = 1.0 / game.station.scenario.visualization.publish_period
-    meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
-    recording = meshcat.get_mutable_recording()
-    offset, segments = 0.0, []
-    for start, seed in games:
-        recording.set_start_time(-offset)
+
+    def run(item):
+        start, seed = item
         result = play_game(game, start, seed, config.timeout, config.linger_sec)
-        segments.append({"start": start, "seed": seed, "cleared": result["cleared"],
-                         "status": result["status"], "start_sec": offset,
-                         "end_sec": offset + result["sim_time"]})
-        offset = math.ceil(offset + result["sim_time"]) + 1.0
-    recording.set_start_time(0.0)
-    meshcat.StopRecording()
-    meshcat.PublishRecording()
-    html_path = Path(html_path)
-    html_path.parent.mkdir(parents=True, exist_ok=True)
-    html_path.write_text(meshcat.StaticHtml())
+        return ({"start": start, "seed": seed, "cleared": result["cleared"],
+                 "status": result["status"]}, result["sim_time"])
+
+    segments = record_runs(meshcat, game.station.scenario.visualization.publish_period,
+                           html_path, games, run)
     return {"html": str(html_path), "segments": segments}

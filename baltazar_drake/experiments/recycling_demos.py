@@ -69,13 +69,58 @@ def kind_objects(spec, objects: typing.Mapping) -> dict[str, list[str]]:
     return out
 
 
+def stage_step(spec, by_kind: typing.Mapping, demo: str, step: int, index: int, seed: int,
+               state: str, action: str, lambda_range: tuple, yaw_range_deg: tuple) -> DemoStep:
+    """One demonstrated pair staged: the state's objects of each kind in their slots (the
+    kinds' objects of `kind_objects` in turn), their yaws and the action's λ drawn from
+    `seed`.
+
+    Args:
+        spec: The recycling TaskSpec.
+        by_kind: `kind_objects`: kind -> the station's objects of that kind.
+        demo: The demonstration's name, for the step and messages.
+        step: The step's position in its demonstration.
+        index: Its index over the run (the seed's).
+        seed: Its seed.
+        state: The true task state.
+        action: The task action the demonstrator performs.
+        lambda_range: The range λ is drawn from (m).
+        yaw_range_deg: The range the objects' yaws are drawn from (degrees).
+
+    Returns:
+        The DemoStep.
+
+    Raises:
+        BaltazarError: The scene has too few objects of a kind, or the action's slot is
+            empty in the state.
+    """
+    from baltazar_drake.imitation.taskspec import EMPTY, SLOT_SEPARATOR
+    rng = np.random.default_rng(seed)
+    placements, used = [], {}
+    for slot, kind in zip(spec.slots, state.split(SLOT_SEPARATOR)):
+        if kind == EMPTY:
+            continue
+        k = used.get(kind, 0)
+        if k >= len(by_kind[kind]):
+            raise BaltazarError(f"state {state!r} needs {k + 1} object(s) of kind "
+                                f"{kind!r}; the scenario has {by_kind[kind]}")
+        used[kind] = k + 1
+        placements.append((by_kind[kind][k], slot, float(rng.uniform(*yaw_range_deg))))
+    net_action, slot = spec.actions[action]
+    acted = next((name for name, s, _ in placements if s == slot), None)
+    if acted is None:
+        raise BaltazarError(f"{demo} step {step}: {action} acts on the {slot} slot, "
+                            f"empty in state {state!r}")
+    return DemoStep(demo, step, index, seed, state, action, tuple(placements), slot, acted,
+                    net_action, float(rng.uniform(*lambda_range)))
+
+
 def draw_steps(spec, mdp, objects: typing.Mapping, seed: int, lambda_range: tuple,
                yaw_range_deg: tuple, limit: int | None = None) -> list[DemoStep]:
     """The steps of Demo1 then Demo2 (`limit`: only the first steps of each); step k of
     the whole sequence (Demo1's 21, then Demo2's) draws from `trial_seed(seed, k)`, with or
     without a limit."""
     from baltazar_drake.imitation.chapter import demo1, demo2
-    from baltazar_drake.imitation.taskspec import EMPTY, SLOT_SEPARATOR
     by_kind = kind_objects(spec, objects)
     steps, offset = [], 0
     for demo, make in zip(DEMOS, (demo1, demo2)):
@@ -83,28 +128,8 @@ def draw_steps(spec, mdp, objects: typing.Mapping, seed: int, lambda_range: tupl
         pairs = [(mdp.states[int(x)], mdp.actions[int(a)]) for x, a in zip(d.states, d.actions)]
         for step, (state, action) in enumerate(pairs[:limit]):
             index = offset + step
-            step_seed = trial_seed(seed, index)
-            rng = np.random.default_rng(step_seed)
-            contents = state.split(SLOT_SEPARATOR)
-            placements, used = [], {}
-            for slot, kind in zip(spec.slots, contents):
-                if kind == EMPTY:
-                    continue
-                k = used.get(kind, 0)
-                if k >= len(by_kind[kind]):
-                    raise BaltazarError(f"state {state!r} needs {k + 1} object(s) of kind "
-                                        f"{kind!r}; the scenario has {by_kind[kind]}")
-                used[kind] = k + 1
-                placements.append((by_kind[kind][k], slot,
-                                   float(rng.uniform(*yaw_range_deg))))
-            net_action, slot = spec.actions[action]
-            acted = next((name for name, s, _ in placements if s == slot), None)
-            if acted is None:
-                raise BaltazarError(f"{demo} step {step}: {action} acts on the {slot} slot, "
-                                    f"empty in state {state!r}")
-            steps.append(DemoStep(demo, step, index, step_seed, state, action,
-                                  tuple(placements), slot, acted, net_action,
-                                  float(rng.uniform(*lambda_range))))
+            steps.append(stage_step(spec, by_kind, demo, step, index, trial_seed(seed, index),
+                                    state, action, lambda_range, yaw_range_deg))
         offset += len(pairs)
     return steps
 
@@ -190,6 +215,28 @@ def recognised_pairs(rows: typing.Sequence[dict]) -> list[tuple[str, str]]:
 
 
 # ------------------------------------------------------------------------- all of it
+def output_folder(out_dir, contents: str) -> Path | None:
+    """The output folder, made if missing.
+
+    Args:
+        out_dir: Its path, or None (nothing is written).
+        contents: What goes in it, for the message.
+
+    Returns:
+        It as a Path, or None.
+
+    Raises:
+        BaltazarError: It is a file.
+    """
+    if out_dir is None:
+        return None
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise BaltazarError(f"{out}: not a folder (the output folder for {contents})")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
 def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 0,
                              workers: int = 1, scheduler=None, limit: int | None = None,
                              look_sec: float = DEFAULT_LOOK_SEC, eta: float = DEFAULT_ETA,
@@ -226,12 +273,7 @@ def recycling_demonstrations(model, discretizer=None, out_dir=None, seed: int = 
     yaw_range = load_exploration_settings().yaw_range_deg
     steps = draw_steps(spec, mdp, diagram.station.objects, seed, config.lambda_range,
                        yaw_range, limit)
-    out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        if out.exists() and not out.is_dir():
-            raise BaltazarError(f"{out}: not a folder (the output folder for demo1.csv, "
-                                "demo2.csv)")
-        out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir, "demo1.csv, demo2.csv")
 
     start = time.perf_counter()
     rows = parallel_map(step_job, [(s, config, float(look_sec)) for s in steps],

@@ -426,3 +426,37 @@ def optimal_actions(q: np.ndarray, tolerance: float = 1e-6) -> list[list[int]]:
     """Every action within `tolerance` of the best, per state (ties are part of a learned
     policy: the chapter lists two actions where both are optimal)."""
     return [[int(a) for a in np.flatnonzero(row >= row.max() - tolerance)] for row in q]
+
+
+# --------------------------------------------------------------------------- a grid world
+
+GRID_MOVES = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}
+
+
+def grid_world(size: int = 3, slip: float = 0.1, gamma: float = 0.9) -> MDP:
+    """A size x size grid: N/S/E/W move one cell (or stay at a wall), slipping in place with
+    probability `slip`; the far corner is absorbing. State "ij" is row i, column j.
+
+    Args:
+        size: Cells per side, >= 2.
+        slip: The probability that a move leaves the agent where it is, in [0, 1].
+        gamma: The discount.
+
+    Returns:
+        The MDP, its states in row-major order ("00", "01", ...), its actions N, S, E, W.
+    """
+    if int(size) < 2 or not 0 <= slip <= 1:
+        raise BaltazarError(f"a grid world needs size >= 2 and slip in [0, 1], got size = "
+                            f"{size}, slip = {slip}")
+    size = int(size)
+    n = size * size
+    p = np.zeros((n, len(GRID_MOVES), n))
+    for x in range(n - 1):                      # the last cell, the far corner, is absorbing
+        i, j = divmod(x, size)
+        for a, (di, dj) in enumerate(GRID_MOVES.values()):
+            ni, nj = min(max(i + di, 0), size - 1), min(max(j + dj, 0), size - 1)
+            p[x, a, ni * size + nj] += 1 - slip
+            p[x, a, x] += slip
+    p[n - 1, :, n - 1] = 1.0
+    return MDP(tuple(f"{i}{j}" for i in range(size) for j in range(size)), tuple(GRID_MOVES),
+               p, gamma)
