@@ -1,4 +1,5 @@
-"""Figures of the experiments (matplotlib, Agg): Fig. 5.7, 5.8b, 5.9 a-d, 5.10, 5.11, 5.16."""
+"""Figures of the experiments (matplotlib, Agg): Fig. 5.7, 5.8b, 5.9 a-d, 5.10, 5.11, 5.16, and
+active against random demonstration requests."""
 
 from __future__ import annotations
 
@@ -302,4 +303,51 @@ def plot_figure_5_16(result: dict, path: str | Path):
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    return fig
+
+
+def plot_active_learning(results: dict, path: str | Path):
+    """Active against random questions (`imitation.active.active_learning_experiments`): one
+    panel per task and recognition error rate, the learned policy's wrong states (mean over
+    the learners, solid) and the entropy of the optimal action summed over the states
+    (dashed, right axis) against the demonstrations, with each strategy's median number of
+    demonstrations until the policy is optimal for good (dotted). Returns the figure.
+
+    Args:
+        results: {task: {error rate: `active_learning_curves` result}}.
+        path: The PNG to write.
+
+    Returns:
+        The matplotlib Figure.
+    """
+    from matplotlib.figure import Figure
+
+    cases = [(task, rate, curves) for task, by_rate in results.items()
+             for rate, curves in by_rate.items()]
+    fig = Figure(figsize=(4.6 * min(len(cases), 2), 3.4 * ((len(cases) + 1) // 2)))
+    axes = np.atleast_1d(fig.subplots((len(cases) + 1) // 2, min(len(cases), 2))).ravel()
+    colours = {"active": "tab:blue", "random": "tab:orange"}
+    for ax, (task, rate, curves) in zip(axes, cases):
+        right = ax.twinx()
+        medians = []
+        for strategy, colour in colours.items():
+            c = curves[strategy]
+            n = np.arange(1, len(c["mean_wrong_states"]) + 1)
+            ax.plot(n, c["mean_wrong_states"], color=colour, label=f"{strategy}: wrong states")
+            right.plot(n, c["mean_entropy"], color=colour, linestyle="--", alpha=0.6)
+            median = c["demonstrations_to_optimal"]["median"]
+            medians.append("-" if median is None else f"{median:g}")
+            if median is not None:
+                ax.axvline(median, color=colour, linestyle=":")
+        ax.set_xlabel("demonstrations")
+        ax.set_ylabel("wrong states (mean)")
+        right.set_ylabel("entropy, summed (dashed)")
+        ax.set_title(f"{task}, {100 * float(rate):.0f}% errors: median {medians[0]} vs "
+                     f"{medians[1]}", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in axes[len(cases):]:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
     return fig
