@@ -308,7 +308,8 @@ def test_only_the_sizes_a_run_changes_enter_the_stage_keys(tmp_path):
         "controller": {"controller_trials": 6}, "evaluate": {}, "games": {"games": ["a"]},
         "imitation": {"demo_steps": 1, "birl_steps": 100},
         "fig516": {"fig516_trials": 2, "birl_steps": 100},
-        "play": {"play_starts": ["box|small_ball"]}, "observe": {"watched": 9}}
+        "play": {"play_starts": ["box|small_ball"]}, "observe": {"watched": 9},
+        "active": {"birl_steps": 100}}
 
 
 def test_bad_sizes(tmp_path):
@@ -337,7 +338,8 @@ def test_bad_sizes(tmp_path):
 # rest: every stage's cost is simulated time with the eyes rendering).
 SMALL = dict(trials=30, controller_trials=2, convergence_repeats=2, games=("a",),
              demonstrations=1, demo_steps=1, birl_steps=50, fig516_trials=1,
-             play_starts=("big_ball|small_ball",), observed_own=10, watched=4, held_out=4)
+             play_starts=("big_ball|small_ball",), observed_own=10, watched=4, held_out=4,
+             active_runs=1)
 # What each stage writes into the report directory (besides stages/<stage>.json).
 STAGE_FILES = {
     "explore": ("raw.csv", "raw.csv.json", "exploration.html"),
@@ -349,6 +351,7 @@ STAGE_FILES = {
     "imitation": ("demos/demo1.csv", "demos/demo2.csv"),
     "fig516": ("fig-5-16.png",), "play": ("recycling.html",),
     "observe": ("watched.csv", "held-out.csv", "fig-observation.png"),
+    "active": ("fig-active.png",),
     "report": ("index.html", "results.json")}
 TASK_ACTIONS = {"TcL", "TcR", "TpL", "TpR", "GrL", "GrR"}
 
@@ -400,9 +403,15 @@ def test_a_small_run_writes_every_stages_outputs(small_run):
     assert observe["learners"]["own 10 + watched 4"]["watched_rows"] == 4
     watched_rows = pd.read_csv(out / "watched.csv", keep_default_na=False)
     assert (watched_rows["action"] == "").all() and (watched_rows["contact"] == "").all()
+    active = stages["active"]
+    assert set(active) == {"recycling", "grid"}
+    for case in (c for rates in active.values() for c in rates.values()):
+        assert len(case["active"]["demonstrations_to_optimal"]["values"]) == 1
+        assert case["settings"]["steps"] == 50
     page = (out / "index.html").read_text()
     assert "Fig. 5.16" in page and "recycling.html" in page
     assert "Learning by observation" in page and "fig-observation.png" in page
+    assert "active BIRL" in page and "fig-active.png" in page
 
 
 @pytest.mark.slow

@@ -370,6 +370,35 @@ def _observation(out, r) -> str:
         _figure(out, "fig-observation.png", "Learning by observation"))
 
 
+def _active(out, r) -> str:
+    a = r.get("active")
+    if not a:
+        return ""
+    def median(curve):
+        return "never" if curve["median"] is None else f"{curve['median']:g}"
+
+    rows = []
+    for task, rates in a.items():
+        for rate, c in rates.items():
+            rows.append([_e(task), f"{100 * float(rate):.0f}%"] + [
+                f"{median(c['active'][m])} / {median(c['random'][m])}"
+                for m in ("demonstrations_to_optimal", "first_optimal", "confident_at")]
+                + ["—" if c["ratio"] is None else f"{c['ratio']:.2f}",
+                   "yes" if c["goal_met"] else "no"])
+    return _section(
+        "Asking for the right demonstration (active BIRL)",
+        "<p>The learner asks for the state where BIRL's posterior is least sure of the "
+        "optimal action (the entropy of the sampled rewards' optimal actions there); random "
+        "learners take the states in a random order. Medians over the learners of the "
+        "demonstrations until the learned policy is optimal for good, first optimal, and "
+        "confident; the goal is active at most half of random's median (ratio &le; 0.5). "
+        "The recycling game is built from this run's network, with the chapter's optimal "
+        "actions as the teacher (<code>imitation/active.py</code>).</p>",
+        _table(["task", "recognition errors", "optimal for good (active / random)",
+                "first optimal", "confident", "ratio", "goal"], rows),
+        _figure(out, "fig-active.png", "Active against random demonstration requests"))
+
+
 def write_report(out: Path, results: dict, headline: dict, walls: dict) -> Path:
     """DIR/index.html from the stages' results (see reproduce.py)."""
     out = Path(out)
@@ -396,7 +425,7 @@ def write_report(out: Path, results: dict, headline: dict, walls: dict) -> Path:
         _controller(out, results), _evaluation(out, results), _games(out, results),
         _demonstrator(out, results),
         _table54(out, results, headline), _fig516(out, results), _play(out, results),
-        _observation(out, results),
+        _observation(out, results), _active(out, results),
         '<p><a href="results.json">results.json</a> · <a href="model.json">model.json</a> · '
         '<a href="raw.csv">raw.csv</a> · <a href="discrete.csv">discrete.csv</a></p>'])
     path = out / "index.html"

@@ -22,13 +22,14 @@ from baltazar_drake.imitation.birl import DEFAULT_STEPS as BIRL_STEPS
 from baltazar_drake.jsonfile import read_json, write_json
 
 STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games",
-          "demonstrator", "imitation", "fig516", "play", "observe", "report")
+          "demonstrator", "imitation", "fig516", "play", "observe", "active", "report")
 # What each stage reads from the stages before it.
 NEEDS = {"explore": (), "discretize": ("explore",), "learn": ("discretize",),
          "controller": ("discretize",), "evaluate": ("learn",), "games": ("learn",),
          "demonstrator": ("learn",),
          "imitation": ("learn", "controller"), "fig516": ("learn", "controller"),
          "play": ("controller", "imitation"), "observe": ("explore", "discretize"),
+         "active": ("learn",),
          "report": STAGES[:-1]}
 TAP_RIGHT_PROBE = ("big_ball|small_ball", "small_ball|small_ball", "box|small_ball")
 DEFAULT_TRIALS = 300
@@ -41,13 +42,15 @@ FIG516_TRIALS = 100                # noisy demonstrations per error rate, for Fi
 OBSERVED_OWN = 30
 WATCHED = 270
 HELD_OUT = 100
+ACTIVE_RUNS = 5                    # active learners and random orders per case (issue 21)
 # The sizes a smaller run may set (a quick check: tests/test_reproduce.py's smoke run);
 # a stage's key holds those that differ from the default run's, so that a default run's
 # finished stages stay reusable.
 SIZES = {"controller": ("controller_trials",), "evaluate": ("convergence_repeats",),
          "games": ("games",), "imitation": ("demo_steps", "birl_steps"),
          "fig516": ("fig516_trials", "birl_steps"), "play": ("play_starts",),
-         "observe": ("observed_own", "watched", "held_out")}
+         "observe": ("observed_own", "watched", "held_out"),
+         "active": ("active_runs", "birl_steps")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,6 +81,8 @@ class ReproduceSettings:
             exploration's).
         watched: Demonstrations Baltazar watches (`baltazar watch`) for them.
         held_out: Own trials explored (with seed + 1) for their held-out log-likelihood.
+        active_runs: Active learners, and random orders, per case of the active
+            demonstration requests.
 
     Raises:
         BaltazarError: `out` exists and is not a directory; `trials` < 30; `workers`,
@@ -103,6 +108,7 @@ class ReproduceSettings:
     observed_own: int = OBSERVED_OWN
     watched: int = WATCHED
     held_out: int = HELD_OUT
+    active_runs: int = ACTIVE_RUNS
 
     def __post_init__(self):
         if Path(self.out).exists() and not Path(self.out).is_dir():
@@ -116,7 +122,7 @@ class ReproduceSettings:
             raise BaltazarError(f"demonstrations must be >= 1 per action, got "
                                 f"{self.demonstrations}")
         sizes = ("controller_trials", "convergence_repeats", "birl_steps", "fig516_trials",
-                 "observed_own", "watched", "held_out")
+                 "observed_own", "watched", "held_out", "active_runs")
         for name in sizes + (("demo_steps",) if self.demo_steps is not None else ()):
             if int(getattr(self, name)) < 1:
                 raise BaltazarError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -451,6 +457,17 @@ def _observe(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
             "held_out_table": _relative(s.out, held)}
 
 
+def _active(s: ReproduceSettings) -> dict:
+    from baltazar_drake.experiments.figures import plot_active_learning
+    from baltazar_drake.imitation.active import active_learning_experiments
+    model, _ = _load_model(s)
+    result = active_learning_experiments(model.network, runs=s.active_runs,
+                                         random_orders=s.active_runs, seed=s.seed,
+                                         steps=s.birl_steps)
+    plot_active_learning(result, s.out / "fig-active.png")
+    return result
+
+
 def _play(s: ReproduceSettings, imitation: dict, controller: dict, progress: bool) -> dict:
     from baltazar_drake.experiments.recycling import play_recycling
     model, discretizer = _load_model(s)
@@ -526,6 +543,9 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
       (watched.csv: no action, no contact), and learners from its own first trials, those
       and the watched ones, and as many own trials are compared (held-out.csv: own trials
       none of them sees): fig-observation.png
+    - active: demonstrations asked where BIRL is least sure, against random orders, on
+      the recycling game of this run's network and a small grid, with and without 15%
+      recognition errors: fig-active.png
     - report: index.html and results.json (the headline figures)
 
     Args:
@@ -566,9 +586,13 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     stages.run("fig516", {**common, **s.sizes("fig516")}, lambda: _fig516(s, controller))
     stages.run("play", {**common, **s.sizes("play")},
                lambda: _play(s, imitation, controller, progress))
+    # The chapter's figures are written now, so that they stand should a later stage
+    # (beyond the chapter) not finish; the report stage rewrites them with the wall time.
+    write_json(s.out / "results.json", headline(stages.results, stages.walls, s.trials))
     observe_settings = {**common, **explore_settings, **s.sizes("observe")}
     restart = stages.restarting("observe", observe_settings)
     stages.run("observe", observe_settings, lambda: _observe(s, progress, restart))
+    stages.run("active", {**common, **s.sizes("active")}, lambda: _active(s))
 
     def report():
         walls = {k: v for k, v in stages.walls.items() if k != "report"}
