@@ -33,16 +33,23 @@ def _roots(args, names) -> list[str]:
 
 def _load_discrete(args, missing: bool = False):
     """The discrete table; with --discretizer its states are the discretizer's (so a state
-    that no row shows still exists) and the discretizer goes into the model file."""
+    that no row shows still exists) and the discretizer goes into the model file; with
+    --states, the states a network file or the catalogue declares."""
     from baltazar_drake.affordances.variables import load_table
     discretizer = getattr(args, "discretizer", None)
+    if discretizer and args.states:
+        raise BaltazarError("--discretizer fixes every variable's states: drop --states")
     if discretizer:
         from baltazar_drake.affordances.discretize import Discretizer
         disc = Discretizer.load(discretizer)
         data = load_table(args.table, variables=disc.variables, allow_missing=missing)
         args.discretizer_json = disc.to_json()
     else:
-        data = load_table(args.table, allow_missing=missing)
+        states = None
+        if args.states:
+            from baltazar_drake.affordances.model import declared_states
+            states = declared_states(args.states)
+        data = load_table(args.table, allow_missing=missing, states=states)
     return data.with_roles(_roots(args, data.names))
 
 
@@ -310,14 +317,43 @@ def _keep_open(args, meshcat) -> None:
         print(f"baltazar {args.command}: Meshcat stopped", file=sys.stderr)
 
 
+def _curiosity_settings(args):
+    """The active strategy's settings of the command line (CuriositySettings)."""
+    from baltazar_drake.affordances.curiosity import CuriositySettings
+    return CuriositySettings(measure=args.measure, relearn_every=args.relearn_every)
+
+
 def cmd_explore(args) -> None:
     from baltazar_drake.experiments.exploration import explore, format_summary
+    if args.world:
+        _explore_world(args)
+        return
+    if args.roots is not None:
+        raise BaltazarError("--roots names the variables a --world's strategy sets; the "
+                            "playground's are the catalogue's")
     meshcat = _meshcat(args)
     r = explore(args.trials, args.seed, args.workers, args.out, resume=args.resume,
                 meshcat=meshcat, scheduler=args.scheduler,
                 scenario_path=args.scenario, record_html=args.record)
     _emit(args, r, format_summary)
     _keep_open(args, meshcat)
+
+
+def _explore_world(args) -> None:
+    """`baltazar explore --world NET.bif --roots A,B --strategy S ...`: no simulation."""
+    from baltazar_drake.affordances.variables import parse_names
+    from baltazar_drake.affordances.world import explore_world, format_world_summary
+    for option in ("meshcat", "record", "scenario", "scheduler", "discretizer"):
+        if getattr(args, option):
+            raise BaltazarError(f"--{option} is for the simulated playground; --world "
+                                "explores a network without it")
+    if not args.roots:
+        raise BaltazarError("--world needs --roots: the variables the strategy sets, "
+                            "e.g. --roots Action,Shape")
+    r = explore_world(args.world, parse_names(args.roots), args.strategy, args.trials,
+                      args.seed, args.out, resume=args.resume,
+                      settings=_curiosity_settings(args))
+    _emit(args, r, format_world_summary)
 
 
 def cmd_watch(args) -> None:
@@ -397,7 +433,16 @@ def cmd_synthetic(args) -> None:
 
 # --------------------------------------------------------------------------- parser
 
+def _states_source(text: str) -> str:
+    """--states: "catalogue", or a readable network file."""
+    return text if text == "catalogue" else input_file(text)
+
+
 def _add_learning_options(p) -> None:
+    p.add_argument("--states", type=_states_source,
+                   help="declared states, seen or not (a column constant so far is then a "
+                   "variable): NET.bif / NET.xmlbif (its variables' states, e.g. the world "
+                   "of `explore --world`) or 'catalogue' (Action's and Height's)")
     p.add_argument("--roots", type=names,
                    help="interventional variables (no parents), comma separated; "
                    "default: the catalogue's Action, Height, Color, Shape, Size present; '' for none")
@@ -474,12 +519,30 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("explore", help="Baltazar explores the playground in simulation: one "
-                       "row of the raw trial table per trial (Fig. 5.6)")
+                       "row of the raw trial table per trial (Fig. 5.6); or, with --world, "
+                       "a world given as a network")
     p.add_argument("--trials", type=positive_int, default=300)
     p.add_argument("--workers", type=positive_int, default=2)
     p.add_argument("--out", required=True, type=output_file,
-                   help="raw trial table (CSV), appended as trials end")
+                   help="raw trial table (CSV), appended as trials end (with --world: the "
+                   "network's variables)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted --out")
+    p.add_argument("--strategy", default="random", choices=["random", "active"],
+                   help="random: every choice drawn from the trial's seed; active: the "
+                   "choice of largest expected information gain (curiosity)")
+    p.add_argument("--measure", default="predictive", choices=["predictive", "parameters"],
+                   help="active: the information gain about the network's predictions at "
+                   "every root setting, or about its parameters")
+    p.add_argument("--relearn-every", type=positive_int, default=10, metavar="K",
+                   help="active: relearn the structure posterior after every K trials")
+    p.add_argument("--world", type=input_file,
+                   help="explore this network (BIF, XMLBIF) instead of the playground: "
+                   "the strategy sets --roots, the network samples the other variables")
+    p.add_argument("--roots", type=names, help="with --world: the variables the strategy "
+                   "sets, e.g. Action,Shape,Size")
+    p.add_argument("--discretizer", type=input_file,
+                   help="active in the playground: the discretizer JSON whose states the "
+                   "strategy reasons in (`baltazar discretize --model` of an exploration)")
     _add_meshcat(p, "trials")
     p.add_argument("--scenario", type=input_file,
                    help="scenario YAML (default: models/scenarios/playground.yaml)")

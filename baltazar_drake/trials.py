@@ -7,7 +7,7 @@ run completes the table is rewritten sorted by trial, so the same seed gives the
 whatever the number of workers or interruptions. Provenance goes to a JSON sidecar.
 
 Every rewrite (the sort at the end, dropping a torn last line on resume) goes to a
-temporary file beside the table, fsynced, then renamed over it (`_replace_table`): a crash
+temporary file beside the table, fsynced, then renamed over it (`replace_table`): a crash
 leaves the old table or the new one, never a part of either. On resume every row kept is
 checked: its fields, an integer trial seen once, a status, numbers in the numeric columns,
 and the seed `trial_seed(run seed, trial)` of the run being resumed (with or without the
@@ -133,12 +133,77 @@ def _cell(value) -> str:
     return str(value)
 
 
-def _replace_table(path: Path, header: Sequence[str], rows: Iterable[Sequence[str]]) -> None:
-    """Rewrite the table whole or not at all (`files.atomic_open`)."""
+def replace_table(path: Path, header: Sequence[str], rows: Iterable[Sequence[str]]) -> None:
+    """Rewrite a CSV table whole or not at all (`files.atomic_open`).
+
+    Args:
+        path: The table.
+        header: Its column names.
+        rows: Its rows, as cells (strings).
+    """
     with atomic_open(path, newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         w.writerows(rows)
+
+
+def read_records(path: Path) -> tuple[list[tuple[int, list[str]]], bool]:
+    """The records of an appended CSV table with their first lines, the header first,
+    without a last line cut by a crash: csv.writer ends every row with a line terminator,
+    so a last line without one is torn.
+
+    Args:
+        path: The table.
+
+    Returns:
+        ([(line, cells), ...], torn): torn says whether a last line was dropped.
+    """
+    with path.open(newline="") as f:
+        text = f.read()
+    reader = csv.reader(io.StringIO(text, newline=""))
+    records, first_line = [], 1
+    for record in reader:
+        records.append((first_line, record))
+        first_line = reader.line_num + 1
+    torn = bool(text) and not text.endswith("\n")
+    if torn:
+        records.pop()
+    return records, torn
+
+
+def refuse_resume(path: Path, key: str, made, now) -> None:
+    """The error of a table that another run made: its `key` was `made`, this run's is
+    `now`."""
+    raise BaltazarError(f"{path}: cannot resume: the table was made with {key} {made!r}, "
+                        f"this run has {now!r}")
+
+
+class RowAppender:
+    """A CSV table appended one row at a time, each row flushed and fsynced: a crash
+    leaves at most a torn last line (`read_records` drops it).
+
+    Args:
+        path: The table; its folder is made.
+        header: Its column names, written when the file is new or empty.
+    """
+
+    def __init__(self, path: Path, header: Sequence[str]):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        new_file = not path.is_file() or path.stat().st_size == 0
+        self._file = path.open("a", newline="")
+        self._csv = csv.writer(self._file)
+        if new_file:
+            self.append(header)
+
+    def append(self, cells: Sequence[str]) -> None:
+        """Writes one row and makes it durable."""
+        self._csv.writerow(cells)
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        """Closes the file."""
+        self._file.close()
 
 
 def _row_fault(record: Sequence[str], lines: Mapping[int, int]) -> tuple[str, str] | None:
@@ -177,49 +242,35 @@ class TrialTableWriter:
         sidecar = sidecar_path(self.path)
         if resume and self.path.is_file():
             previous = read_json(sidecar, "trial table provenance") if sidecar.is_file() else {}
+            # A table without a strategy was explored at random (as before strategies).
+            previous.setdefault("strategy", "random")
             for key in ("seed", "scenario", "objects", "actions", "lambda_range_m",
-                        "action_lambda_ranges_m"):
+                        "action_lambda_ranges_m", "strategy", "active"):
+                now = self.provenance.get(key, "random" if key == "strategy" else None)
                 if key == "scenario" and "scenario_yaml" in previous:
                     same = (trial_scenario(previous["scenario_yaml"])
                             == trial_scenario(self.provenance.get("scenario_yaml", "")))
                 else:
-                    same = key not in previous or previous[key] == self.provenance.get(key)
+                    same = key not in previous or previous[key] == now
                 if not same:
-                    raise BaltazarError(
-                        f"{self.path}: cannot resume: the table was made with {key} "
-                        f"{previous[key]!r}, this run has {self.provenance.get(key)!r}")
+                    refuse_resume(self.path, key, previous[key], now)
             self.done = set(self._valid_rows())
         elif self.path.exists() and not resume:
             raise BaltazarError(f"{self.path} exists: pass --resume to continue it, or choose "
                                 "another --out")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         write_json(sidecar, self.provenance)
-        new_file = not self.path.is_file() or self.path.stat().st_size == 0
-        self._file = self.path.open("a", newline="")
-        self._csv = csv.writer(self._file)
-        if new_file:
-            self._csv.writerow(TRIAL_COLUMNS)
-            self._flush()
+        self._rows = RowAppender(self.path, TRIAL_COLUMNS)
 
     def _valid_rows(self) -> dict[int, list[str]]:
-        """The rows of the trials already finished, each checked. csv.writer ends every row
-        with a line terminator, so a last line without one was cut by a crash: it is dropped
-        (its trial runs again) and the table rewritten without it. Any other row that is not
-        a trial row of this run is an error naming its line and column."""
-        with self.path.open(newline="") as f:
-            text = f.read()
-        if not text:
-            return {}
-        reader = csv.reader(io.StringIO(text, newline=""))
-        records, first_line = [], 1
-        for record in reader:
-            records.append((first_line, record))
-            first_line = reader.line_num + 1
-        torn = not text.endswith("\n")
-        if torn:
-            records.pop()
-        if not records:                     # only a torn header: start the table afresh
-            _replace_table(self.path, TRIAL_COLUMNS, [])
+        """The rows of the trials already finished, each checked. A last line cut by a
+        crash (`read_records`) is dropped (its trial runs again) and the table rewritten
+        without it. Any other row that is not a trial row of this run is an error naming
+        its line and column."""
+        records, torn = read_records(self.path)
+        if not records:                     # empty, or only a torn header: start afresh
+            if torn:
+                replace_table(self.path, TRIAL_COLUMNS, [])
             return {}
         header = records[0][1]
         if tuple(header) != TRIAL_COLUMNS:
@@ -231,7 +282,7 @@ class TrialTableWriter:
             trial = self._check_row(line, record, lines)
             rows[trial], lines[trial] = record, line
         if torn:
-            _replace_table(self.path, TRIAL_COLUMNS, rows.values())
+            replace_table(self.path, TRIAL_COLUMNS, rows.values())
         return rows
 
     def _check_row(self, line: int, record: list[str], lines: Mapping[int, int]) -> int:
@@ -252,27 +303,22 @@ class TrialTableWriter:
                 f"{trial_seed(int(run_seed), trial)}")
         return trial
 
-    def _flush(self) -> None:
-        self._file.flush()
-        os.fsync(self._file.fileno())
-
     def append(self, row: Mapping) -> None:
         missing = [c for c in TRIAL_COLUMNS if c not in row]
         if missing:
             raise BaltazarError(f"trial row lacks columns {missing}")
-        self._csv.writerow([_cell(row[c]) for c in TRIAL_COLUMNS])
-        self._flush()
+        self._rows.append([_cell(row[c]) for c in TRIAL_COLUMNS])
         self.done.add(int(row["trial"]))
 
     def close(self, sort: bool = True) -> None:
         """Close; with `sort`, rewrite the table in trial order (atomically)."""
-        self._file.close()
+        self._rows.close()
         if sort:
             with self.path.open(newline="") as f:
                 reader = csv.reader(f)
                 header = next(reader)
                 rows = sorted(reader, key=lambda r: int(r[0]))
-            _replace_table(self.path, header, rows)
+            replace_table(self.path, header, rows)
 
     def __enter__(self):
         return self

@@ -274,3 +274,41 @@ def test_learning_defaults_are_the_designs():
     defaults = LearnSettings()
     assert (defaults.method, defaults.samples, defaults.burn_in, defaults.chains,
             defaults.ess) == ("auto", 5000, 500, 2, 1.0)
+
+
+def test_a_learned_model_exported_as_bif_keeps_every_declared_state(tmp_path, capsys):
+    """A table whose Action is constant so far and whose Contact never was 'none': learned
+    with the states a network file declares, exported, read back with them all."""
+    from baltazar_drake.affordances.model import declared_states, read_network
+    from baltazar_drake.affordances.synthetic import playground_network
+    from baltazar_drake.affordances.variables import load_table
+    from baltazar_drake.cli import main
+    world = tmp_path / "world.xmlbif"
+    AffordanceModel(playground_network(), None, None).export(world)
+    table = tmp_path / "t.csv"
+    table.write_text("Action,Size,Contact\n" + "grasp,small,long\ngrasp,big,short\n" * 3)
+    data = load_table(table, states=declared_states(world))
+    assert data.variable("Contact").states == ("none", "short", "long")
+    assert main(["learn", str(table), "--states", str(world), "--out", str(tmp_path / "m.json"),
+                 "--export", str(tmp_path / "m.bif"), "--json"]) == 0
+    net = read_network(tmp_path / "m.bif")
+    assert net.variables[net.index("Action")].states == ("grasp", "tap", "touch")
+    assert net.variables[net.index("Contact")].states == ("none", "short", "long")
+    loaded = AffordanceModel.load(tmp_path / "m.json").network
+    assert loaded.variables[loaded.index("Size")].states == ("small", "medium", "big")
+    capsys.readouterr()
+    assert main(["learn", str(table), "--out", str(tmp_path / "n.json")]) == 2
+    assert "unless its states are declared" in capsys.readouterr().err
+    assert main(["learn", str(table), "--states", "catalogue",
+                 "--out", str(tmp_path / "c.json")]) == 0
+
+
+def test_read_network_refuses_what_it_cannot_read(tmp_path):
+    from baltazar_drake.affordances.model import read_network
+    with pytest.raises(BaltazarError, match="no such file"):
+        read_network(tmp_path / "none.bif")
+    with pytest.raises(BaltazarError, match="BIF .*XMLBIF"):
+        read_network(tmp_path / "net.txt")
+    (tmp_path / "bad.xmlbif").write_text("<BIF><NETWORK>")
+    with pytest.raises(BaltazarError, match="bad.xmlbif: not a readable XMLBIF network"):
+        read_network(tmp_path / "bad.xmlbif")

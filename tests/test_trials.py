@@ -38,8 +38,8 @@ def test_resume_skips_finished_trials_and_drops_a_cut_line(tmp_path):
     w = TrialTableWriter(path, {"seed": 7, "scenario": "s"})
     w.append(row(0))
     w.append(row(1))
-    w._file.write("2,123,ok,tap")          # a crash in the middle of a row
-    w._file.close()
+    w._rows._file.write("2,123,ok,tap")    # a crash in the middle of a row
+    w._rows.close()
     with pytest.raises(BaltazarError, match="pass --resume"):
         TrialTableWriter(path, {"seed": 7, "scenario": "s"})
     with pytest.raises(BaltazarError, match="made with seed 7"):

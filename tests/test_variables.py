@@ -78,3 +78,25 @@ def test_dataset_shape_mismatch_and_default_roots():
     with pytest.raises(BaltazarError, match="do not match"):
         Dataset((Variable("A", ("a", "b")),), np.zeros((3, 2), dtype=int))
     assert default_roots(["Action", "Color", "ObjVel", "Contact", "H"]) == ["Action", "Color", "H"]
+
+
+def test_declared_states_make_a_constant_column_a_variable(tmp_path):
+    path = write(tmp_path, "Action,Size,E\ngrasp,small,long\ngrasp,big,short\n")
+    data = load_table(path, roots=["Action", "Size"],
+                      states={"Action": ("grasp", "tap", "touch"), "E": ("short", "long")})
+    assert data.variable("Action").states == ("grasp", "tap", "touch")
+    assert data.variable("Action").role is Role.ACTION
+    assert data.variable("Size").states == ("small", "big")       # not declared: as seen
+    assert data.codes[:, 0].tolist() == [0, 0]
+    with pytest.raises(BaltazarError, match=r"column 'Action', row 1: unknown state 'grasp'"):
+        load_table(path, states={"Action": ("tap", "touch")})
+    with pytest.raises(BaltazarError, match="single state 'grasp' in every row; it carries no "
+                       "information unless its states are declared"):
+        load_table(path)
+
+
+def test_the_catalogue_declares_what_the_robot_chooses():
+    from baltazar_drake.affordances.variables import catalogue_states
+    states = catalogue_states()
+    assert states == {"Action": ("grasp", "tap", "touch"),
+                      "Height": tuple(f"h{i}" for i in range(10))}

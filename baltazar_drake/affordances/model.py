@@ -283,14 +283,78 @@ class AffordanceModel:
         """
         from pgmpy.readwrite import BIFWriter, XMLBIFWriter
         path = Path(path)
-        suffix = path.suffix.lower()
-        model = self.network.to_pgmpy()
-        if suffix == ".bif":
-            BIFWriter(model).write(str(path))
-        elif suffix in (".xml", ".xmlbif"):
-            XMLBIFWriter(model).write(str(path))
-        else:
+        kind = NETWORK_SUFFIXES.get(path.suffix.lower())
+        if kind is None:
             raise BaltazarError(f"{path}: export format by suffix: .bif or .xmlbif")
+        writer = BIFWriter if kind == "BIF" else XMLBIFWriter
+        writer(self.network.to_pgmpy()).write(str(path))
+
+
+NETWORK_SUFFIXES = {".bif": "BIF", ".xml": "XMLBIF", ".xmlbif": "XMLBIF"}
+
+
+def read_network(path: str | Path, roots=()) -> BayesNet:
+    """A network from a BIF or XMLBIF file (what `AffordanceModel.export` writes, or any
+    other tool's), read by pgmpy.
+
+    Args:
+        path: The file; its suffix gives the format: `.bif`, or `.xml` / `.xmlbif`.
+        roots: Variables that are interventional (they get their catalogue role); the
+            others are effects.
+
+    Returns:
+        The BayesNet (no counts), variables in the file's order.
+
+    Raises:
+        BaltazarError: No such file, another suffix, a file pgmpy cannot read, or a
+            network that is not a valid one (each named with the file).
+    """
+    from baltazar_drake.affordances.variables import catalogue_role
+    path = Path(path)
+    kind = NETWORK_SUFFIXES.get(path.suffix.lower())
+    if kind is None:
+        raise BaltazarError(f"{path}: a network file is BIF (.bif) or XMLBIF (.xml, "
+                            ".xmlbif), by its suffix")
+    if not path.is_file():
+        raise BaltazarError(f"{path}: no such file")
+    import warnings
+    from pgmpy.readwrite import BIFReader, XMLBIFReader
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            model = (BIFReader if kind == "BIF" else XMLBIFReader)(str(path)).get_model()
+    except Exception as e:    # pyparsing's and ElementTree's errors: not a readable file
+        message = " ".join(str(e).split())[:200]
+        raise BaltazarError(f"{path}: not a readable {kind} network ({type(e).__name__}: "
+                            f"{message})") from None
+    try:
+        net = BayesNet.from_pgmpy(model, {r: catalogue_role(r) for r in roots})
+    except BaltazarError as e:
+        raise BaltazarError(f"{path}: {e}") from None
+    unknown = [r for r in roots if r not in net.names]
+    if unknown:
+        raise BaltazarError(f"{path}: {unknown[0]!r} is not a variable of the network; its "
+                            f"variables are {', '.join(net.names)}")
+    return net
+
+
+def declared_states(source: str | Path) -> dict[str, tuple[str, ...]]:
+    """The states a source declares for the variables it names (`load_table`'s `states`).
+
+    Args:
+        source: "catalogue" (`variables.catalogue_states`: Action's and Height's), or a
+            network file (BIF, XMLBIF: every variable's states, e.g. a world's).
+
+    Returns:
+        Variable name -> its states, in order.
+
+    Raises:
+        BaltazarError: A file that `read_network` cannot read.
+    """
+    from baltazar_drake.affordances.variables import catalogue_states
+    if str(source) == "catalogue":
+        return catalogue_states()
+    return {v.name: v.states for v in read_network(source).variables}
 
 
 def learn(data: Dataset, settings: LearnSettings | None = None,

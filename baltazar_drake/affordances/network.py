@@ -10,11 +10,11 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
-from baltazar_drake.affordances.variables import Dataset, Variable
+from baltazar_drake.affordances.variables import Dataset, Role, Variable
 from baltazar_drake.errors import BaltazarError, shown
 
 CPD_SUM_TOLERANCE = 1e-6     # how far a CPT row's sum may be from 1
@@ -339,13 +339,56 @@ class BayesNet:
         model.check_model()
         return model
 
+    @staticmethod
+    def from_pgmpy(model, roles: Mapping[str, Role] | None = None) -> "BayesNet":
+        """A pgmpy DiscreteBayesianNetwork as a BayesNet (a BIF or XMLBIF file's network).
+
+        Args:
+            model: The pgmpy network, with a CPD for every node.
+            roles: Variable name -> Role; the others are effects. None: all effects.
+
+        Returns:
+            The BayesNet, variables in the model's node order, without counts.
+
+        Raises:
+            BaltazarError: A node without a CPD, a state named twice, a cycle, or a CPD
+                whose rows do not sum to one (named).
+        """
+        roles = dict(roles or {})
+        names = [str(n) for n in model.nodes()]
+        cpds = {}
+        for name in names:
+            cpd = model.get_cpds(name)
+            if cpd is None:
+                raise BaltazarError(f"variable {name!r} has no probability table")
+            cpds[name] = cpd
+        variables = tuple(Variable(n, tuple(str(s) for s in cpds[n].state_names[n]),
+                                   roles.get(n, Role.EFFECT)) for n in names)
+        index = {n: i for i, n in enumerate(names)}
+        parents, cpts = [], []
+        for i, name in enumerate(names):
+            cpd = cpds[name]
+            evidence = [str(v) for v in cpd.variables[1:]]
+            for v in evidence:     # pgmpy keeps each evidence's states in its own order
+                if [str(s) for s in cpd.state_names[v]] != list(variables[index[v]].states):
+                    raise BaltazarError(f"the CPD of {name} orders the states of {v} "
+                                        f"otherwise than its own CPD")
+            parents.append(tuple(index[v] for v in evidence))
+            values = np.asarray(cpd.values, dtype=float).reshape(
+                [variables[i].cardinality] + [variables[index[v]].cardinality for v in evidence])
+            cpts.append(check_cpd(variables, i, parents[-1], np.moveaxis(values, 0, -1)))
+        return BayesNet(variables, tuple(parents), tuple(cpts))
+
     # ----------------------------------------------------------------- sampling
-    def sample(self, n: int, seed: int) -> Dataset:
+    def sample(self, n: int, seed, given: Mapping[int, object] | None = None) -> Dataset:
         """Forward (ancestral) sampling: `n` trials drawn from the network.
 
         Args:
             n: The number of trials.
-            seed: The random seed.
+            seed: The random seed (anything `numpy.random.default_rng` takes).
+            given: Variable index -> its state code(s) in every trial (an int or `n`
+                codes): those variables are set, not drawn (an intervention), and the
+                others are drawn given them. None: every variable is drawn.
 
         Returns:
             A Dataset of `n` rows with the network's variables.
@@ -354,6 +397,9 @@ class BayesNet:
         codes = np.zeros((n, len(self.variables)), dtype=np.int64)
         cpts = self.cpts
         for i in topological_order(self.parents):
+            if given is not None and i in given:
+                codes[:, i] = given[i]
+                continue
             probs = np.broadcast_to(cpts[i][tuple(codes[:, p] for p in self.parents[i])],
                                     (n, self.variables[i].cardinality))
             cum = np.cumsum(probs, axis=1)

@@ -461,13 +461,25 @@ def _check_action_states(column: str, values, source: str) -> None:
                                 f"(the actions are {list(entry.state_names)})")
 
 
+def _check_declared(var: Variable, values, observed, source: str) -> None:
+    """Every observed value of a column is one of its variable's declared states."""
+    known = set(var.states)
+    for r, v in enumerate(values):
+        if observed[r] and v not in known:
+            raise BaltazarError(f"{source}: column {var.name!r}, row {r + 1}: unknown state "
+                                f"{v!r}; the states are {list(var.states)}")
+
+
 def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] | None = None,
                        roles: Mapping[str, Role] | None = None,
                        variables: Sequence[Variable] | None = None,
                        index_columns: Sequence[str] | None = None,
-                       allow_missing: bool = False) -> Dataset:
+                       allow_missing: bool = False,
+                       states: Mapping[str, Sequence[str]] | None = None) -> Dataset:
     """Code a table of state names. With `variables`, the states are fixed (a model's) and any
-    other value is an error naming its row; otherwise the states are the values seen."""
+    other value is an error naming its row; otherwise a column's states are its declared
+    `states` when given (a value outside them is an error naming its row), else the values
+    seen."""
     if frame.shape[0] == 0:
         raise BaltazarError(f"{source}: the table has no rows")
     if frame.shape[1] == 0:
@@ -506,21 +518,25 @@ def dataset_from_frame(frame, source: str = "<frame>", roots: Sequence[str] | No
         values = stripped.to_numpy()
         if variables is not None:
             var = variables[j]
+            _check_declared(var, values, observed, source)
             lookup = {s: k for k, s in enumerate(var.states)}
-            for r, v in enumerate(values):
-                if observed[r] and v not in lookup:
-                    raise BaltazarError(f"{source}: column {col!r}, row {r + 1}: unknown state "
-                                        f"{v!r}; the states are {list(var.states)}")
             codes[:, j] = [lookup[v] if seen else -1 for v, seen in zip(values, observed)]
         else:
             values_seen = values[observed]
-            _check_action_states(col, values_seen, source)
-            states = order_states(values_seen)
-            if len(states) < 2:
-                raise BaltazarError(f"{source}: column {col!r} has a single state {states[0]!r} "
-                                    "in every row; it carries no information (drop it)")
-            var = Variable(col, states, Role.EFFECT)
-            lookup = {s: k for k, s in enumerate(states)}
+            declared = (states or {}).get(col)
+            if declared is not None:
+                var = Variable(col, tuple(declared), Role.EFFECT)
+                _check_declared(var, values, observed, source)
+            else:
+                _check_action_states(col, values_seen, source)
+                found = order_states(values_seen)
+                if len(found) < 2:
+                    raise BaltazarError(
+                        f"{source}: column {col!r} has a single state {found[0]!r} in every "
+                        "row; it carries no information unless its states are declared "
+                        "(`baltazar learn --states`, or the discretizer) (or drop it)")
+                var = Variable(col, found, Role.EFFECT)
+            lookup = {s: k for k, s in enumerate(var.states)}
             codes[:, j] = [lookup[v] if seen else -1 for v, seen in zip(values, observed)]
         out_vars.append(var)
     empty_rows = np.flatnonzero((codes < 0).all(axis=1)) if len(columns) else []
@@ -537,11 +553,13 @@ def load_table(path: str | Path, roots: Sequence[str] | None = None,
                roles: Mapping[str, Role] | None = None,
                variables: Sequence[Variable] | None = None,
                index_columns: Sequence[str] | None = None,
-               allow_missing: bool = False) -> Dataset:
+               allow_missing: bool = False,
+               states: Mapping[str, Sequence[str]] | None = None) -> Dataset:
     """Load a discrete table: one column per variable, state names as values.
 
     Only an empty cell is missing (`None`, `NA` or `null` are state names like any other).
-    Without `variables`, each column's states are the values seen, ordered by magnitude
+    Without `variables`, a column's states are its declared `states` (seen or not, so a
+    column constant so far is a variable too), else the values seen, ordered by magnitude
     where they are named so ("small" < "medium" < "big"), else alphabetically.
 
     Args:
@@ -559,18 +577,29 @@ def load_table(path: str | Path, roots: Sequence[str] | None = None,
             with a distinct value in every row (such as a trial index).
         allow_missing: Empty and "?" cells are unobserved (code -1) instead of an error;
             a column or a row with no observed cell is still one.
+        states: Column name -> its declared states, in order (`declared_states`: a
+            world's network, the catalogue); None: none declared.
 
     Returns:
         The coded table, a Dataset whose source is `path`.
 
     Raises:
         BaltazarError: The file is missing, unreadable or empty; a column name repeats or
-            is empty; a cell is empty (unless `allow_missing`); a column has a single state; a named column is
-            missing; a value is not a state of the fixed `variables`; an Action column that
-            uses the catalogue's action names has another name.
+            is empty; a cell is empty (unless `allow_missing`); a column without declared
+            states has a single state; a named column is missing; a value is not a state
+            of the fixed `variables` or of its declared states; an Action column that uses
+            the catalogue's action names has another name.
     """
     return dataset_from_frame(read_frame(path), str(path), roots, roles, variables, index_columns,
-                              allow_missing)
+                              allow_missing, states)
+
+
+def catalogue_states() -> dict[str, tuple[str, ...]]:
+    """The states the catalogue declares: those of what the robot chooses (Action: its
+    actions; Height: the λ grid's bins), which a table may not have tried yet. The
+    features' and effects' states are the discretizer's (its clusters)."""
+    return {e.name: e.state_names for e in CATALOGUE
+            if e.role in (Role.ACTION, Role.PARAMETER)}
 
 
 def parse_names(text: str | None) -> list[str]:

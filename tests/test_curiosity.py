@@ -1,0 +1,272 @@
+"""Curious exploration (baltazar_drake/affordances/curiosity.py, world.py): the measures on a
+tiny network against brute force, the choice time on the chapter's network, and the
+exploration of a world given as a network: determinism, resume, and the command's bad
+inputs."""
+
+import itertools
+import shutil
+import statistics
+import time
+
+import numpy as np
+import pytest
+from scipy.stats import dirichlet
+
+from baltazar_drake.affordances import curiosity
+from baltazar_drake.affordances.curiosity import (Curiosity, CuriositySettings,
+                                                  dirichlet_information)
+from baltazar_drake.affordances.model import LearnSettings, learn
+from baltazar_drake.affordances.network import BayesNet
+from baltazar_drake.affordances.synthetic import TRUE_ROOTS, playground_network
+from baltazar_drake.affordances.variables import Dataset, Role, Variable
+from baltazar_drake.affordances import world as world_module
+from baltazar_drake.affordances.world import World, explore_world, kl_to_world
+from baltazar_drake.cli import main
+from baltazar_drake.errors import BaltazarError
+from baltazar_drake.trials import sidecar_path
+
+# A tiny network: a root A (2 states), B | A (2 states), C | A, B (3 states).
+TINY = (Variable("A", ("a0", "a1"), Role.ACTION), Variable("B", ("b0", "b1")),
+        Variable("C", ("c0", "c1", "c2")))
+ROWS = [(0, 0, 0), (0, 0, 2), (0, 1, 1), (1, 1, 2), (1, 1, 1), (1, 0, 0), (0, 0, 0)]
+
+
+def tiny(measure, structure, rows=ROWS):
+    """A Curiosity on TINY with one given structure (parent tuples), the rows observed."""
+    model = Curiosity(TINY, ["A"], CuriositySettings(measure=measure, relearn_every=1000))
+    model.structures = [(tuple(sum(1 << p for p in ps) for ps in structure), 1.0)]
+    model._refresh_families()
+    for row in rows:
+        model.observe(row)
+    return model
+
+
+def dirichlet_rows(model, structure):
+    """Per variable: its Dirichlet posterior parameters (counts + BDeu pseudo-counts)."""
+    out = []
+    for i, ps in enumerate(structure):
+        counts = model._counts[(i, ps)] if i else np.zeros(2)
+        out.append(counts + 1.0 / (counts[..., 0].size * counts.shape[-1]))
+    return out
+
+
+def predictive(alpha, x, structure):
+    """P(B, C | A = x) of the posterior-mean network, over every (b, c)."""
+    theta = [a / a.sum(-1, keepdims=True) for a in alpha]
+    p = np.zeros((2, 3))
+    for b, c in itertools.product(range(2), range(3)):
+        cfg = {0: x, 1: b}
+        p[b, c] = theta[1][tuple(cfg[q] for q in structure[1]) + (b,)] * \
+            theta[2][tuple(cfg[q] for q in structure[2]) + (c,)]
+    return p
+
+
+def test_dirichlet_information_is_the_expected_decrease_of_the_entropy():
+    for alpha in ([0.3, 2.0, 1.1], [0.01, 0.01], [5.0, 1.0, 7.0, 0.5]):
+        alpha = np.array(alpha)
+        mean = alpha / alpha.sum()
+        decrease = dirichlet(alpha).entropy() - sum(
+            m * dirichlet(alpha + np.eye(len(alpha))[k]).entropy() for k, m in enumerate(mean))
+        assert dirichlet_information(alpha) == pytest.approx(decrease, rel=1e-9, abs=1e-12)
+    assert dirichlet_information(np.full(3, 1e-9)) == pytest.approx(np.log(3), rel=1e-6)
+
+
+@pytest.mark.parametrize("structure", [((), (0,), (0, 1)), ((), (), (1,)), ((), (0,), (0,))])
+def test_the_parameter_measure_is_the_expected_entropy_decrease(structure):
+    """Brute force: every outcome (b, c) by its predictive probability, the entropy of
+    every family's Dirichlet before and after it."""
+    model = tiny("parameters", structure)
+    alpha = dirichlet_rows(model, structure)
+    for x in range(2):
+        expected = 0.0
+        for (b, c), p in np.ndenumerate(predictive(alpha, x, structure)):
+            cfg = {0: x, 1: b, 2: c}
+            for i in (1, 2):
+                row = alpha[i][tuple(cfg[q] for q in structure[i])]
+                expected += p * (dirichlet(row).entropy() - dirichlet(
+                    row + np.eye(len(row))[cfg[i]]).entropy())
+        assert model.information_gain([[x]])[0] == pytest.approx(expected, rel=1e-9)
+
+
+def two_trials_information(alpha, x, structure):
+    """Brute force I(Y_x; Y'_x') averaged over x': the joint of two outcomes, the second
+    predicted by the network updated with the first."""
+    total = 0.0
+    for x2 in range(2):
+        first = predictive(alpha, x, structure)
+        second = predictive(alpha, x2, structure)
+        joint = np.zeros((6, 6))
+        for (b, c), p in np.ndenumerate(first):
+            grown = [a.copy() for a in alpha]
+            cfg = {0: x, 1: b, 2: c}
+            for i in (1, 2):
+                grown[i][tuple(cfg[q] for q in structure[i]) + (cfg[i],)] += 1
+            joint[3 * b + c] = p * predictive(grown, x2, structure).ravel()
+        total += (joint * np.log(joint / np.outer(first.ravel(), second.ravel()))).sum()
+    return total / 2
+
+
+@pytest.mark.parametrize("structure", [((), (0,), (0,)), ((), (), (0,))])
+def test_the_predictive_measure_is_the_information_about_every_root_setting(structure):
+    """With root parents only it is exactly the mutual information between the trial's
+    outcome and the outcome at a root setting drawn uniformly."""
+    model = tiny("predictive", structure)
+    alpha = dirichlet_rows(model, structure)
+    for x in range(2):
+        assert model.information_gain([[x]])[0] == pytest.approx(
+            two_trials_information(alpha, x, structure), rel=1e-9)
+
+
+def test_the_predictive_measure_with_a_free_parent_is_its_first_order_term():
+    """C's parent B is an outcome too: the measure holds P(B | A) at the current network's
+    (first order); brute force of that definition, and within 15% of the exact information
+    (10.5% under it here, with 7 rows: what the first trial's B teaches about the second
+    trial's C through B's parameters is left out)."""
+    structure = ((), (0,), (0, 1))
+    model = tiny("predictive", structure)
+    alpha = dirichlet_rows(model, structure)
+    theta_b = alpha[1] / alpha[1].sum(-1, keepdims=True)
+
+    def two_draws(row):
+        mean = row / row.sum()
+        pairs = np.array([[mean[i] * (row[j] + (i == j)) / (row.sum() + 1)
+                           for j in range(len(row))] for i in range(len(row))])
+        return (pairs * np.log(pairs / np.outer(pairs.sum(1), pairs.sum(0)))).sum()
+
+    for x in range(2):       # P(pa | x) * P-bar(pa) * D(alpha_pa), P-bar over A uniform
+        first_order = 0.5 * two_draws(alpha[1][x]) + sum(
+            theta_b[x, b] * 0.5 * theta_b[x, b] * two_draws(alpha[2][x, b]) for b in range(2))
+        gain = model.information_gain([[x]])[0]
+        assert gain == pytest.approx(first_order, rel=1e-9)
+        assert gain == pytest.approx(two_trials_information(alpha, x, structure), rel=0.15)
+
+
+def test_draws_stand_in_for_the_exact_sum_of_a_large_structure(monkeypatch):
+    for measure in ("parameters", "predictive"):
+        model = tiny(measure, ((), (0,), (0, 1)))
+        model.settings.particles = 20000
+        exact = model.information_gain([[0], [1]])
+        monkeypatch.setattr(curiosity, "DENSE_LIMIT", 0)
+        assert model.information_gain([[0], [1]]) == pytest.approx(exact, rel=0.02)
+        monkeypatch.undo()
+
+
+def test_choosing_a_trial_takes_under_50_ms_on_the_chapters_network():
+    """All 720 settings of the chapter's five roots, after 100 trials (structure relearned
+    every 10): CPU time of a choice, median of 9 (wall time on a shared machine varies)."""
+    net = playground_network()
+    model = Curiosity(net.variables, TRUE_ROOTS)
+    for row in net.sample(100, seed=2).codes:
+        model.observe(row)
+    candidates = World(net, TRUE_ROOTS).candidates()
+    times = []
+    for k in range(9):
+        start = time.process_time()
+        model.choose(candidates, np.random.default_rng(k))
+        times.append(time.process_time() - start)
+    assert statistics.median(times) < 0.050
+
+
+def test_kl_to_the_world_is_zero_for_the_world_and_exact_or_drawn(monkeypatch):
+    net = playground_network()
+    world = World(net, TRUE_ROOTS)
+    assert kl_to_world(world, net) == pytest.approx(0.0, abs=1e-12)
+    learned = learn(Dataset(world.variables, net.sample(80, seed=4).codes),
+                    LearnSettings(roots=TRUE_ROOTS)).network
+    exact = kl_to_world(world, learned)
+    monkeypatch.setattr(world_module, "KL_DENSE_LIMIT", 0)
+    assert kl_to_world(world, learned, samples=40000, seed=1) == pytest.approx(exact, rel=0.05)
+    with pytest.raises(BaltazarError, match="world's variables"):
+        kl_to_world(world, BayesNet(TINY, ((), (0,), (0, 1)), (
+            np.full(2, 0.5), np.full((2, 2), 0.5), np.full((2, 2, 3), 1 / 3))))
+
+
+# ------------------------------------------------------------------ --world
+@pytest.fixture(scope="module")
+def world_bif(tmp_path_factory):
+    """A 5-variable network as XMLBIF (pgmpy reads it in ms, a BIF in seconds): roots R0,
+    R1; effects E0 | R0; E1 | R0, E0; E2 | R1."""
+    from pgmpy.readwrite import XMLBIFWriter
+    rng = np.random.default_rng(0)
+    variables = (Variable("R0", ("a", "b", "c"), Role.ACTION), Variable("R1", ("x", "y")),
+                 Variable("E0", ("lo", "hi")), Variable("E1", ("u", "v", "w")),
+                 Variable("E2", ("n", "m")))
+    parents = ((), (), (0,), (0, 2), (1,))
+    cpts = tuple(rng.dirichlet(np.ones(variables[i].cardinality),
+                               size=tuple(variables[p].cardinality for p in ps))
+                 for i, ps in enumerate(parents))
+    path = tmp_path_factory.mktemp("world") / "world.xmlbif"
+    XMLBIFWriter(BayesNet(variables, parents, cpts).to_pgmpy()).write(str(path))
+    return path
+
+
+@pytest.fixture(scope="module")
+def explored(world_bif, tmp_path_factory):
+    out = tmp_path_factory.mktemp("explored") / "active.csv"
+    settings = CuriositySettings(relearn_every=5)
+    summary = explore_world(world_bif, ["R0", "R1"], "active", 20, 3, out, settings=settings,
+                            progress=False)
+    return out, settings, summary
+
+
+def test_a_world_exploration_is_its_seeds_and_the_rows_are_the_networks(explored, world_bif,
+                                                                        tmp_path):
+    out, settings, summary = explored
+    lines = out.read_text().splitlines()
+    assert lines[0] == "E0,E1,E2,R0,R1" and len(lines) == 21     # pgmpy writes names sorted
+    assert summary["ran"] == 20 and summary["candidates"] == 6
+    again = tmp_path / "again.csv"
+    explore_world(world_bif, ["R0", "R1"], "active", 20, 3, again, settings=settings,
+                  progress=False)
+    assert again.read_text() == out.read_text()
+    other = tmp_path / "random.csv"
+    explore_world(world_bif, ["R0", "R1"], "random", 20, 3, other, progress=False)
+    assert other.read_text() != out.read_text()
+
+
+def test_a_killed_world_exploration_resumes_to_the_same_file(explored, world_bif, tmp_path):
+    out, settings, _ = explored
+    partial = tmp_path / "partial.csv"
+    lines = out.read_text().splitlines(keepends=True)
+    partial.write_text("".join(lines[:13]) + lines[13][:3])     # 12 trials and a torn line
+    shutil.copy(sidecar_path(out), sidecar_path(partial))
+    summary = explore_world(world_bif, ["R0", "R1"], "active", 20, 3, partial, resume=True,
+                            settings=settings, progress=False)
+    assert summary["resumed"] == 12 and summary["ran"] == 8
+    assert partial.read_text() == out.read_text()
+    edited = tmp_path / "edited.csv"
+    cells = lines[5].rstrip("\n").split(",")
+    cells[0] = "hi" if cells[0] == "lo" else "lo"
+    edited.write_text("".join(lines[:5]) + ",".join(cells) + "\n")
+    with pytest.raises(BaltazarError, match="line 6 is not trial 4 of this run"):
+        explore_world(world_bif, ["R0", "R1"], "active", 20, 3, edited, resume=True,
+                      settings=settings, progress=False)
+    with pytest.raises(BaltazarError, match="made with seed 3"):
+        explore_world(world_bif, ["R0", "R1"], "active", 20, 4, partial, resume=True,
+                      settings=settings, progress=False)
+
+
+def one_line_error(capsys, argv, *expected):
+    """The command ends with exit code 2 and one line on stderr holding `expected`."""
+    assert main([str(a) for a in argv]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and all(text in lines[0] for text in expected), lines
+
+
+def test_the_world_options_and_their_bad_inputs(capsys, world_bif, tmp_path):
+    out = tmp_path / "t.csv"
+    assert main(["explore", "--world", str(world_bif), "--roots", "R0,R1", "--strategy",
+                 "active", "--trials", "12", "--seed", "1", "--out", str(out),
+                 "--relearn-every", "4", "--json"]) == 0
+    assert '"strategy": "active"' in capsys.readouterr().out
+    assert len(out.read_text().splitlines()) == 13
+    base = ["explore", "--world", world_bif, "--trials", "3", "--out", tmp_path / "u.csv"]
+    one_line_error(capsys, base + ["--roots", "R0", "--strategy", "curious"],
+                   "--strategy", "invalid choice: 'curious'")
+    one_line_error(capsys, base + ["--roots", "R0,Nope"], "'Nope' is not a variable")
+    one_line_error(capsys, base + ["--roots", "R0", "--meshcat"], "--meshcat")
+    one_line_error(capsys, base, "--world needs --roots")
+    one_line_error(capsys, ["explore", "--world", tmp_path / "none.bif", "--roots", "R0",
+                            "--out", tmp_path / "v.csv"], "none.bif: no such file")
+    one_line_error(capsys, ["explore", "--roots", "R0", "--out", tmp_path / "w.csv"],
+                   "--roots names the variables a --world's strategy sets")
