@@ -331,10 +331,15 @@ def cmd_explore(args) -> None:
     if args.roots is not None:
         raise BaltazarError("--roots names the variables a --world's strategy sets; the "
                             "playground's are the catalogue's")
+    if args.strategy == "random" and args.discretizer:
+        raise BaltazarError("--discretizer gives --strategy active its states: a random "
+                            "exploration needs none")
     meshcat = _meshcat(args)
     r = explore(args.trials, args.seed, args.workers, args.out, resume=args.resume,
                 meshcat=meshcat, scheduler=args.scheduler,
-                scenario_path=args.scenario, record_html=args.record)
+                scenario_path=args.scenario, record_html=args.record,
+                strategy=args.strategy, discretizer=args.discretizer,
+                curiosity=_curiosity_settings(args))
     _emit(args, r, format_summary)
     _keep_open(args, meshcat)
 

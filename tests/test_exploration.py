@@ -273,3 +273,59 @@ def test_eye_view_labels_fit_their_panel_and_do_not_overlap(tmp_path):
         blobs = [p.get_window_extent(renderer) for p in ax.patches]
         assert len(blobs) == 3
         assert not [a for a in boxes if any(boxes[a].overlaps(b) for b in blobs)]
+
+
+# ------------------------------------------------------------------------- active
+@pytest.fixture(scope="module")
+def shipped_discretizer():
+    """The discretizer of the stored default run's model (tests/data/simulated-model.json)."""
+    from pathlib import Path
+    model = json.loads((Path(__file__).parent / "data" / "simulated-model.json").read_text())
+    return model["discretizer"]
+
+
+def test_an_active_scene_is_several_objects_of_the_pool_from_the_seed(playground, config):
+    from baltazar_drake.experiments.active_exploration import draw_scene
+    station = playground.station
+    scene = draw_scene(station, 7, 3, config.settings)
+    assert scene == draw_scene(station, 7, 3, config.settings)
+    assert scene != draw_scene(station, 7, 4, config.settings)
+    assert len({name for name, _, _ in scene}) == config.settings.table_objects == 3
+    region = station.scenario.table_region
+    for _, xy, _ in scene:
+        assert np.all(np.abs(np.subtract(xy, region.center)) <= region.half_extents)
+
+
+def test_active_exploration_chooses_among_the_scene_and_resumes(serial_table, playground,
+                                                               config, shipped_discretizer,
+                                                               tmp_path):
+    """Two active trials on an object of their scenes, at a λ bin's centre; the table
+    resumed after the first gives the same file. A random run's sidecar is today's."""
+    from baltazar_drake.affordances.discretize import as_discretizer
+    from baltazar_drake.experiments.active_exploration import draw_scene
+    random_out, _ = serial_table
+    assert "strategy" not in json.loads(sidecar_path(random_out).read_text())
+    out = tmp_path / "active.csv"
+    summary = explore(2, SEED, 2, out, progress=False, strategy="active",
+                      discretizer=shipped_discretizer)
+    rows = _read(out)
+    assert [int(r["trial"]) for r in rows] == [0, 1] and summary["workers"] == 1
+    assert "one after the other" in summary["notes"][0]
+    side = json.loads(sidecar_path(out).read_text())
+    assert side["strategy"] == "active" and side["active"]["table_objects"] == 3
+    edges = as_discretizer(shipped_discretizer).group("Height").edges
+    for row in rows:
+        scene = draw_scene(playground.station, SEED, int(row["trial"]), config.settings)
+        truths = {(n.split("_")[0], n.split("_")[1]) for n, _, _ in scene}
+        assert (row["true_shape"], row["true_color"]) in truths
+        assert float(row["height"]) in ((edges[:-1] + edges[1:]) / 2).tolist()
+    partial = tmp_path / "partial.csv"
+    partial.write_text("".join(out.read_text().splitlines(keepends=True)[:2]))
+    shutil.copy(sidecar_path(out), sidecar_path(partial))
+    again = explore(2, SEED, 1, partial, resume=True, progress=False, strategy="active",
+                    discretizer=shipped_discretizer)
+    assert again["resumed"] == 1 and partial.read_text() == out.read_text()
+    with pytest.raises(BaltazarError, match="strategy 'active', this run has 'random'"):
+        explore(2, SEED, 1, partial, resume=True, progress=False)
+    with pytest.raises(BaltazarError, match="needs --discretizer"):
+        explore(1, SEED, 1, tmp_path / "x.csv", progress=False, strategy="active")

@@ -308,9 +308,17 @@ def _kept_rows(out: Path, world: World, provenance: dict, resume: bool,
 
 # --------------------------------------------------------------------------- measure
 
-def _log_conditional(net: BayesNet, free: Sequence[int], index) -> np.ndarray:
-    """sum over the free variables i of log P(i | parents), each CPT looked up at
-    `index(v)` for its variables (broadcasting)."""
+def log_conditional(net: BayesNet, free: Sequence[int], index) -> np.ndarray:
+    """The sum over the variables `free` of log P(variable | its parents).
+
+    Args:
+        net: The network.
+        free: The variables (indices) whose CPTs are summed.
+        index: `index(v)` -> the state codes of variable v to look up (arrays that
+            broadcast: a table's rows, or axes of a grid of joint states).
+
+    Returns:
+        The sum, broadcast over the index arrays (0.0 for no variables)."""
     total = 0.0
     with np.errstate(divide="ignore"):
         for i in free:
@@ -353,8 +361,8 @@ def kl_to_world(world: World, learned: BayesNet, samples: int = KL_SAMPLES,
             shape[v] = cards[v]
             return np.arange(cards[v]).reshape(shape)
 
-        log_w = _log_conditional(net, free, index)
-        log_l = _log_conditional(learned, free, index)
+        log_w = log_conditional(net, free, index)
+        log_l = log_conditional(learned, free, index)
         p_w = np.exp(log_w)
         terms = np.where(p_w > 0, p_w * (log_w - log_l), 0.0)
         return float(np.broadcast_to(terms, cards).sum() / math.prod(cards[r] for r in roots))
@@ -362,5 +370,5 @@ def kl_to_world(world: World, learned: BayesNet, samples: int = KL_SAMPLES,
     given = {r: rng.integers(cards[r], size=samples) for r in roots}
     codes = net.sample(samples, rng, given).codes
     column = lambda v: codes[:, v]
-    return float(np.mean(_log_conditional(net, free, column)
-                         - _log_conditional(learned, free, column)))
+    return float(np.mean(log_conditional(net, free, column)
+                         - log_conditional(learned, free, column)))

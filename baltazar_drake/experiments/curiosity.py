@@ -128,3 +128,136 @@ def match_trials(points: Sequence[int], reference: Sequence[float],
         out.append({"trials": int(n), "needed": needed,
                     "fraction": None if needed is None else needed / n})
     return out
+
+
+# --------------------------------------------------------------------------- playground
+
+@dataclass(frozen=True)
+class _PlaygroundRun:
+    strategy: str
+    seed: int
+    trials: int
+    table: str
+    discretizer: str
+    settings: CuriositySettings | None
+
+
+def _playground_run(run: _PlaygroundRun) -> dict:
+    """One exploration of the playground (resumed if its table is there)."""
+    from baltazar_drake.experiments.exploration import explore
+    active = run.strategy == "active"
+    return explore(run.trials, run.seed, 1 if active else 2, run.table, resume=True,
+                   progress=False, strategy=run.strategy,
+                   discretizer=run.discretizer if active else None,
+                   curiosity=run.settings)
+
+
+def _scores(table: str, discretizer, held_out: Dataset, points: Sequence[int], seed: int,
+            roots: Sequence[str], workers: int) -> dict:
+    """A table's learners after its first n trials, for each n of `points`: leave-one-out
+    recognition of Action on their own rows, recognition of Action on the held-out rows,
+    and the held-out rows' log-likelihood (of the effects given the roots, and joint)."""
+    from baltazar_drake.affordances.discretize import read_raw_table
+    from baltazar_drake.affordances.evaluation import leave_one_out
+    from baltazar_drake.affordances.inference import InferenceEngine
+    from baltazar_drake.affordances.world import log_conditional
+    frame = read_raw_table(table)
+    trial = frame["trial"].astype(int)
+    settings = LearnSettings(roots=tuple(roots), seed=seed)
+    action = held_out.index("Action")
+    others = [n for n in held_out.names if n != "Action"]
+    free = [i for i, n in enumerate(held_out.names) if n not in roots]
+    column = lambda v: held_out.codes[:, v]
+    out = {"ok_rows": [], "loo": [], "held_out_recognition": [],
+           "held_out_conditional_log_likelihood": [], "held_out_log_likelihood": []}
+    for n in points:
+        data = discretizer.transform(frame[trial < n].reset_index(drop=True), str(table))
+        data = Dataset(held_out.variables, data.codes, data.source)
+        network = learn(data, settings).network
+        posterior = InferenceEngine(network).query_batch(
+            ["Action"], others, held_out.select(others).codes)
+        out["ok_rows"].append(data.n_rows)
+        out["loo"].append(leave_one_out(data, "Action", settings=settings, workers=workers,
+                                        progress=False)["accuracy"] if data.n_rows >= 3
+                          else None)
+        out["held_out_recognition"].append(
+            float((posterior.argmax(axis=1) == held_out.codes[:, action]).mean()))
+        out["held_out_conditional_log_likelihood"].append(
+            float(np.sum(log_conditional(network, free, column))))
+        out["held_out_log_likelihood"].append(
+            float(np.sum(log_conditional(network, range(len(held_out.names)), column))))
+    return out
+
+
+def playground_learning_curves(out_dir, held_out, discretizer, trials: int = 100,
+                               seeds: Sequence[int] = (0, 1, 2),
+                               points: Sequence[int] = (10, 20, 30, 50, 75, 100),
+                               settings: CuriositySettings | None = None, workers: int = 2,
+                               progress: bool = True) -> dict:
+    """Curious against random exploration in the simulated playground.
+
+    Each strategy explores `trials` trials with each seed (the tables `out_dir /
+    {random,active}-{seed}.csv`, resumed when there; the active runs two at a time, each
+    in its process, the random ones on two workers each). After the first n trials of
+    each (n in `points`), the network learned from their ok rows (the catalogue's roots,
+    the discretizer's states) is scored by leave-one-out recognition of Action on those
+    rows (the chapter's), by recognition of Action on the held-out rows, and by the
+    held-out rows' log-likelihood (of the effects given the action, λ and features, and
+    of the whole row).
+
+    Args:
+        out_dir: Where the runs' tables go.
+        held_out: The held-out raw table (a random exploration with another seed).
+        discretizer: The Discretizer (or its JSON file) of the states: the active runs'
+            and the learners'.
+        trials: The trials of each run.
+        seeds: The runs' seeds.
+        points: The numbers of trials the learners are scored at.
+        settings: The active strategy's settings; None: the defaults.
+        workers: Processes for the runs and the leave-one-out folds.
+        progress: A progress bar on stderr.
+
+    Returns:
+        JSON-able: "points", "seeds", "held_out_rows", per strategy under "runs" each
+        seed's scores (`ok_rows`, `loo`, `held_out_recognition`,
+        `held_out_conditional_log_likelihood`, `held_out_log_likelihood`, and the run's
+        summary timings), under "mean" their means per point, and "match" per score
+        (`match_trials` on its negation: trials active needs to reach random's mean).
+    """
+    from pathlib import Path
+    from baltazar_drake.affordances.discretize import as_discretizer, read_raw_table
+    from baltazar_drake.affordances.variables import default_roots
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    disc = as_discretizer(discretizer)
+    disc_path = out_dir / "discretizer.json"
+    disc.save(disc_path)
+    held = disc.transform(read_raw_table(held_out), str(held_out))
+    roots = default_roots(held.names)
+    held = held.with_roles(roots)
+    jobs = [_PlaygroundRun(strategy, int(seed), int(trials),
+                           str(out_dir / f"{strategy}-{seed}.csv"), str(disc_path), settings)
+            for strategy in STRATEGIES for seed in seeds]
+    summaries = []
+    for strategy in STRATEGIES:      # the random runs use both workers, the active two runs
+        mine = [j for j in jobs if j.strategy == strategy]
+        summaries += parallel_map(_playground_run, mine, workers if strategy == "active"
+                                  else 1, desc=f"playground {strategy}", progress=progress)
+    out = {"points": [int(n) for n in points], "seeds": [int(s) for s in seeds],
+           "trials": int(trials), "held_out_rows": held.n_rows, "held_out": str(held_out),
+           "runs": {}, "mean": {}, "match": {}}
+    for job, summary in zip(jobs, summaries):
+        scores = _scores(job.table, disc, held, points, job.seed, roots, workers)
+        scores["summary"] = {k: summary.get(k) for k in (
+            "ok", "failed", "wall_sec", "median_trial_wall_sec", "perceive_ms_median",
+            "choice_cpu_ms_median", "relearn_sec")}
+        out["runs"].setdefault(job.strategy, []).append(scores)
+    keys = ("loo", "held_out_recognition", "held_out_conditional_log_likelihood",
+            "held_out_log_likelihood")
+    for strategy, runs in out["runs"].items():
+        out["mean"][strategy] = {k: np.mean([[np.nan if v is None else v for v in r[k]]
+                                             for r in runs], axis=0).tolist() for k in keys}
+    for k in keys:        # higher is better: match the negated curves
+        out["match"][k] = match_trials(points, [-v for v in out["mean"]["random"][k]],
+                                       [-v for v in out["mean"]["active"][k]])
+    return out

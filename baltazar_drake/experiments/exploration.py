@@ -72,6 +72,8 @@ class ExplorationSettings:
     objects: list[str] = dataclasses.field(default_factory=list)   # to draw from; [] = all
     # actions to draw from (Fig. 5.8b: grasps only)
     actions: list[str] = dataclasses.field(default_factory=lambda: list(ACTION_NAMES))
+    # --strategy active: the objects a trial's choice is among (distinct, from `objects`)
+    table_objects: int = 3
 
     def __post_init__(self):
         """Sequences and pairs given in code (tuples, ((action, range), ...)) as the YAML
@@ -82,6 +84,12 @@ class ExplorationSettings:
         self.yaw_range_deg = [float(v) for v in self.yaw_range_deg]
         self.timeout = float(self.timeout)
         self.objects, self.actions = list(self.objects), list(self.actions)
+        self.table_objects = int(self.table_objects)
+
+    def lambda_range_of(self, action: str) -> list[float]:
+        """The λ range an action is drawn from: its `action_lambda_ranges` entry, else
+        `lambda_range` (m, [low, high])."""
+        return self.action_lambda_ranges.get(action, self.lambda_range)
 
     def check(self) -> None:
         _height_range(self.lambda_range, "lambda_range")
@@ -100,6 +108,8 @@ class ExplorationSettings:
         yaw = self.yaw_range_deg
         if len(yaw) != 2 or not yaw[0] <= yaw[1]:
             raise BaltazarError(f"yaw_range_deg must be [low, high], got {yaw}")
+        if self.table_objects < 1:
+            raise BaltazarError(f"table_objects must be >= 1, got {self.table_objects}")
 
 
 def load_exploration_settings(scenario_path=None) -> ExplorationSettings:
@@ -149,15 +159,31 @@ def draw_trial(station, run_seed: int, trial: int,
     rng = np.random.default_rng(seed)
     names = settings.objects or station.object_names()
     name = names[int(rng.integers(len(names)))]
+    xy, yaw = draw_place(station, rng, settings)
+    actions = settings.actions
+    action = actions[int(rng.integers(len(actions)))]
+    low, high = settings.lambda_range_of(action)
+    height = float(rng.uniform(low, high))
+    return TrialSpec(trial, seed, name, xy, yaw, action, height)
+
+
+def draw_place(station, rng: np.random.Generator, settings: ExplorationSettings
+               ) -> tuple[tuple[float, float], float]:
+    """Where an object is put for a trial: uniformly in the scenario's table_region, its
+    yaw uniformly in the settings' `yaw_range_deg`.
+
+    Args:
+        station: the BaltazarStation (its scenario's table_region).
+        rng: the trial's generator (two uniforms for the place, one for the yaw).
+        settings: the exploration's settings.
+
+    Returns:
+        (xy in the table-top frame (m), yaw (degrees)).
+    """
     region = station.scenario.table_region
     xy = np.asarray(region.center) + rng.uniform(-1, 1, 2) * np.asarray(region.half_extents)
     yaw = rng.uniform(*settings.yaw_range_deg)
-    actions = settings.actions
-    action = actions[int(rng.integers(len(actions)))]
-    low, high = settings.action_lambda_ranges.get(action, settings.lambda_range)
-    height = float(rng.uniform(low, high))
-    return TrialSpec(trial, seed, name, tuple(float(v) for v in xy), float(yaw), action,
-                     height)
+    return tuple(float(v) for v in xy), float(yaw)
 
 
 def ground_truth(station, name: str) -> dict:
@@ -361,7 +387,8 @@ def provenance(config: ExplorationConfig, seed: int, trials: int) -> dict:
 
 def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
             meshcat=None, scheduler=None, scenario_path=None, record_html=None,
-            progress: bool = True, config: ExplorationConfig = None) -> dict:
+            progress: bool = True, config: ExplorationConfig = None,
+            strategy: str = "random", discretizer=None, curiosity=None) -> dict:
     """`baltazar explore`: runs exploration trials in simulation and writes the raw table.
 
     Runs `trials` exploration trials (indices 0..trials-1) of run seed `seed` on `workers`
@@ -395,6 +422,13 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
             given, so that no second server starts). None: no recording.
         progress: A progress bar on stderr.
         config: Advanced: an ExplorationConfig; None: `make_config(scenario_path)`.
+        strategy: "random" (each trial drawn from its seed: `draw_trial`) or "active"
+            (`active_exploration`: the object among several, the action and λ of largest
+            expected information gain; the trials run in this process, one after the
+            other).
+        discretizer: "active": the Discretizer (or its JSON file) whose states the
+            choices reason in.
+        curiosity: "active": the CuriositySettings; None: the defaults.
 
     Returns:
         The summary printed by `--json` (`format_summary` gives its text), a dict: rows by
@@ -403,14 +437,25 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
 
     Raises:
         BaltazarError: `trials` < 1; `out` exists without `resume`, or was made with
-            other settings than this run's.
+            other settings than this run's; an unknown strategy; "active" without a
+            discretizer, or with `scheduler` or `record_html`.
     """
+    from baltazar_drake.affordances.curiosity import check_strategy
     if int(trials) < 1:
         raise BaltazarError(f"--trials must be >= 1, got {trials}")
     trials, seed = int(trials), int(seed)
     workers = max(1, int(workers or 1))
+    check_strategy(strategy)
     config = config or make_config(scenario_path)
     notes = []
+    if strategy == "active":
+        if discretizer is None:
+            raise BaltazarError("--strategy active in the playground needs --discretizer "
+                                "D.json: the states its choices reason in (`baltazar "
+                                "discretize --model` of an exploration)")
+        if scheduler or record_html:
+            raise BaltazarError(f"--{'scheduler' if scheduler else 'record'} is not for "
+                                "--strategy active: its trials run one after the other here")
     if meshcat is True:
         from systems.station import StartMeshcat
         meshcat = StartMeshcat()
@@ -420,6 +465,15 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
         print(f"baltazar explore: {notes[-1]}", file=sys.stderr)
         workers, scheduler = 1, None
     out = Path(out)
+    if strategy == "active":
+        from baltazar_drake.experiments.active_exploration import explore_actively
+        if workers > 1:
+            notes.append("active exploration chooses each trial from the rows before it: "
+                         f"ran its trials one after the other, not on {workers} workers")
+        summary = explore_actively(config, trials, seed, out, discretizer, curiosity,
+                                   resume, meshcat, progress)
+        summary["notes"] = notes
+        return summary
     summary = fill_trial_table(explore_trial, config, provenance(config, seed, trials), out,
                                resume, workers, scheduler, meshcat, progress, "explore")
     summary["notes"] = notes

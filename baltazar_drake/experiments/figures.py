@@ -343,3 +343,64 @@ def plot_observation(result: dict, path: str | Path, min_probability: float = 0.
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+STRATEGY_STYLE = {"random": dict(color="0.45", marker="o"), "active": dict(color="C3",
+                                                                            marker="s")}
+
+
+def _strategy_curves(ax, points, per_seed: dict, ylabel: str, title: str, log: bool = False):
+    """Each strategy's mean curve over its seeds, the band one standard deviation wide."""
+    for strategy, curves in per_seed.items():
+        values = np.asarray(curves, dtype=float)
+        mean, std = np.nanmean(values, axis=0), np.nanstd(values, axis=0)
+        ax.plot(points, mean, label=f"{strategy} ({len(values)} seeds)", markersize=3,
+                **STRATEGY_STYLE[strategy])
+        ax.fill_between(points, mean - std, mean + std, alpha=0.15,
+                        color=STRATEGY_STYLE[strategy]["color"])
+    if log:
+        from matplotlib.ticker import FormatStrFormatter
+        ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
+        ax.yaxis.set_minor_formatter(FormatStrFormatter("%g"))
+        ax.tick_params(axis="y", which="minor", labelsize=7)
+    ax.set_xlabel("trials")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def plot_curiosity(result: dict, path: str | Path):
+    """Curious against random exploration (`experiments.curiosity`): per world given as a
+    network the KL of the learned network to the world; for the playground, when
+    `result` has it, the held-out log-likelihood of the effects and the recognition of
+    the action. `result`: {"worlds": {name: world_learning_curves}, "playground":
+    playground_learning_curves or None}. Returns the (saved) figure."""
+    from matplotlib.figure import Figure
+    worlds = result.get("worlds", {})
+    playground = result.get("playground")
+    panels = len(worlds) + (3 if playground else 0)
+    fig = Figure(figsize=(4.3 * panels, 3.6))
+    axes = np.atleast_1d(fig.subplots(1, panels))
+    for ax, (name, curves) in zip(axes, worlds.items()):
+        _strategy_curves(ax, curves["points"], curves["kl"], "KL(world || learned), nats",
+                         f"{name}: {curves['variables']} variables, roots "
+                         f"{', '.join(curves['roots'])}", log=True)
+    if playground:
+        runs = playground["runs"]
+        per_row = {s: [np.asarray(r["held_out_conditional_log_likelihood"]) /
+                       playground["held_out_rows"] for r in rs] for s, rs in runs.items()}
+        _strategy_curves(axes[-3], playground["points"], per_row,
+                         "log P(effects | action, λ, object) per row",
+                         f"playground: {playground['held_out_rows']} held-out trials")
+        for ax, key, what in ((axes[-2], "loo", "leave-one-out, own trials"),
+                              (axes[-1], "held_out_recognition", "held-out trials")):
+            _strategy_curves(ax, playground["points"],
+                             {s: [100 * np.asarray(r[key], dtype=float) for r in rs]
+                              for s, rs in runs.items()},
+                             "action recognized (%)", f"playground: recognition, {what}")
+    fig.suptitle("Curious (active) against random exploration", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    return fig
