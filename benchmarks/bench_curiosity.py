@@ -1,9 +1,9 @@
 """Curious (active) against random exploration: learning curves, and the time a choice takes.
 
-In worlds given as networks (`experiments.curiosity.world_learning_curves`): the chapter's
-playground network (baltazar_drake.affordances.synthetic, roots Action, Height, Color, Shape,
-Size: 720 settings) and a 10-variable network, `random_network(10, seed=10, n_roots=3)`
-(bench_structure.py's network of that size). Each strategy explores each world with every
+In worlds given as networks (`experiments.curiosity.world_learning_curves`), the
+`benchmark_worlds`: the chapter's playground network (baltazar_drake.affordances.synthetic,
+roots Action, Height, Color, Shape, Size: 720 settings) and a 10-variable network,
+`random_network(10, seed=10, n_roots=3)` (bench_structure.py's network of that size). Each strategy explores each world with every
 seed for `--trials` trials; every 10 trials the network learned from the rows so far
 (`learn`, the world's roots) is scored by its KL divergence to the world averaged over the
 roots' settings. Reported per world: the mean KL at the last trial, active's over random's,
@@ -45,20 +45,11 @@ if str(ROOT) not in sys.path:
 RESULTS = ROOT / "benchmarks" / "results"
 
 
-def worlds():
-    """The two worlds given as networks, by name."""
-    from baltazar_drake.affordances.synthetic import TRUE_ROOTS, playground_network, random_network
-    from baltazar_drake.affordances.world import World
-    ten = random_network(10, seed=10, n_roots=3)
-    return {"chapter network": World(playground_network(), TRUE_ROOTS),
-            "10-variable network": World(ten, tuple(v.name for v in ten.variables
-                                                    if v.role.interventional))}
-
-
 def choice_time(settings) -> dict:
     """A choice among the chapter network's 720 settings after 100 trials: ms, median of 21."""
     from baltazar_drake.affordances.curiosity import Curiosity
-    world = worlds()["chapter network"]
+    from baltazar_drake.experiments.curiosity import benchmark_worlds
+    world = benchmark_worlds()["chapter network"]
     model = Curiosity(world.variables, world.roots, settings)
     for row in world.network.sample(100, seed=5).codes:
         model.observe(row)
@@ -102,8 +93,7 @@ def print_playground(r: dict) -> None:
 
 def main():
     from baltazar_drake.affordances.curiosity import CuriositySettings
-    from baltazar_drake.experiments.curiosity import (playground_learning_curves,
-                                                      world_learning_curves)
+    from baltazar_drake.experiments.curiosity import curiosity_curves
     from baltazar_drake.experiments.figures import plot_curiosity
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=8)
@@ -120,33 +110,30 @@ def main():
     settings = CuriositySettings(measure=args.measure)
     previous = json.loads(args.out.read_text()) if args.out.is_file() else {}
     result = {"measure": args.measure, "settings": settings.to_json(),
-              "choice_time": choice_time(settings), "worlds": {}}
+              "choice_time": choice_time(settings)}
     t = result["choice_time"]
     print(f"choice among the chapter network's {t['candidates']} settings after "
           f"{t['rows']} trials ({t['structures']} structures): median {t['wall_ms_median']:.1f}"
           f" ms wall, {t['cpu_ms_median']:.1f} ms CPU (target 50 ms); a relearn "
           f"{t['relearn_ms_median']:.0f} ms every 10 trials")
-    for name, world in worlds().items():
-        start = time.perf_counter()
-        r = world_learning_curves(world, args.trials, range(args.seeds), 10, settings,
-                                  workers=args.workers)
-        r["wall_sec"] = time.perf_counter() - start
-        result["worlds"][name] = r
+    start = time.perf_counter()
+    result.update(curiosity_curves(
+        args.playground, args.held_out if args.playground else None, args.discretizer,
+        range(args.seeds), args.trials, args.playground_trials,
+        range(args.playground_seeds), settings, args.workers))
+    result["wall_sec"] = time.perf_counter() - start
+    for name, r in result["worlds"].items():
         print_world(name, r)
-        print(f"active / random mean KL at {args.trials} trials: {r['ratio_at_end']:.3f} "
-              f"({r['wall_sec']:.0f} s)")
-    if args.playground:
-        result["playground"] = playground_learning_curves(
-            args.playground, args.held_out, args.discretizer, args.playground_trials,
-            range(args.playground_seeds), workers=args.workers, settings=settings)
-    else:
+        print(f"active / random mean KL at {args.trials} trials: {r['ratio_at_end']:.3f}")
+    if result["playground"] is None:
         result["playground"] = previous.get("playground")
     if result["playground"]:
         print_playground(result["playground"])
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1))
     plot_curiosity(result, args.out.with_suffix(".png"))
-    print(f"\nwritten: {args.out}, {args.out.with_suffix('.png')}")
+    print(f"\nwritten: {args.out}, {args.out.with_suffix('.png')} "
+          f"({result['wall_sec']:.0f} s)")
 
 
 if __name__ == "__main__":

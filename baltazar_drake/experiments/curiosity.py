@@ -4,8 +4,11 @@ exploration: random's quality in <= half the trials").
 In a world given as a network (`world_learning_curves`): each strategy explores it with
 each seed; after every `step` trials the network is learned from the rows so far (`learn`,
 the world's roots, the world's declared states) and scored by its KL divergence to the
-world, averaged over the roots' settings (`world.kl_to_world`). `match_trials` says how
-many trials the active strategy needs to reach random's mean quality at each length.
+world, averaged over the roots' settings (`world.kl_to_world`). In the simulated
+playground (`playground_learning_curves`): by action recognition and the log-likelihood of
+a held-out table. `match_trials` says how many trials the active strategy needs to reach
+random's mean quality at each length. `curiosity_curves` runs them all (the report
+stage's call; `figures.plot_curiosity` draws its result).
 """
 
 from __future__ import annotations
@@ -21,6 +24,60 @@ from baltazar_drake.affordances.model import LearnSettings, learn
 from baltazar_drake.affordances.variables import Dataset
 from baltazar_drake.affordances.world import World, explorer_model, kl_to_world, world_trials
 from baltazar_drake.executor import parallel_map
+
+
+def benchmark_worlds() -> dict[str, World]:
+    """The worlds the curves are measured in: the chapter's playground network (its roots
+    Action, Height, Color, Shape, Size: 720 settings) and a 10-variable network,
+    `random_network(10, seed=10, n_roots=3)` (bench_structure.py's network of that size).
+
+    Returns:
+        Name -> World.
+    """
+    from baltazar_drake.affordances.synthetic import TRUE_ROOTS, playground_network, random_network
+    ten = random_network(10, seed=10, n_roots=3)
+    return {"chapter network": World(playground_network(), TRUE_ROOTS),
+            "10-variable network": World(ten, tuple(v.name for v in ten.variables
+                                                    if v.role.interventional))}
+
+
+def curiosity_curves(out_dir=None, held_out=None, discretizer=None,
+                     seeds: Sequence[int] = (0, 1, 2), world_trials: int = 200,
+                     playground_trials: int = 100,
+                     playground_seeds: Sequence[int] | None = None,
+                     settings: CuriositySettings | None = None, workers: int = 2,
+                     progress: bool = True) -> dict:
+    """Every learning curve of curious against random exploration: in the
+    `benchmark_worlds`, and in the playground when a held-out table is given.
+
+    Args:
+        out_dir: Where the playground runs' tables go (needed with `held_out`).
+        held_out: The playground's held-out raw table (a random exploration of another
+            seed), or None: no playground curves.
+        discretizer: The playground's Discretizer (or its JSON file), e.g. fitted on the
+            held-out table.
+        seeds: The runs' seeds (each strategy runs each, in every world).
+        world_trials: The trials of each run in a world given as a network.
+        playground_trials: The trials of each playground run.
+        playground_seeds: The playground runs' seeds; None: `seeds`.
+        settings: The active strategy's settings; None: the defaults.
+        workers: Processes for the runs.
+        progress: Progress bars on stderr.
+
+    Returns:
+        JSON-able {"worlds": {name: `world_learning_curves`}, "playground":
+        `playground_learning_curves` or None}: what `figures.plot_curiosity` draws.
+    """
+    result = {"worlds": {name: world_learning_curves(world, world_trials, seeds, 10, settings,
+                                                     workers=workers, progress=progress)
+                         for name, world in benchmark_worlds().items()},
+              "playground": None}
+    if held_out is not None:
+        result["playground"] = playground_learning_curves(
+            out_dir, held_out, discretizer, playground_trials,
+            seeds if playground_seeds is None else playground_seeds, settings=settings,
+            workers=workers, progress=progress)
+    return result
 
 
 @dataclass(frozen=True)

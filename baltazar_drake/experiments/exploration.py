@@ -530,6 +530,10 @@ def format_summary(summary: dict) -> str:
         lines.append(f"  {summary['wall_sec']:.0f} s wall ({summary['trials_per_minute']:.0f} "
                      f"trials/min), median {summary['median_trial_wall_sec']:.2f} s per "
                      f"trial, {summary['realtime_rate']:.2f}x realtime per worker")
+    if summary.get("strategy") == "active" and summary.get("choice_cpu_ms_median"):
+        lines.append(f"  active: perceiving a trial's objects {summary['perceive_ms_median']:.0f}"
+                     f" ms, choosing {summary['choice_cpu_ms_median']:.1f} ms CPU (medians); "
+                     f"relearning the structure {summary['relearn_sec']:.1f} s in all")
     lines += [f"  note: {n}" for n in summary.get("notes", [])]
     if summary.get("recording"):
         rec = summary["recording"]
