@@ -270,3 +270,7 @@ def test_the_world_options_and_their_bad_inputs(capsys, world_bif, tmp_path):
                             "--out", tmp_path / "v.csv"], "none.bif: no such file")
     one_line_error(capsys, ["explore", "--roots", "R0", "--out", tmp_path / "w.csv"],
                    "--roots names the variables a --world's strategy sets")
+    one_line_error(capsys, ["explore", "--strategy", "active", "--out", tmp_path / "w.csv"],
+                   "--strategy active in the playground needs --discretizer")
+    one_line_error(capsys, ["explore", "--discretizer", world_bif, "--out", tmp_path / "w.csv"],
+                   "--discretizer gives --strategy active its states")

@@ -5,32 +5,43 @@ and, through the object it acts on, the object's features) to one of its candida
 the world gives the others (the effects). `Curiosity` is the explorer's model of what it
 does not know yet; `choose` is its choice, by one of `STRATEGIES`.
 
-The measure ("active"): the expected information gain about the network's parameters,
+The measures, over the M most probable structures G of the structure posterior (the
+sampled ones of largest marginal likelihood, weights w_G proportional to exp(log P(D | G))); alpha_ij are the Dirichlet posterior parameters of row j of
+family i (its counts plus the BDeu pseudo-counts ess / (q_i r_i)), and P(pa_i = j | x) the
+probability that a trial with root values x shows parent configuration j in the
+posterior-mean network of G:
 
-    EIG(x) = sum_G w_G sum_{i not a root} sum_j P(pa_i = j | x, D, G) I(alpha_ij)
     I(alpha) = H(alpha / alpha0) - psi(alpha0 + 1) + sum_k (alpha_k / alpha0) psi(alpha_k + 1)
+    D(alpha) = I(alpha) - sum_k (alpha_k / alpha0) I(alpha + e_k)
 
-over the M most probable structures G of the structure posterior (weights w_G
-renormalised over them). alpha_ij are the Dirichlet posterior parameters of row j of
-family i (its counts plus the BDeu pseudo-counts ess / (q_i r_i)), and P(pa_i = j | x, D,
-G) the probability that a trial with root values x shows parent configuration j, in the
-posterior-mean network of G. I(alpha) is the mutual information between one draw of a
-family and its parameters, i.e. the expected decrease of the parameters' entropy (the
-expected KL divergence of the posterior from the prior) that one trial brings. By the
-chain rule over the outcome's variables in a topological order, and because the families'
-parameters are independent a posteriori, the sum over families is exactly the mutual
-information between the trial's outcome and all the parameters of G; EIG averages it
-over the structures. A parent configuration never seen gains log r, one seen N times about
-(r - 1) / (2 N), a nearly deterministic one less; a family the trial cannot reach gains
-nothing.
+    "parameters":  EIG(x) = sum_G w_G sum_{i not a root} sum_j P(pa_i = j | x) I(alpha_ij)
+    "predictive":  EIG(x) = sum_G w_G sum_{i not a root} sum_j P(pa_i = j | x)
+                                                          Pbar(pa_i = j) D(alpha_ij)
 
-The sum over parent configurations is exact: over the candidates and the joint states of
-the non-root variables that are parents of non-root variables (the others sum out), by
-broadcasting; where that is larger than DENSE_LIMIT it is a Monte Carlo average of
-`CuriositySettings.particles` forward draws per candidate (seeded by the rows so far).
-The counts are updated online after every trial; the structure posterior (`model.learn`'s,
-with the explorer's roots) is relearned after every K trials, so the choice depends only
-on the rows so far, and ties are broken by the caller's seeded generator.
+I(alpha) is the mutual information between one draw of a family row and its parameters:
+the expected decrease of their entropy (the expected KL of the posterior from the prior)
+that one trial brings. By the chain rule over the outcome's variables in a topological
+order, and because the families' parameters are independent a posteriori, "parameters" is
+exactly the mutual information between the trial's outcome and all the parameters of G.
+D(alpha) is the mutual information between two draws of one row, and Pbar(pa_i = j) is
+P(pa_i = j | x') averaged over every root setting x' (`grid`; a uniform sample of
+`target_settings` of them when there are more): "predictive" (the default) is the mutual
+information between the trial's outcome and the outcome of a trial at a root setting
+drawn uniformly, i.e. the expected reduction of the network's log-loss Bayes risk over
+everything it may be asked to predict. It is exact when the outcome's parents are roots,
+and to first order otherwise (the parents' probabilities are held at the current
+network's). A row never seen gains most (I = log r), one seen N times about (r - 1) /
+(2 N), a nearly deterministic one less; a family the trial cannot reach gains nothing;
+"predictive" also discounts rows the predictions rarely need.
+
+The sums over parent configurations are exact (`_marginal`: over the candidates and the
+joint states of each family's free ancestors, by broadcasting, memoised across structures
+that share them) up to DENSE_LIMIT terms, and beyond that a Monte Carlo average of
+`CuriositySettings.particles` forward draws per candidate, seeded by the seed, the rows so
+far and the ancestry. The counts are updated online after every trial; the structure
+posterior (`model.learn`'s, with the explorer's roots) is relearned after every K trials,
+so the choice depends only on the rows so far, and ties are broken by the caller's seeded
+generator.
 """
 
 from __future__ import annotations
@@ -76,12 +87,16 @@ class CuriositySettings:
     """How the curious explorer learns and chooses.
 
     Attributes:
+        measure: "predictive" (the information about the outcome at every root setting)
+            or "parameters" (about the parameters): the module docstring's.
         relearn_every: K: the structure posterior is relearned from the rows so far after
             every K rows; in between only the counts are updated (online).
         structures: M: the most probable structures of the posterior the gain averages
             over (before the first relearn: the empty structure alone).
         particles: Monte Carlo draws per candidate for a structure whose exact sum has
             more than DENSE_LIMIT terms.
+        target_settings: "predictive": the root settings Pbar averages over, at most (all
+            of them up to this many, else a seeded uniform sample).
         learn: How the structure is relearned (`model.learn`); its roots are the
             explorer's, its ESS the pseudo-counts' of the gain.
     """
@@ -183,17 +198,20 @@ class Curiosity:
             self.relearn()
 
     def relearn(self) -> None:
-        """The structure posterior of the rows so far (`learn`, seed `seed`): its M most
-        probable structures, their weights renormalised."""
+        """The structure posterior of the rows so far (`learn`, seed `seed`): of its
+        sampled structures, the M of largest marginal likelihood, each weighted by its
+        posterior relative to theirs (proportional to exp(log P(D | G)) under the uniform
+        structure prior: the exact posterior's weights renormalised; for MCMC, where few
+        structures are drawn twice on few rows, not their sample frequencies)."""
         start = time.perf_counter()
         settings = replace(self.settings.learn, seed=self.seed,
                            roots=tuple(self.names[r] for r in self.roots))
         posterior = learn(self.data(), settings).posterior
-        m = self.settings.structures
-        weights = np.asarray(posterior.weights[:m], dtype=float)
-        weights = weights / weights.sum()
-        self.structures = [(tuple(int(x) for x in g), float(w))
-                           for g, w in zip(posterior.graphs[:m], weights)]
+        scores = np.asarray(posterior.log_scores, dtype=float)
+        best = np.argsort(-scores, kind="stable")[:self.settings.structures]
+        weights = np.exp(scores[best] - scores[best].max())
+        self.structures = [(tuple(int(x) for x in posterior.graphs[k]), float(w))
+                           for k, w in zip(best, weights / weights.sum())]
         self._refresh_families()
         self.relearn_seconds.append(time.perf_counter() - start)
 

@@ -446,7 +446,6 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
     trials, seed = int(trials), int(seed)
     workers = max(1, int(workers or 1))
     check_strategy(strategy)
-    config = config or make_config(scenario_path)
     notes = []
     if strategy == "active":
         if discretizer is None:
@@ -456,6 +455,7 @@ def explore(trials: int, seed: int, workers: int, out, resume: bool = False,
         if scheduler or record_html:
             raise BaltazarError(f"--{'scheduler' if scheduler else 'record'} is not for "
                                 "--strategy active: its trials run one after the other here")
+    config = config or make_config(scenario_path)
     if meshcat is True:
         from systems.station import StartMeshcat
         meshcat = StartMeshcat()
