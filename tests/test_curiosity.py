@@ -274,3 +274,21 @@ def test_the_world_options_and_their_bad_inputs(capsys, world_bif, tmp_path):
                    "--strategy active in the playground needs --discretizer")
     one_line_error(capsys, ["explore", "--discretizer", world_bif, "--out", tmp_path / "w.csv"],
                    "--discretizer gives --strategy active its states")
+
+
+def test_learning_curves_in_a_world_and_their_figure(world_bif, tmp_path):
+    from baltazar_drake.affordances.model import read_network
+    from baltazar_drake.experiments.curiosity import match_trials, world_learning_curves
+    from baltazar_drake.experiments.figures import plot_curiosity
+    world = World(read_network(world_bif, ["R0", "R1"]), ("R0", "R1"))
+    curves = world_learning_curves(world, trials=20, seeds=(0, 1), step=10,
+                                   settings=CuriositySettings(relearn_every=5), progress=False)
+    assert curves["points"] == [10, 20] and len(curves["kl"]["active"]) == 2
+    assert all(np.isfinite(curves["mean_kl"][s]).all() for s in ("random", "active"))
+    assert [m["trials"] for m in curves["match"]] == [10, 20]
+    plot_curiosity({"worlds": {"tiny": curves}, "playground": None}, tmp_path / "c.png")
+    assert (tmp_path / "c.png").stat().st_size > 1000
+    assert match_trials([10, 20, 30], [3.0, 2.0, 1.0], [2.5, 1.5, 0.5]) == [
+        {"trials": 10, "needed": 10.0, "fraction": 1.0},
+        {"trials": 20, "needed": 15.0, "fraction": 0.75},
+        {"trials": 30, "needed": 25.0, "fraction": 25 / 30}]
