@@ -299,20 +299,23 @@ def test_an_active_scene_is_several_objects_of_the_pool_from_the_seed(playground
 def test_active_exploration_chooses_among_the_scene_and_resumes(serial_table, playground,
                                                                config, shipped_discretizer,
                                                                tmp_path):
-    """Two active trials on an object of their scenes, at a λ bin's centre; the table
-    resumed after the first gives the same file. A random run's sidecar is today's."""
+    """Two active trials (taps, the shortest, among two objects) on an object of their
+    scenes, at a λ bin's centre; the table resumed after the first gives the same file. A
+    random run's sidecar is today's."""
     from baltazar_drake.affordances.discretize import as_discretizer
     from baltazar_drake.experiments.active_exploration import draw_scene
     random_out, _ = serial_table
     assert "strategy" not in json.loads(sidecar_path(random_out).read_text())
+    config = dataclasses.replace(config, settings=dataclasses.replace(
+        config.settings, actions=["tap"], table_objects=2))
     out = tmp_path / "active.csv"
     summary = explore(2, SEED, 2, out, progress=False, strategy="active",
-                      discretizer=shipped_discretizer)
+                      discretizer=shipped_discretizer, config=config)
     rows = _read(out)
     assert [int(r["trial"]) for r in rows] == [0, 1] and summary["workers"] == 1
     assert "one after the other" in summary["notes"][0]
     side = json.loads(sidecar_path(out).read_text())
-    assert side["strategy"] == "active" and side["active"]["table_objects"] == 3
+    assert side["strategy"] == "active" and side["active"]["table_objects"] == 2
     edges = as_discretizer(shipped_discretizer).group("Height").edges
     for row in rows:
         scene = draw_scene(playground.station, SEED, int(row["trial"]), config.settings)
@@ -323,9 +326,10 @@ def test_active_exploration_chooses_among_the_scene_and_resumes(serial_table, pl
     partial.write_text("".join(out.read_text().splitlines(keepends=True)[:2]))
     shutil.copy(sidecar_path(out), sidecar_path(partial))
     again = explore(2, SEED, 1, partial, resume=True, progress=False, strategy="active",
-                    discretizer=shipped_discretizer)
+                    discretizer=shipped_discretizer, config=config)
     assert again["resumed"] == 1 and partial.read_text() == out.read_text()
+    assert [r["action"] for r in rows] == ["tap", "tap"]
     with pytest.raises(BaltazarError, match="strategy 'active', this run has 'random'"):
-        explore(2, SEED, 1, partial, resume=True, progress=False)
+        explore(2, SEED, 1, partial, resume=True, progress=False, config=config)
     with pytest.raises(BaltazarError, match="needs --discretizer"):
         explore(1, SEED, 1, tmp_path / "x.csv", progress=False, strategy="active")
