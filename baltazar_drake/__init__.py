@@ -39,6 +39,14 @@ _EXPORTS = {
     "recognise_action": "baltazar_drake.affordances.queries",
     "choose_action_object": "baltazar_drake.affordances.queries",
     "leave_one_out": "baltazar_drake.affordances.evaluation",
+    "read_network": "baltazar_drake.affordances.model",
+    # curious exploration
+    "Curiosity": "baltazar_drake.affordances.curiosity",
+    "CuriositySettings": "baltazar_drake.affordances.curiosity",
+    "World": "baltazar_drake.affordances.world",
+    "explore_world": "baltazar_drake.affordances.world",
+    "kl_to_world": "baltazar_drake.affordances.world",
+    "curiosity_curves": "baltazar_drake.experiments.curiosity",
     # imitation
     "MDP": "baltazar_drake.imitation.mdp",
     "Demonstration": "baltazar_drake.imitation.mdp",
