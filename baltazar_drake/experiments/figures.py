@@ -359,8 +359,9 @@ def _strategy_curves(ax, points, per_seed: dict, ylabel: str, title: str, log: b
         ax.fill_between(points, mean - std, mean + std, alpha=0.15,
                         color=STRATEGY_STYLE[strategy]["color"])
     if log:
-        from matplotlib.ticker import FormatStrFormatter
+        from matplotlib.ticker import FormatStrFormatter, LogLocator
         ax.set_yscale("log")
+        ax.yaxis.set_minor_locator(LogLocator(subs=(2, 3, 5)))
         ax.yaxis.set_major_formatter(FormatStrFormatter("%g"))
         ax.yaxis.set_minor_formatter(FormatStrFormatter("%g"))
         ax.tick_params(axis="y", which="minor", labelsize=7)
@@ -380,9 +381,15 @@ def plot_curiosity(result: dict, path: str | Path):
     from matplotlib.figure import Figure
     worlds = result.get("worlds", {})
     playground = result.get("playground")
-    panels = len(worlds) + (3 if playground else 0)
-    fig = Figure(figsize=(4.3 * panels, 3.6))
-    axes = np.atleast_1d(fig.subplots(1, panels))
+    columns = max(len(worlds), 3 if playground else 1)
+    rows = (1 if worlds else 0) + (1 if playground else 0)
+    fig = Figure(figsize=(4.4 * columns, 3.6 * rows))
+    grid = np.atleast_2d(fig.subplots(rows, columns, squeeze=False))
+    for ax in grid.ravel():
+        ax.set_visible(False)
+    axes = list(grid[0, :len(worlds)]) + (list(grid[-1, :3]) if playground else [])
+    for ax in axes:
+        ax.set_visible(True)
     for ax, (name, curves) in zip(axes, worlds.items()):
         _strategy_curves(ax, curves["points"], curves["kl"], "KL(world || learned), nats",
                          f"{name}: {curves['variables']} variables, roots "
