@@ -384,14 +384,12 @@ def plot_active_learning(results: dict, path: str | Path):
     panel per task and recognition error rate, the learned policy's wrong states (mean over
     the learners, solid) and the entropy of the optimal action summed over the states
     (dashed, right axis) against the demonstrations, with each strategy's median number of
-    demonstrations until the policy is optimal for good (dotted). Returns the figure.
+    demonstrations until the policy is optimal for good (dotted). Drawn on a bare
+    matplotlib Figure (no pyplot state to close).
 
     Args:
         results: {task: {error rate: `active_learning_curves` result}}.
         path: The PNG to write.
-
-    Returns:
-        The matplotlib Figure.
     """
     from matplotlib.figure import Figure
 
