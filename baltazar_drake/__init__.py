@@ -55,6 +55,7 @@ _EXPORTS = {
     "build_task_mdp": "baltazar_drake.imitation.taskspec",
     "birl": "baltazar_drake.imitation.birl",
     "BirlResult": "baltazar_drake.imitation.birl",
+    "Belief": "baltazar_drake.imitation.active",
     "Teacher": "baltazar_drake.imitation.active",
     "ask_states": "baltazar_drake.imitation.active",
     "active_learning_curves": "baltazar_drake.imitation.active",

@@ -240,14 +240,19 @@ def cmd_imitate(args) -> None:
     mdp = MDP.load(args.mdp)
     demo = load_demonstration(args.demo, mdp)
     if args.ask is not None:
-        from baltazar_drake.imitation.active import action_entropy, ask_states, check_ask_count
+        from baltazar_drake.imitation.active import (Belief, action_entropy, ask_states,
+                                                     check_ask_count)
         check_ask_count(args.ask, mdp.n_states, "--ask")       # before BIRL's work
     result = birl(mdp, demo, eta=args.eta, steps=args.steps, seed=args.seed,
                   chains=args.chains)
     out = result.to_json(mdp)
     if args.ask is not None:
-        out["ask"] = [mdp.states[x] for x in ask_states(result.action_frequency, demo.states,
-                                                        args.ask, args.seed)]
+        value = Belief.posterior(mdp, result).informativeness(
+            args.ask_measure, range(mdp.n_states), args.eta)
+        out["ask"] = [mdp.states[x] for x in ask_states(value, demo.states, args.ask,
+                                                        args.seed)]
+        out["ask_measure"] = args.ask_measure
+        out["ask_value"] = dict(zip(mdp.states, value.tolist()))
         out["entropy"] = dict(zip(mdp.states, action_entropy(result.action_frequency).tolist()))
     if args.out:
         from baltazar_drake.jsonfile import write_json
@@ -256,9 +261,11 @@ def cmd_imitate(args) -> None:
     def text(r):
         lines = [result.format(mdp)]
         if "ask" in r:
-            lines.append(f"ask next ({len(r['ask'])}, most informative first; entropy of the "
-                         "optimal action): " + (", ".join(
-                             f"{s} {r['entropy'][s]:.2f}" for s in r["ask"]) or "none"))
+            what = {"loss": "expected fewer wrong states",
+                    "entropy": "entropy of the optimal action"}[r["ask_measure"]]
+            lines.append(f"ask next ({len(r['ask'])}, most informative first; {what}): "
+                         + (", ".join(f"{s} {r['ask_value'][s]:.2f}" for s in r["ask"])
+                            or "none"))
         return "\n".join(lines)
     _emit(args, out, text)
 
@@ -317,11 +324,22 @@ def cmd_teach(args) -> None:
         discretizer = Discretizer.load(args.discretizer)
     meshcat = _meshcat(args)
     result = teach(model, teacher, args.out, budget=args.budget, strategy=args.strategy,
-                   seed=args.seed, confidence=args.confidence, discretizer=discretizer,
+                   seed=args.seed, confidence=args.confidence, measure=args.measure,
+                   discretizer=discretizer,
                    workers=args.workers, eta=args.eta, birl_steps=args.steps,
                    chains=args.chains, record_html=args.record, meshcat=meshcat)
     _emit(args, result, format_teach)
     _keep_open(args, meshcat)
+
+
+def _add_ask_measure(p, flag: str) -> None:
+    """The option naming what makes a state worth asking (ASK_MEASURES, the first the
+    default)."""
+    from baltazar_drake.imitation.active import ASK_MEASURES
+    p.add_argument(flag, default=ASK_MEASURES[0], choices=list(ASK_MEASURES),
+                   help="loss: the expected reduction of the learned policy's wrong states "
+                   "after a demonstration there (each answer's posterior from BIRL's draws); "
+                   "entropy: the entropy of the optimal action under the posterior")
 
 
 def _meshcat(args):
@@ -701,8 +719,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=output_file,
                    help="write the result (policy, reward, confidence) as JSON")
     p.add_argument("--ask", type=nonnegative_int, metavar="K",
-                   help="also the K states whose demonstration would tell the most (highest "
-                   "entropy of the optimal action; demonstrated states last): \"ask\"")
+                   help="also the K states whose demonstration would tell the most, by "
+                   "--ask-measure (demonstrated states last): \"ask\"")
+    _add_ask_measure(p, "--ask-measure")
     _add_common(p)
     p.set_defaults(func=cmd_imitate)
 
@@ -750,9 +769,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_imitate_demos)
 
     p = sub.add_parser(
-        "teach", help="Baltazar asks the demonstrator for the recycling states it is least "
-        "sure of (active BIRL) in simulation, recognises the actions through its "
-        "affordances and learns the task",
+        "teach", help="Baltazar asks the demonstrator for the recycling states that "
+        "would tell it the most (active BIRL) in simulation, recognises the actions "
+        "through its affordances and learns the task",
         description="Baltazar asks for a start state; the scene is set to it and the "
         "demonstrator performs the teacher's action there; Baltazar perceives the state and "
         "recognises the action (no contact); BIRL learns from the pairs so far, and Baltazar "
@@ -769,8 +788,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--budget", type=positive_int, default=20,
                    help="the most demonstrations")
     p.add_argument("--strategy", default="active", choices=["active", "random"],
-                   help="active: the state whose optimal action is most uncertain; random: "
-                   "the start states in a random order")
+                   help="active: the most informative state by --measure; random: the start "
+                   "states in a random order")
+    _add_ask_measure(p, "--measure")
     p.add_argument("--confidence", type=share, default=0.9,
                    help="stop when every start state's learned action has at least this "
                    "posterior share")

@@ -6,11 +6,13 @@ optimal actions as the teacher) and on a small grid, without and with 15% recogn
 time against its 2 s target.
 
     python benchmarks/bench_active_birl.py [--runs 5 --orders 5 --seed 0]   (about 9 minutes)
+    python benchmarks/bench_active_birl.py --measure entropy   (the other question's measure)
     python benchmarks/bench_active_birl.py --subsets 300 --expected 2   (also how few
         demonstrations could do, and questions by the expected entropy reduction: about
         17 minutes more)
 
-Writes benchmarks/results/active_birl.json and benchmarks/results/active_birl.png.
+Writes benchmarks/results/active_birl.json and benchmarks/results/active_birl.png (with
+--measure entropy: active_birl-entropy.json and .png).
 """
 
 from __future__ import annotations
@@ -28,10 +30,10 @@ from baltazar_drake.affordances.model import learn
 from baltazar_drake.affordances.reference import REAL_TRIALS
 from baltazar_drake.affordances.variables import load_table
 from baltazar_drake.experiments.figures import plot_active_learning
-from baltazar_drake.imitation.active import (LOOP_CHAINS, MEASURES, action_entropy,
-                                             active_learning_experiments, ask_states,
-                                             confident, grid_task, loop_measures,
-                                             prior_action_frequency, recycling_task)
+from baltazar_drake.imitation.active import (ASK_MEASURES, LOOP_CHAINS, MEASURES, Belief,
+                                             action_entropy, active_learning_experiments,
+                                             ask_states, confident, grid_task, loop_measures,
+                                             recycling_task)
 from baltazar_drake.imitation.birl import birl, birl_batch
 from baltazar_drake.imitation.chapter import demo2, table_5_4
 from baltazar_drake.imitation.mdp import Demonstration
@@ -53,18 +55,26 @@ def best_time(run, repeats: int) -> tuple[float, float, object]:
 
 
 def timing(mdp, repeats: int = 3) -> dict:
-    """Table 5.4 against its 2 s target; one `imitate --ask` question (entropy and ranking)
-    against the BIRL run it follows (the CLI's defaults, on Demo2); the prior's question.
-    Each the best of `repeats`, with the machine's load average beside them."""
+    """Table 5.4 against its 2 s target; one `imitate --ask` question by each measure (the
+    belief, its values and the ranking) against the BIRL run it follows (the CLI's
+    defaults, on Demo2); the prior's first question by each measure. Each the best of
+    `repeats`, with the machine's load average beside them."""
     table, table_cpu, _ = best_time(lambda: table_5_4(mdp, seed=0), repeats)
     demo = demo2(mdp)
     run, _, result = best_time(lambda: birl(mdp, demo, seed=0, chains=LOOP_CHAINS), repeats)
-    ask, _, _ = best_time(lambda: ask_states(result.action_frequency, demo.states, 5, 0),
-                          repeats)
-    prior, _, _ = best_time(lambda: prior_action_frequency(mdp, seed=0), repeats)
+    every = range(mdp.n_states)
+
+    def question(belief, measure):
+        return lambda: ask_states(belief().informativeness(measure, every), demo.states, 5, 0)
+
+    ask = {m: best_time(question(lambda: Belief.posterior(mdp, result), m), repeats)[0]
+           for m in ASK_MEASURES}
+    prior = {m: best_time(question(lambda: Belief.prior(mdp, seed=0), m), repeats)[0]
+             for m in ASK_MEASURES}
     return {"table_5_4_sec": table, "table_5_4_cpu_sec": table_cpu,
             "table_5_4_target_met": table <= 2.0, "birl_sec": run, "ask_sec": ask,
-            "ask_over_birl": ask / run, "ask_within_birl": ask <= run,
+            "ask_over_birl": {m: t / run for m, t in ask.items()},
+            "ask_within_birl": all(t <= run for t in ask.values()),
             "prior_question_sec": prior, "load_average": list(os.getloadavg()),
             "repeats": repeats}
 
@@ -89,7 +99,7 @@ def subsets(mdp, teacher, k: int, samples: int, seed: int = 0) -> dict:
                                  chains=LOOP_CHAINS)
             optimal[start:start + len(part)] &= [teacher.wrong_states(r.mean_policy, states)
                                                  == 0 for r in results]
-    prior = action_entropy(prior_action_frequency(mdp, seed=seed))
+    prior = action_entropy(Belief.prior(mdp, seed=seed).frequency)
     per_state = {mdp.states[x]: {
         "share_optimal": float(np.mean([o for s, o in zip(chosen, optimal) if x in s])),
         "prior_entropy": float(prior[x])} for x in states}
@@ -103,7 +113,7 @@ def expected_reduction_runs(mdp, teacher, runs: int, budget: int, seed: int = 0)
     pairs so far plus each state and each answer with posterior share > 1%: tens of BIRL
     runs per question), noise-free, `budget` questions per learner."""
     states = teacher.candidates
-    prior = prior_action_frequency(mdp, seed=[seed, 4])
+    prior = Belief.prior(mdp, seed=[seed, 4]).frequency
     records = []
     for run in range(runs):
         pairs, frequency, steps = [], prior, []
@@ -143,6 +153,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5, help="active learners per case")
     parser.add_argument("--orders", type=int, default=5, help="random orders per case")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--measure", default=ASK_MEASURES[0], choices=ASK_MEASURES,
+                        help="the active learners' measure (`Belief.informativeness`)")
     parser.add_argument("--subsets", type=int, default=0,
                         help="also test this many random k-sets of demonstrations per task, k "
                         "half of random's median (0: not)")
@@ -157,16 +169,21 @@ def main() -> None:
     print(f"Table 5.4: {times['table_5_4_sec']:.2f} s, CPU {times['table_5_4_cpu_sec']:.2f} s "
           f"(target <= 2 s: "
           f"{'met' if times['table_5_4_target_met'] else 'MISSED'}); one BIRL run "
-          f"{times['birl_sec']:.2f} s, one --ask on it {1e3 * times['ask_sec']:.2f} ms "
-          f"({100 * times['ask_over_birl']:.3f}% of it); the prior's first question "
-          f"{times['prior_question_sec']:.2f} s (best of {times['repeats']}; load average "
+          f"{times['birl_sec']:.2f} s; one --ask on it by "
+          + ", ".join(f"{m} {1e3 * t:.1f} ms ({100 * times['ask_over_birl'][m]:.1f}% of it)"
+                      for m, t in times["ask_sec"].items())
+          + "; the prior's first question by " + ", ".join(
+              f"{m} {t:.2f} s" for m, t in times["prior_question_sec"].items())
+          + f" (best of {times['repeats']}; load average "
           f"{times['load_average'][0]:.1f} on {os.cpu_count()} cores)")
 
     start = time.perf_counter()
     cases = active_learning_experiments(model.network, runs=args.runs,
-                                        random_orders=args.orders, seed=args.seed)
+                                        random_orders=args.orders, seed=args.seed,
+                                        measure=args.measure)
     wall = time.perf_counter() - start
-    print(f"\nactive ({args.runs} learners) against random ({args.orders} orders), "
+    print(f"\nactive ({args.runs} learners, by {args.measure}) against random "
+          f"({args.orders} orders), "
           f"{wall:.0f} s; medians of the demonstrations until")
     print(f"{'case':<18}{'optimal for good':>20}{'first optimal':>18}{'confident':>14}"
           f"{'ratio':>8}  goal (<= 0.5)")
@@ -208,11 +225,13 @@ def main() -> None:
     out = {"timing": times, "cases": cases, "wall_sec": wall, "subsets": diagnostic,
            "expected_reduction": expected,
            "settings": {"runs": args.runs, "orders": args.orders, "seed": args.seed,
+                        "measure": args.measure,
                         "subsets": args.subsets, "expected": args.expected,
                         "model": "learn(load_table(REAL_TRIALS))"}}
-    (RESULTS / "active_birl.json").write_text(json.dumps(out, indent=1) + "\n")
-    plot_active_learning(cases, RESULTS / "active_birl.png")
-    print(f"\nwritten: {RESULTS / 'active_birl.json'}, {RESULTS / 'active_birl.png'}")
+    name = "active_birl" + ("" if args.measure == ASK_MEASURES[0] else f"-{args.measure}")
+    (RESULTS / f"{name}.json").write_text(json.dumps(out, indent=1) + "\n")
+    plot_active_learning(cases, RESULTS / f"{name}.png")
+    print(f"\nwritten: {RESULTS / (name + '.json')}, {RESULTS / (name + '.png')}")
 
 
 if __name__ == "__main__":

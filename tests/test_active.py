@@ -9,14 +9,15 @@ import pytest
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.imitation.active import (
-    Learner, Teacher, action_entropy, active_learning_curves, ask_states, asking_run,
-    confident, grid_task, prior_action_frequency)
-from baltazar_drake.imitation.birl import birl
+    Belief, Learner, Teacher, action_entropy, active_learning_curves, ask_states, asking_run,
+    confident, grid_task)
+from baltazar_drake.imitation.birl import KEPT_SAMPLES, birl, shown_probability
 from baltazar_drake.imitation.mdp import MDP, Demonstration, grid_world
 
 # Per state the optimal action's posterior: entropies 0, log 2, log 3 / ~0.5, ~1.04, log 2.
 FREQUENCY = np.array([[1.0, 0.0, 0.0], [0.5, 0.5, 0.0], [1 / 3, 1 / 3, 1 / 3],
                       [0.8, 0.2, 0.0], [0.6, 0.2, 0.2], [0.0, 0.5, 0.5]])
+ENTROPY = action_entropy(FREQUENCY)
 
 
 def test_entropy_of_the_optimal_action():
@@ -25,26 +26,26 @@ def test_entropy_of_the_optimal_action():
 
 
 def test_the_most_uncertain_states_first():
-    assert ask_states(FREQUENCY, [], 3) == [2, 4, 1] or ask_states(FREQUENCY, [], 3) == \
+    assert ask_states(ENTROPY, [], 3) == [2, 4, 1] or ask_states(ENTROPY, [], 3) == \
         [2, 4, 5]
-    order = ask_states(FREQUENCY, [], 6)
+    order = ask_states(ENTROPY, [], 6)
     entropy = action_entropy(FREQUENCY)
     assert sorted(order) == list(range(6))
     assert all(entropy[a] >= entropy[b] - 1e-12 for a, b in zip(order, order[1:]))
-    assert ask_states(FREQUENCY, [], 2, candidates=[0, 1, 3]) == [1, 3]
-    assert ask_states(FREQUENCY, [], 0) == []
+    assert ask_states(ENTROPY, [], 2, candidates=[0, 1, 3]) == [1, 3]
+    assert ask_states(ENTROPY, [], 0) == []
 
 
 def test_asked_states_come_after_every_uncertain_one():
     """The most uncertain state, asked already, comes after the uncertain ones not asked and
     before the certain one (nothing to learn there either)."""
-    order = ask_states(FREQUENCY, [2, 2, 4], 6)
+    order = ask_states(ENTROPY, [2, 2, 4], 6)
     assert order[:3] in ([1, 5, 3], [5, 1, 3])
     assert order[3:] == [2, 4, 0]
 
 
 def test_ties_break_by_the_seed():
-    flat = np.full((8, 2), 0.5)
+    flat = np.full(8, np.log(2))
     orders = {tuple(ask_states(flat, [], 8, seed=s)) for s in range(6)}
     assert len(orders) > 1 and all(sorted(o) == list(range(8)) for o in orders)
     assert ask_states(flat, [], 8, seed=3) == ask_states(flat, [], 8, seed=3)
@@ -53,14 +54,15 @@ def test_ties_break_by_the_seed():
 @pytest.mark.parametrize("k", [-1, 7])
 def test_bad_k(k):
     with pytest.raises(BaltazarError, match=f"cannot ask for {k} states .*give 0 to 6"):
-        ask_states(FREQUENCY, [], k)
+        ask_states(ENTROPY, [], k)
 
 
 def test_a_single_pair_demonstration():
     mdp = grid_world()
     demo = Demonstration.from_pairs(mdp, [("11", "S")])
     result = birl(mdp, demo, steps=500, seed=0)
-    order = ask_states(result.action_frequency, demo.states, mdp.n_states, seed=0)
+    order = ask_states(action_entropy(result.action_frequency), demo.states, mdp.n_states,
+                       seed=0)
     entropy = action_entropy(result.action_frequency)
     assert sorted(order) == list(range(mdp.n_states))
     uncertain = [x for x in range(mdp.n_states) if x != 4 and entropy[x] > 1e-9]
@@ -70,11 +72,76 @@ def test_a_single_pair_demonstration():
 
 def test_the_prior():
     mdp = grid_world()
-    prior = prior_action_frequency(mdp, samples=500, seed=1)
-    np.testing.assert_allclose(prior.sum(axis=1), 1.0)
-    entropy = action_entropy(prior)
+    prior = Belief.prior(mdp, samples=500, seed=1)
+    np.testing.assert_allclose(prior.frequency.sum(axis=1), 1.0)
+    entropy = action_entropy(prior.frequency)
     assert entropy[8] == 0.0 and entropy[:8].min() > 0.5      # the corner: every action ties
-    np.testing.assert_array_equal(prior, prior_action_frequency(mdp, samples=500, seed=1))
+    assert prior.rewards.shape == (500, 9) and set(np.round(prior.rewards.ravel(), 6)) <= \
+        set(np.round(np.linspace(-1, 1, 21), 6))               # BIRL's grid
+    np.testing.assert_array_equal(prior.frequency,
+                                  Belief.prior(mdp, samples=500, seed=1).frequency)
+
+
+def brute_force_loss_reduction(mdp, belief, judged, eta):
+    """The expected reduction of the learned policy's wrong states, one (state, answer) at a
+    time: reweight every draw by the answer's likelihood, solve the weighted-mean reward's
+    policy, count how often the draws disagree with it."""
+    from baltazar_drake.imitation.mdp import policy_iteration
+    judged = list(judged)
+
+    def wrong(weights):
+        learned = policy_iteration(mdp, weights @ belief.rewards).policy
+        return sum(1 - weights @ (belief.policies[:, j] == learned[j]) for j in judged)
+
+    draws = len(belief.rewards)
+    now = wrong(np.full(draws, 1 / draws))
+    out = np.zeros(mdp.n_states)
+    for x in range(mdp.n_states):
+        for a in range(mdp.n_actions):
+            lik = np.array([shown_probability(q, eta)[x, a] for q in belief.q])
+            out[x] += lik.mean() * wrong(lik / lik.sum())
+        out[x] = now - out[x]
+    return out
+
+
+def test_the_expected_loss_reduction_against_brute_force():
+    mdp = grid_world()
+    prior = Belief.prior(mdp, samples=200, seed=3)
+    judged = range(8)
+    np.testing.assert_allclose(prior.expected_loss_reduction(judged, eta=5.0),
+                               brute_force_loss_reduction(mdp, prior, judged, 5.0), atol=1e-9)
+    result = birl(mdp, Demonstration.from_pairs(mdp, [("00", "S"), ("11", "E")]), steps=600,
+                  seed=1)
+    posterior = Belief.posterior(mdp, result)
+    np.testing.assert_allclose(posterior.expected_loss_reduction(judged, eta=2.0),
+                               brute_force_loss_reduction(mdp, posterior, judged, 2.0),
+                               atol=1e-9)
+
+
+def test_a_state_where_no_action_matters_is_worth_nothing():
+    """In decision_mdp only "a"'s action changes anything: asking elsewhere cannot change
+    the policy (every answer is equally likely under every reward), so it is worth 0."""
+    mdp = decision_mdp()
+    value = Belief.prior(mdp, samples=400, seed=0).informativeness("loss", range(mdp.n_states))
+    assert value[0] > 0.1
+    np.testing.assert_allclose(value[1:], 0.0, atol=1e-12)
+    assert ask_states(value, [], 1, seed=5) == [0]
+    with pytest.raises(BaltazarError, match="unknown measure 'gain'"):
+        Belief.prior(mdp, samples=10).informativeness("gain", [0])
+
+
+def test_birl_keeps_evenly_spaced_draws_of_its_posterior():
+    mdp = grid_world()
+    result = birl(mdp, Demonstration.from_pairs(mdp, [("00", "S")]), steps=1000, seed=0,
+                  chains=4)
+    kept = result.sample_rewards
+    assert KEPT_SAMPLES / 2 < len(kept) <= KEPT_SAMPLES and kept.shape[1] == mdp.n_states
+    assert result.sample_policies.shape == kept.shape
+    assert np.abs(kept).max() <= 1.0 + 1e-12
+    np.testing.assert_allclose(kept.mean(axis=0), result.mean_reward, atol=0.1)
+    posterior = Belief.posterior(mdp, result)
+    frequency = (posterior.policies[:, :, None] == np.arange(4)).mean(axis=0)
+    np.testing.assert_allclose(frequency, result.action_frequency, atol=0.1)
 
 
 def test_the_teacher():

@@ -178,16 +178,23 @@ def grid_files(tmp_path):
     return mdp_path, demo
 
 
-def test_imitate_ask_names_the_states_to_demonstrate_next(capsys, grid_files, tmp_path):
+@pytest.mark.parametrize("measure", [None, "loss", "entropy"])
+def test_imitate_ask_names_the_states_to_demonstrate_next(capsys, grid_files, tmp_path,
+                                                          measure):
     mdp_path, demo = grid_files
     argv = ["imitate", "--mdp", str(mdp_path), "--demo", str(demo), "--steps", "400"]
+    argv += ["--ask-measure", measure] if measure else []
     code, out, _ = run(capsys, *argv, "--ask", "3", "--json", "--out", str(tmp_path / "r.json"))
     r = json.loads(out)
     assert code == 0 and len(r["ask"]) == len(set(r["ask"])) == 3
+    assert r["ask_measure"] == (measure or "loss")
     assert "11" not in r["ask"] and "22" not in r["ask"]    # demonstrated; certain (absorbing)
-    entropy = [r["entropy"][s] for s in r["ask"]]
-    assert entropy == sorted(entropy, reverse=True) and entropy[-1] > 0
-    assert max(v for s, v in r["entropy"].items() if s not in r["ask"] + ["11"]) <= entropy[-1]
+    value = [r["ask_value"][s] for s in r["ask"]]
+    assert value == sorted(value, reverse=True) and value[-1] > 0
+    assert max(v for s, v in r["ask_value"].items() if s not in r["ask"] + ["11"]) <= value[-1]
+    assert r["ask_value"]["22"] == pytest.approx(0.0, abs=1e-12)
+    if measure == "entropy":
+        assert r["ask_value"] == r["entropy"]
     assert json.loads((tmp_path / "r.json").read_text())["ask"] == r["ask"]
     assert set(r["policy"]) == set(r["entropy"])
     code, text, _ = run(capsys, *argv, "--ask", "2")

@@ -12,7 +12,7 @@ import test_demonstration
 
 from baltazar_drake.experiments.recycling import load_policy, start_states
 from baltazar_drake.experiments.teaching import format_teach, teach
-from baltazar_drake.imitation.active import ask_states, prior_action_frequency
+from baltazar_drake.imitation.active import Belief, ask_states
 from baltazar_drake.imitation.chapter import OPTIMAL_ACTIONS
 from baltazar_drake.imitation.taskspec import build_task_mdp, load_task_spec
 
@@ -32,9 +32,10 @@ def test_two_questions_asked_shown_recognised_and_learned(model, tmp_path):
     steps = written["steps"]
     assert len(steps) == 2 and written["demonstrations"] == 2
     assert written["stopped"] == "budget"          # two demonstrations cannot make it sure
-    # The first question: the state the prior is least sure of (ties by the seed).
-    first = ask_states(prior_action_frequency(mdp, seed=[1, 4]), [], 1, [1, 1, 0],
-                       [mdp.state_index(s) for s in start_states(spec)])
+    # The first question: the start state the prior says is worth the most (ties by the seed).
+    starts = [mdp.state_index(s) for s in start_states(spec)]
+    first = ask_states(Belief.prior(mdp, seed=[1, 4]).informativeness("loss", starts), [], 1,
+                       [1, 1, 0], starts)
     assert steps[0]["asked"] == mdp.states[first[0]]
     assert steps[1]["asked"] != steps[0]["asked"]                 # asked once so far
     for step in steps:

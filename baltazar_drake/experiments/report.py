@@ -387,9 +387,9 @@ def _active(out, r) -> str:
                    "yes" if c["goal_met"] else "no"])
     return _section(
         "Asking for the right demonstration (active BIRL)",
-        "<p>The learner asks for the state where BIRL's posterior is least sure of the "
-        "optimal action (the entropy of the sampled rewards' optimal actions there); random "
-        "learners take the states in a random order. Medians over the learners of the "
+        "<p>The learner asks for the state whose demonstration is expected to leave its "
+        "learned policy wrong in the fewest states (BIRL's posterior draws reweighted by "
+        "each answer's likelihood); random learners take the states in a random order. Medians over the learners of the "
         "demonstrations until the learned policy is optimal for good, first optimal, and "
         "confident; the goal is active at most half of random's median (ratio &le; 0.5). "
         "The recycling game is built from this run's network, with the chapter's optimal "

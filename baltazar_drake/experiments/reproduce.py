@@ -543,7 +543,7 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
       (watched.csv: no action, no contact), and learners from its own first trials, those
       and the watched ones, and as many own trials are compared (held-out.csv: own trials
       none of them sees): fig-observation.png
-    - active: demonstrations asked where BIRL is least sure, against random orders, on
+    - active: demonstrations asked where BIRL expects the most, against random orders, on
       the recycling game of this run's network and a small grid, with and without 15%
       recognition errors: fig-active.png
     - report: index.html and results.json (the headline figures)

@@ -1,5 +1,6 @@
-"""`baltazar teach`: Baltazar asks the demonstrator for the recycling states it is least sure
-about, in the simulation (active BIRL, `imitation.active`).
+"""`baltazar teach`: Baltazar asks the demonstrator for the recycling states whose
+demonstration it expects to tell it the most, in the simulation (active BIRL,
+`imitation.active`).
 
 Each question is one step of the demonstration scene of `recycling_demos` (a `DemoStep` staged
 by `stage_step`, run by `run_step` in a fresh context): the asked state's objects are put in
@@ -32,9 +33,9 @@ from baltazar_drake.experiments.recycling_demos import (
     DEFAULT_LOOK_SEC, SCENARIO_NAME, kind_objects, output_folder, recognised_pairs, run_step,
     stage_step, step_job, worker_reader)
 from baltazar_drake.experiments.workers import init_worker, record_runs, worker_scene
-from baltazar_drake.imitation.active import (DEFAULT_CONFIDENCE, LOOP_CHAINS, Learner,
-                                             Teacher, action_entropy, confident,
-                                             prior_action_frequency)
+from baltazar_drake.imitation.active import (ASK_MEASURES, DEFAULT_CONFIDENCE, LOOP_CHAINS,
+                                             Belief, Learner, Teacher, action_entropy,
+                                             confident)
 from baltazar_drake.imitation.birl import DEFAULT_ETA, DEFAULT_STEPS, birl
 from baltazar_drake.trials import trial_seed
 
@@ -45,6 +46,7 @@ DEMO_NAME = "teach"            # the DemoSteps' demonstration name
 
 def teach(model, teacher, out_dir=None, budget: int = DEFAULT_BUDGET,
           strategy: str = "active", seed: int = 0, confidence: float = DEFAULT_CONFIDENCE,
+          measure: str = ASK_MEASURES[0],
           discretizer=None, workers: int = 1, look_sec: float = DEFAULT_LOOK_SEC,
           eta: float = DEFAULT_ETA, birl_steps: int = DEFAULT_STEPS, chains: int = LOOP_CHAINS,
           record_html=None, meshcat=None, progress: bool = True, config=None) -> dict:
@@ -56,7 +58,9 @@ def teach(model, teacher, out_dir=None, budget: int = DEFAULT_BUDGET,
             --json` prints (its "policy").
         out_dir: Where teach.json and policy.json go; None: nowhere.
         budget: The most demonstrations.
-        strategy: "active" (the most uncertain state next) or "random" (a random order).
+        strategy: "active" (the most informative state next) or "random" (a random order).
+        measure: What makes a state informative to an active learner, one of ASK_MEASURES
+            (`imitation.active.Belief.informativeness`).
         seed: The run's seed (staging, questions, BIRL).
         confidence: The share of the learned action every start state needs to stop.
         discretizer: The Discretizer (or JSON) when the model carries none.
@@ -96,7 +100,8 @@ def teach(model, teacher, out_dir=None, budget: int = DEFAULT_BUDGET,
     policy = check_policy(teacher, spec, "the teacher's policy")
     teacher = Teacher.from_actions(mdp, policy)
     starts = [mdp.state_index(s) for s in start_states(spec)]
-    learner = Learner(strategy, starts, [seed], prior_action_frequency(mdp, seed=[seed, 4]))
+    learner = Learner(strategy, starts, [seed], Belief.prior(mdp, seed=[seed, 4]), measure,
+                      eta)
     out = output_folder(out_dir, "teach.json, policy.json")
     if meshcat is not None:
         workers = 1                                    # live viewing: in this process
@@ -142,7 +147,7 @@ def teach(model, teacher, out_dir=None, budget: int = DEFAULT_BUDGET,
         "wrong_states": teacher.wrong_states(result.mean_policy, starts),
         "strategy": strategy, "wall_time_sec": time.perf_counter() - start,
         "settings": {"seed": seed, "budget": int(budget), "confidence": confidence,
-                     "look_sec": look_sec, "eta": eta, "birl_steps": birl_steps,
+                     "measure": measure, "look_sec": look_sec, "eta": eta, "birl_steps": birl_steps,
                      "chains": chains, "workers": workers,
                      "lambda_range": list(config.lambda_range),
                      "yaw_range_deg": list(yaw_range)}}

@@ -1,19 +1,29 @@
-"""Active BIRL: the learner asks for a demonstration where its posterior is least sure of the
-optimal action (Lopes, Melo & Montesano, "Active learning for reward estimation in inverse
-reinforcement learning", ECML PKDD 2009).
+"""Active BIRL: the learner asks for a demonstration where its posterior says one is worth the
+most (after Lopes, Melo & Montesano, "Active learning for reward estimation in inverse
+reinforcement learning", ECML PKDD 2009, who ask where the optimal action is least sure).
 
-The measure. `BirlResult.action_frequency[x, a]` is the posterior share of the sampled rewards
-whose optimal policy takes a in x. A state's uncertainty is the entropy of that distribution,
-H(x) = -Σ_a p(a | x) log p(a | x) (nats): 0 where every sampled reward agrees on the action,
-log A where all actions are equally likely. It is Lopes et al.'s measure for a deterministic
-optimal policy (their per-state distribution over π(x, ·) becomes one over actions), and it
-comes free with the samples BIRL has drawn: asking costs a sort. The expected reduction of the
-entropy would need a BIRL run for every (state, answer) pair, S x A runs per question.
+The learner's belief (`Belief`) is a set of reward draws: uniform on BIRL's grid before any
+demonstration, BIRL's kept draws after (`BirlResult.sample_rewards`), each with its optimal
+policy and Q-values. Two measures of what a demonstration in state x is worth
+(`Belief.informativeness`):
+
+- "loss" (the default): the expected reduction of the learned policy's wrong states. The
+  learned policy is BIRL's, the posterior-mean reward's; a state counts as wrong with the
+  posterior probability that its action is not optimal there. For each answer a, the
+  posterior after (x, a) is the draws reweighted by BIRL's likelihood softmax(η Q(x, ·))[a]
+  (importance weights: no new BIRL run), its mean reward solved for its policy; the answer's
+  probability is that likelihood averaged over the draws. The measure looks at what a
+  question changes in the policy the learner will act on, which is what it is judged by.
+- "entropy": the entropy of the optimal action, H(x) = -Σ_a p(a | x) log p(a | x) with
+  p(a | x) = `BirlResult.action_frequency[x, a]`: Lopes, Melo and Montesano's measure for a
+  deterministic optimal policy. It says how unsure the learner is in x, not how much the
+  answer tells about the rest of the policy: the states where most actions can be optimal
+  come first, which are not the ones that fix the policy.
 
 Who is asked again. A state already asked (demonstrated) is asked again only when no other
-state is uncertain (H > ENTROPY_TOLERANCE); among equal entropies the order is a permutation
-drawn from the seed. Before any demonstration the posterior is the prior (uniform on the reward
-grid): `prior_action_frequency` samples it directly, so the first question is an active one too.
+state is worth anything (value > VALUE_TOLERANCE); among equal values the order is a
+permutation drawn from the seed. Before any demonstration the belief is the prior
+(`Belief.prior`), so the first question is an active one too.
 
 The loop (`asking_run`, `active_learning_curves`): a teacher shows its action in the asked
 state, replaced with probability `error_rate` by a uniformly drawn non-optimal one (a
@@ -38,12 +48,14 @@ import numpy as np
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.imitation.birl import (DEFAULT_DELTA, DEFAULT_ETA, DEFAULT_R_MAX,
-                                           DEFAULT_STEPS, BirlResult, birl_batch)
+                                           DEFAULT_STEPS, BirlResult, birl_batch,
+                                           shown_probability)
 from baltazar_drake.imitation.mdp import (MDP, Demonstration, grid_world, optimal_actions,
                                           policy_iteration, policy_iteration_batch)
 
 STRATEGIES = ("active", "random")
-ENTROPY_TOLERANCE = 1e-9      # nats; at most this is no uncertainty (and equal entropies tie)
+ASK_MEASURES = ("loss", "entropy")   # `Belief.informativeness`; the first is the default
+VALUE_TOLERANCE = 1e-9        # at most this is nothing to learn (and equal values tie)
 DEFAULT_CONFIDENCE = 0.9      # `confident`: every askable state's learned action at least this
 PRIOR_SAMPLES = 2000          # rewards drawn from the prior for the first question
 LOOP_CHAINS = 2               # BIRL chains per update in the loop (as `baltazar imitate`)
@@ -67,6 +79,106 @@ def action_entropy(frequency: np.ndarray) -> np.ndarray:
     return np.maximum(0.0, -(f * logs).sum(axis=1))
 
 
+@dataclass(frozen=True, eq=False)
+class Belief:
+    """What the learner believes of the reward: draws from its posterior (the prior before
+    any demonstration) with their optimal policies and Q-values, and the optimal action's
+    posterior share per state.
+
+    Attributes:
+        mdp: The MDP.
+        rewards: (K, S) reward draws.
+        policies: (K, S) their optimal policies.
+        q: (K, S, A) their Q-values.
+        frequency: (S, A) the posterior share of each optimal action.
+    """
+
+    mdp: MDP
+    rewards: np.ndarray
+    policies: np.ndarray
+    q: np.ndarray
+    frequency: np.ndarray
+
+    @staticmethod
+    def prior(mdp: MDP, samples: int = PRIOR_SAMPLES, seed=0, r_max: float = DEFAULT_R_MAX,
+              delta: float = DEFAULT_DELTA) -> "Belief":
+        """The belief before any demonstration: rewards drawn uniformly from BIRL's grid (ties
+        in their policies keep the first action, as a BIRL chain started there does).
+
+        Args:
+            mdp: The MDP.
+            samples: How many rewards to draw.
+            seed: Their seed.
+            r_max: The grid's bound, as BIRL's.
+            delta: The grid's step, as BIRL's.
+        """
+        levels = int(round(2 * r_max / delta))
+        rng = np.random.default_rng(seed)
+        rewards = -r_max + delta * rng.integers(0, levels + 1, (int(samples), mdp.n_states))
+        policies, q = policy_iteration_batch(mdp, rewards,
+                                             np.zeros(rewards.shape, dtype=np.int64))
+        frequency = (policies[:, :, None] == np.arange(mdp.n_actions)).mean(axis=0)
+        return Belief(mdp, rewards, policies, q, frequency)
+
+    @staticmethod
+    def posterior(mdp: MDP, result: BirlResult) -> "Belief":
+        """The belief after a BIRL run: its kept draws (`BirlResult.sample_rewards`) and its
+        action frequencies over every step after burn-in."""
+        policies, q = policy_iteration_batch(mdp, result.sample_rewards,
+                                             result.sample_policies)
+        return Belief(mdp, result.sample_rewards, policies, q, result.action_frequency)
+
+    def wrong_now(self, judged: Sequence[int]) -> float:
+        """The expected number of `judged` states in which the learned policy (the
+        posterior-mean reward's, as BIRL's) takes a non-optimal action, over the draws."""
+        judged = np.asarray(judged, int)
+        learned = policy_iteration(self.mdp, self.rewards.mean(axis=0)).policy
+        return float(len(judged) - (self.policies[:, judged] == learned[judged]).mean(axis=0).sum())
+
+    def expected_loss_reduction(self, judged: Sequence[int], eta: float = DEFAULT_ETA
+                                ) -> np.ndarray:
+        """Per state x, how many fewer of the `judged` states the learned policy is expected
+        to get wrong after a demonstration in x: the wrong states now less their expectation
+        over the answer a ~ P(a | x) (BIRL's likelihood, averaged over the draws), each
+        answer's posterior the draws reweighted by its likelihood.
+
+        Args:
+            judged: The state indices whose actions count (those that can be asked).
+            eta: BIRL's confidence in the demonstrator.
+
+        Returns:
+            (S,) expected reductions (the policy's expected wrong states, not entropies).
+        """
+        judged = np.asarray(judged, int)
+        n_draws, n, n_a = self.q.shape
+        weights = shown_probability(self.q, eta).reshape(n_draws, n * n_a)   # per (x, a)
+        answer = weights.mean(axis=0)
+        weights = weights / weights.sum(axis=0)
+        chosen = (self.policies[:, judged, None] == np.arange(n_a)).astype(float)
+        share = np.einsum("kc,kja->cja", weights, chosen)          # (S*A, J, A) after (x, a)
+        learned, _ = policy_iteration_batch(self.mdp, weights.T @ self.rewards,
+                                            np.zeros((n * n_a, n), dtype=np.int64))
+        right = np.take_along_axis(share, learned[:, judged, None], axis=2)[..., 0].sum(axis=1)
+        expected = (answer * (len(judged) - right)).reshape(n, n_a).sum(axis=1)
+        return self.wrong_now(judged) - expected
+
+    def informativeness(self, measure: str, judged: Sequence[int],
+                        eta: float = DEFAULT_ETA) -> np.ndarray:
+        """Per state, what a demonstration there is worth under `measure` ("loss": the
+        expected reduction of the learned policy's wrong states, `expected_loss_reduction`;
+        "entropy": the entropy of the optimal action, `action_entropy`). Higher is more
+        informative; 0 or less, nothing to learn.
+
+        Raises:
+            BaltazarError: An unknown measure.
+        """
+        if measure == "loss":
+            return self.expected_loss_reduction(judged, eta)
+        if measure == "entropy":
+            return action_entropy(self.frequency)
+        raise BaltazarError(f"unknown measure {measure!r}; the measures are {list(ASK_MEASURES)}")
+
+
 def check_ask_count(k: int, n: int, what: str = "K") -> int:
     """K, the number of states to ask for, checked against the n that can be asked.
 
@@ -87,17 +199,16 @@ def check_ask_count(k: int, n: int, what: str = "K") -> int:
     return int(k)
 
 
-def ask_states(frequency: np.ndarray, asked, k: int, seed=0,
+def ask_states(value: np.ndarray, asked, k: int, seed=0,
                candidates: Sequence[int] | None = None) -> list[int]:
     """The k states whose demonstration would tell the most, most informative first.
 
-    States are ranked by the entropy of their optimal action (`action_entropy`), highest
-    first, states already asked after every uncertain state not yet asked; equal
-    entropies (within ENTROPY_TOLERANCE) in the order of a permutation drawn from `seed`.
+    States are ranked by `value` (`Belief.informativeness`), highest first, states already
+    asked after every informative state not yet asked; equal values (within
+    VALUE_TOLERANCE) in the order of a permutation drawn from `seed`.
 
     Args:
-        frequency: (S, A) posterior shares of the optimal action (a BirlResult's
-            `action_frequency`, or `prior_action_frequency` before any demonstration).
+        value: (S,) what a demonstration in each state is worth; 0 or less: nothing.
         asked: The state indices already asked or demonstrated (repeats allowed).
         k: How many states to return, 0 <= k <= len(candidates).
         seed: The seed of the tie-breaking permutation (an int or a sequence of ints).
@@ -109,43 +220,15 @@ def ask_states(frequency: np.ndarray, asked, k: int, seed=0,
     Raises:
         BaltazarError: k out of range.
     """
-    entropy = action_entropy(frequency)
-    pool = np.arange(len(entropy)) if candidates is None else np.asarray(candidates, int)
+    value = np.asarray(value, dtype=float)
+    pool = np.arange(len(value)) if candidates is None else np.asarray(candidates, int)
     k = check_ask_count(k, len(pool))
-    rank = np.random.default_rng(seed).permutation(len(entropy))
+    rank = np.random.default_rng(seed).permutation(len(value))
     seen = set(int(x) for x in np.asarray(asked, dtype=int).ravel())
-    level = np.round(entropy / ENTROPY_TOLERANCE) * ENTROPY_TOLERANCE
+    level = np.round(value / VALUE_TOLERANCE) * VALUE_TOLERANCE
     again = np.array([x in seen or level[x] <= 0 for x in pool])
     order = np.lexsort((rank[pool], -level[pool], again))
     return [int(x) for x in pool[order[:k]]]
-
-
-def prior_action_frequency(mdp: MDP, samples: int = PRIOR_SAMPLES, seed=0,
-                           r_max: float = DEFAULT_R_MAX, delta: float = DEFAULT_DELTA
-                           ) -> np.ndarray:
-    """The optimal action's distribution per state before any demonstration: the share of
-    rewards drawn uniformly from BIRL's grid whose optimal policy takes each action (ties
-    keep the first action, as a BIRL chain started there does).
-
-    Args:
-        mdp: The MDP.
-        samples: How many rewards to draw.
-        seed: Their seed.
-        r_max: The grid's bound, as BIRL's.
-        delta: The grid's step, as BIRL's.
-
-    Returns:
-        (S, A) shares, rows summing to 1.
-    """
-    levels = int(round(2 * r_max / delta))
-    rng = np.random.default_rng(seed)
-    rewards = -r_max + delta * rng.integers(0, levels + 1, (int(samples), mdp.n_states))
-    policies, _ = policy_iteration_batch(mdp, rewards,
-                                         np.zeros(rewards.shape, dtype=np.int64))
-    frequency = np.zeros((mdp.n_states, mdp.n_actions))
-    np.add.at(frequency, (np.broadcast_to(np.arange(mdp.n_states), policies.shape),
-                          policies), 1.0)
-    return frequency / len(rewards)
 
 
 def confident(result: BirlResult, states: Sequence[int],
@@ -249,19 +332,23 @@ class Teacher:
 class Learner:
     """One learner's questions and the pairs it was shown.
 
-    Active: the top state of `ask_states` on its last posterior (the prior before the
-    first demonstration), the tie-breaking permutation drawn from (seed, question).
-    Random: the candidates in a random order from its seed, a fresh permutation per pass.
+    Active: the top state of `ask_states` under `measure` on its last belief (the prior
+    before the first demonstration), the tie-breaking permutation drawn from (seed,
+    question). Random: the candidates in a random order from its seed, a fresh permutation
+    per pass.
     """
 
     def __init__(self, strategy: str, candidates: Sequence[int], seed: Sequence[int],
-                 prior: np.ndarray | None = None):
+                 prior: Belief | None = None, measure: str = ASK_MEASURES[0],
+                 eta: float = DEFAULT_ETA):
         """
         Args:
             strategy: "active" or "random".
-            candidates: The state indices it may ask.
+            candidates: The state indices it may ask (and whose actions count).
             seed: Its seed, a sequence of ints.
-            prior: (S, A) `prior_action_frequency`: needed by an active learner.
+            prior: `Belief.prior`: needed by an active learner.
+            measure: What a question is worth, one of ASK_MEASURES.
+            eta: BIRL's confidence in the demonstrator (the "loss" measure's likelihood).
         """
         if strategy not in STRATEGIES:
             raise BaltazarError(f"unknown strategy {strategy!r}; the strategies are "
@@ -270,10 +357,13 @@ class Learner:
             raise BaltazarError("no state can be asked: the teacher finds every action "
                                 "optimal everywhere")
         if strategy == "active" and prior is None:
-            raise BaltazarError("an active learner needs the prior's action frequencies")
+            raise BaltazarError("an active learner needs the prior belief")
+        if measure not in ASK_MEASURES:
+            raise BaltazarError(f"unknown measure {measure!r}; the measures are "
+                                f"{list(ASK_MEASURES)}")
         self.strategy, self.candidates = strategy, [int(x) for x in candidates]
         self.seed = tuple(int(s) for s in seed)
-        self.frequency = prior
+        self.belief, self.measure, self.eta = prior, measure, float(eta)
         self.asked: list[int] = []
         self.pairs: list[tuple[int, int]] = []
         self._order: list[int] = []
@@ -290,7 +380,8 @@ class Learner:
             State indices, the first asked first.
         """
         if self.strategy == "active":
-            return ask_states(self.frequency, self.asked, 1, [*self.seed, 1, len(self.asked)],
+            value = self.belief.informativeness(self.measure, self.candidates, self.eta)
+            return ask_states(value, self.asked, 1, [*self.seed, 1, len(self.asked)],
                               self.candidates)
         while len(self._order) < len(self.asked) + n:
             self._order += [self.candidates[k]
@@ -309,12 +400,13 @@ class Learner:
             self.pairs.append((int(pair[0]), int(pair[1])))
 
     def update(self, result: BirlResult) -> None:
-        """Takes BIRL's posterior on the pairs so far.
+        """Takes BIRL's posterior on the pairs so far (an active learner's next belief).
 
         Args:
             result: The BirlResult.
         """
-        self.frequency = result.action_frequency
+        if self.belief is not None:
+            self.belief = Belief.posterior(self.belief.mdp, result)
 
     def birl_seed(self) -> list[int]:
         """The seed of BIRL on the pairs after the current question."""
@@ -340,6 +432,7 @@ class LoopSettings:
         steps: PolicyWalk steps per chain, per update.
         chains: Chains per update.
         confidence: The threshold of `confident`.
+        measure: An active learner's measure, one of ASK_MEASURES.
     """
 
     budget: int
@@ -348,6 +441,7 @@ class LoopSettings:
     steps: int = DEFAULT_STEPS
     chains: int = LOOP_CHAINS
     confidence: float = DEFAULT_CONFIDENCE
+    measure: str = ASK_MEASURES[0]
 
     def __post_init__(self):
         if int(self.budget) < 1 or not 0 <= self.error_rate <= 1 or \
@@ -355,6 +449,9 @@ class LoopSettings:
             raise BaltazarError(f"the loop needs budget >= 1, error_rate in [0, 1] and "
                                 f"confidence in (0, 1] (got {self.budget}, {self.error_rate}, "
                                 f"{self.confidence})")
+        if self.measure not in ASK_MEASURES:
+            raise BaltazarError(f"unknown measure {self.measure!r}; the measures are "
+                                f"{list(ASK_MEASURES)}")
 
 
 def _lockstep(mdp: MDP, teacher: Teacher, learners: Sequence[Learner],
@@ -406,8 +503,8 @@ def loop_measures(steps: Sequence[dict]) -> dict:
                                  None)}
 
 
-def _prior(mdp: MDP, seed: int) -> np.ndarray:
-    return prior_action_frequency(mdp, seed=[seed, 4])
+def _prior(mdp: MDP, seed: int) -> Belief:
+    return Belief.prior(mdp, seed=[seed, 4])
 
 
 def asking_run(mdp: MDP, teacher: Teacher, strategy: str = "active", budget: int = 30,
@@ -418,12 +515,12 @@ def asking_run(mdp: MDP, teacher: Teacher, strategy: str = "active", budget: int
     Args:
         mdp: The MDP.
         teacher: The Teacher (its action per state, and what is optimal).
-        strategy: "active" (the most uncertain state) or "random" (a random order).
+        strategy: "active" (the most informative state) or "random" (a random order).
         budget: The number of demonstrations.
         error_rate: The probability of a recognition error per demonstration.
         seed: The seed of the questions, the errors and BIRL.
         candidates: The states that can be asked (and are judged); None: the teacher's.
-        **birl_settings: eta, steps, chains, confidence (`LoopSettings`).
+        **birl_settings: eta, steps, chains, confidence, measure (`LoopSettings`).
 
     Returns:
         A JSON-able dict: "steps" (per demonstration the state asked, the action shown,
@@ -436,7 +533,8 @@ def asking_run(mdp: MDP, teacher: Teacher, strategy: str = "active", budget: int
     """
     settings = LoopSettings(budget, error_rate, **birl_settings)
     candidates = teacher.candidates if candidates is None else list(candidates)
-    learner = Learner(strategy, candidates, [seed], _prior(mdp, seed))
+    learner = Learner(strategy, candidates, [seed], _prior(mdp, seed), settings.measure,
+                      settings.eta)
     return _lockstep(mdp, teacher, [learner], settings)[0]
 
 
@@ -481,7 +579,7 @@ def active_learning_curves(mdp: MDP, teacher: Teacher, budget: int | None = None
         random_orders: Random learners.
         seed: The seed everything is drawn from.
         candidates: The states that can be asked and are judged; None: the teacher's.
-        **birl_settings: eta, steps, chains, confidence (`LoopSettings`).
+        **birl_settings: eta, steps, chains, confidence, measure (`LoopSettings`).
 
     Returns:
         A JSON-able dict: per strategy ("active", "random") and per measure of MEASURES
@@ -501,7 +599,7 @@ def active_learning_curves(mdp: MDP, teacher: Teacher, budget: int | None = None
         raise BaltazarError(f"need runs >= 1 and random_orders >= 1, got {runs}, "
                             f"{random_orders}")
     prior = _prior(mdp, seed)
-    learners = [Learner(s, candidates, [seed, j, k], prior)
+    learners = [Learner(s, candidates, [seed, j, k], prior, settings.measure, settings.eta)
                 for j, (s, n) in enumerate((("active", runs), ("random", random_orders)))
                 for k in range(int(n))]
     records = _lockstep(mdp, teacher, learners, settings)
@@ -514,7 +612,8 @@ def active_learning_curves(mdp: MDP, teacher: Teacher, budget: int | None = None
             "settings": {"budget": budget, "error_rate": error_rate, "runs": int(runs),
                          "random_orders": int(random_orders), "seed": seed,
                          "eta": settings.eta, "steps": settings.steps,
-                         "chains": settings.chains, "confidence": settings.confidence}}
+                         "chains": settings.chains, "confidence": settings.confidence,
+                         "measure": settings.measure}}
 
 
 # --------------------------------------------------------------------------- the measurements
@@ -591,7 +690,7 @@ def active_learning_experiments(network, error_rates: Sequence[float] = ERROR_RA
         random_orders: Random learners per case.
         seed: The seed of every case.
         budget: Demonstrations per learner; None: two per askable state.
-        **birl_settings: eta, steps, chains, confidence (`LoopSettings`).
+        **birl_settings: eta, steps, chains, confidence, measure (`LoopSettings`).
 
     Returns:
         A JSON-able dict {"recycling": {rate: curves}, "grid": {rate: curves}}, rates as

@@ -32,11 +32,18 @@ DEFAULT_STEPS = 5000
 DEFAULT_CHAINS = 4
 DEFAULT_R_MAX = 1.0
 DEFAULT_DELTA = 0.1
+KEPT_SAMPLES = 500       # at most this many rewards kept per result, evenly spaced
 
 
 def _log_softmax(scaled: np.ndarray) -> np.ndarray:
     top = scaled.max(axis=-1, keepdims=True)
     return scaled - top - np.log(np.exp(scaled - top).sum(axis=-1, keepdims=True))
+
+
+def shown_probability(q: np.ndarray, eta: float) -> np.ndarray:
+    """softmax(η Q(x, ·)) over the last axis: the probability that the demonstrator shows
+    each action in x, under the reward whose Q-values are q (the likelihood's model)."""
+    return np.exp(_log_softmax(eta * np.asarray(q)))
 
 
 def log_likelihood(q: np.ndarray, counts: np.ndarray, eta: float) -> np.ndarray:
@@ -67,6 +74,10 @@ class BirlResult:
         policy_iterations: How often a policy had to be recomputed.
         steps: PolicyWalk steps per chain.
         chains: The number of chains pooled.
+        sample_rewards: (K, S): rewards the chains visited after burn-in, evenly spaced
+            (at most KEPT_SAMPLES, more than half as many when there are): draws from the
+            posterior, for what-if questions (`imitation.active.Belief`).
+        sample_policies: (K, S): their optimal policies.
     """
 
     mean_reward: np.ndarray       # posterior mean over the samples after burn-in
@@ -79,6 +90,8 @@ class BirlResult:
     policy_iterations: int        # how often a policy had to be recomputed
     steps: int                    # per chain
     chains: int
+    sample_rewards: np.ndarray    # (K, S) posterior draws after burn-in
+    sample_policies: np.ndarray   # (K, S) their optimal policies
 
     @property
     def confidence(self) -> np.ndarray:
@@ -200,6 +213,8 @@ def birl_batch(mdp: MDP, demos: Sequence[Demonstration], seeds: Sequence,
     reward_sum = np.zeros((b, n))
     frequency = np.zeros((b * n, n_a))
     flat_rows = np.arange(b * n)
+    every = -(-chains * (steps - burn_in) // KEPT_SAMPLES)      # ceil: at most KEPT_SAMPLES
+    kept_rewards, kept_policies = [], []
     for t in range(steps):
         i = coords[:, t]
         target = level[chain, i] + moves[:, t]
@@ -230,9 +245,13 @@ def birl_batch(mdp: MDP, demos: Sequence[Demonstration], seeds: Sequence,
         if t >= burn_in:
             reward_sum += reward
             frequency[flat_rows, policy.ravel()] += 1.0
+            if (t - burn_in) % every == 0:
+                kept_rewards.append(reward.copy())
+                kept_policies.append(policy.copy())
 
     kept = chains * (steps - burn_in)
     frequency = frequency.reshape(len(demos), chains * n, n_a)
+    kept_rewards, kept_policies = np.stack(kept_rewards, 1), np.stack(kept_policies, 1)
     results = []
     for k in range(len(demos)):
         block = slice(k * chains, (k + 1) * chains)
@@ -244,7 +263,9 @@ def birl_batch(mdp: MDP, demos: Sequence[Demonstration], seeds: Sequence,
             map_log_likelihood=float(best_ll[top]),
             action_frequency=frequency[k].reshape(chains, n, n_a).sum(axis=0) / kept,
             acceptance_rate=float(accepted[block].sum()) / (chains * steps),
-            policy_iterations=int(recomputed[block].sum()), steps=steps, chains=chains))
+            policy_iterations=int(recomputed[block].sum()), steps=steps, chains=chains,
+            sample_rewards=kept_rewards[block].reshape(-1, n),
+            sample_policies=kept_policies[block].reshape(-1, n)))
     return results
 
 
