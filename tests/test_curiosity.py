@@ -21,7 +21,6 @@ from baltazar_drake.affordances.synthetic import TRUE_ROOTS, playground_network
 from baltazar_drake.affordances.variables import Dataset, Role, Variable
 from baltazar_drake.affordances import world as world_module
 from baltazar_drake.affordances.world import World, explore_world, kl_to_world
-from baltazar_drake.cli import main
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.trials import sidecar_path
 
@@ -248,12 +247,14 @@ def test_a_killed_world_exploration_resumes_to_the_same_file(explored, world_bif
 
 def one_line_error(capsys, argv, *expected):
     """The command ends with exit code 2 and one line on stderr holding `expected`."""
+    from baltazar_drake.cli import main
     assert main([str(a) for a in argv]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and all(text in lines[0] for text in expected), lines
 
 
 def test_the_world_options_and_their_bad_inputs(capsys, world_bif, tmp_path):
+    from baltazar_drake.cli import main
     out = tmp_path / "t.csv"
     assert main(["explore", "--world", str(world_bif), "--roots", "R0,R1", "--strategy",
                  "active", "--trials", "12", "--seed", "1", "--out", str(out),
