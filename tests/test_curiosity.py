@@ -4,6 +4,7 @@ exploration of a world given as a network: determinism, resume, and the command'
 inputs."""
 
 import itertools
+import json
 import shutil
 import statistics
 import time
@@ -40,11 +41,15 @@ def tiny(measure, structure, rows=ROWS):
     return model
 
 
-def dirichlet_rows(model, structure):
-    """Per variable: its Dirichlet posterior parameters (counts + BDeu pseudo-counts)."""
+def dirichlet_rows(structure, rows=ROWS):
+    """Per variable: its Dirichlet posterior parameters (the rows' counts, counted here,
+    + BDeu pseudo-counts)."""
+    cards = [v.cardinality for v in TINY]
     out = []
     for i, ps in enumerate(structure):
-        counts = model._counts[(i, ps)] if i else np.zeros(2)
+        counts = np.zeros(tuple(cards[p] for p in ps) + (cards[i],))
+        for row in rows:
+            counts[tuple(row[p] for p in ps) + (row[i],)] += 1
         out.append(counts + 1.0 / (counts[..., 0].size * counts.shape[-1]))
     return out
 
@@ -75,7 +80,7 @@ def test_the_parameter_measure_is_the_expected_entropy_decrease(structure):
     """Brute force: every outcome (b, c) by its predictive probability, the entropy of
     every family's Dirichlet before and after it."""
     model = tiny("parameters", structure)
-    alpha = dirichlet_rows(model, structure)
+    alpha = dirichlet_rows(structure)
     for x in range(2):
         expected = 0.0
         for (b, c), p in np.ndenumerate(predictive(alpha, x, structure)):
@@ -110,7 +115,7 @@ def test_the_predictive_measure_is_the_information_about_every_root_setting(stru
     """With root parents only it is exactly the mutual information between the trial's
     outcome and the outcome at a root setting drawn uniformly."""
     model = tiny("predictive", structure)
-    alpha = dirichlet_rows(model, structure)
+    alpha = dirichlet_rows(structure)
     for x in range(2):
         assert model.information_gain([[x]])[0] == pytest.approx(
             two_trials_information(alpha, x, structure), rel=1e-9)
@@ -123,7 +128,7 @@ def test_the_predictive_measure_with_a_free_parent_is_its_first_order_term():
     trial's C through B's parameters is left out)."""
     structure = ((), (0,), (0, 1))
     model = tiny("predictive", structure)
-    alpha = dirichlet_rows(model, structure)
+    alpha = dirichlet_rows(structure)
     theta_b = alpha[1] / alpha[1].sum(-1, keepdims=True)
 
     def two_draws(row):
@@ -138,6 +143,35 @@ def test_the_predictive_measure_with_a_free_parent_is_its_first_order_term():
         gain = model.information_gain([[x]])[0]
         assert gain == pytest.approx(first_order, rel=1e-9)
         assert gain == pytest.approx(two_trials_information(alpha, x, structure), rel=0.15)
+
+
+def test_a_row_of_another_length_or_outside_the_states_is_refused_and_not_counted():
+    model = tiny("parameters", ((), (0,), (0, 1)))
+    gains = model.information_gain([[0], [1]])
+    for bad in ([0, 0], [0, 0, 0, 0], [0, 0, 3], [2, 0, 0], [0, -1, 0]):
+        with pytest.raises(BaltazarError, match="a row has a state code for each of"):
+            model.observe(bad)
+    assert model.n_rows == len(ROWS)
+    np.testing.assert_array_equal(model.information_gain([[0], [1]]), gains)
+
+
+def test_the_grid_is_every_root_setting_up_to_target_settings_else_a_sample():
+    """Pbar averages over `grid`: every root setting, in candidate order (the last root
+    fastest) while there are at most target_settings of them; else that many distinct
+    ones, seeded."""
+    variables = (Variable("R0", ("a", "b", "c"), Role.ACTION), Variable("R1", ("x", "y")),
+                 Variable("E", ("lo", "hi")))
+    every = np.array(list(itertools.product(range(3), range(2))))
+    for limit in (6, 7, 4096):
+        model = Curiosity(variables, ["R0", "R1"], CuriositySettings(target_settings=limit))
+        np.testing.assert_array_equal(model.grid, every)
+    for seed in (0, 1):
+        grid = Curiosity(variables, ["R0", "R1"], CuriositySettings(target_settings=4),
+                         seed=seed).grid
+        assert len({tuple(g) for g in grid}) == 4 and set(map(tuple, grid)) <= set(
+            map(tuple, every))
+        np.testing.assert_array_equal(grid, Curiosity(
+            variables, ["R0", "R1"], CuriositySettings(target_settings=4), seed=seed).grid)
 
 
 def test_draws_stand_in_for_the_exact_sum_of_a_large_structure(monkeypatch):
@@ -180,6 +214,19 @@ def test_kl_to_the_world_is_zero_for_the_world_and_exact_or_drawn(monkeypatch):
             np.full(2, 0.5), np.full((2, 2), 0.5), np.full((2, 2, 3), 1 / 3))))
 
 
+def test_kl_to_a_world_beyond_the_exact_sum_is_a_seeded_estimate():
+    """22 binary variables (2^22 joint states, more than KL_DENSE_LIMIT): a root and 21
+    independent effects, P(hi) 0.5 in the world and 0.6 learned, so KL is 21 times
+    KL(Bernoulli(0.5) || Bernoulli(0.6)); the estimate's standard error is 0.0066."""
+    variables = tuple(Variable(f"V{k}", ("lo", "hi")) for k in range(22))
+    world = World(BayesNet(variables, ((),) * 22, (np.array([0.5, 0.5]),) * 22), ("V0",))
+    learned = BayesNet(variables, ((),) * 22, (np.array([0.4, 0.6]),) * 22)
+    exact = 21 * (0.5 * np.log(0.5 / 0.4) + 0.5 * np.log(0.5 / 0.6))
+    estimates = [kl_to_world(world, learned, seed=s) for s in (0, 0, 1)]
+    assert estimates[0] == estimates[1] != estimates[2]
+    assert estimates == pytest.approx([exact] * 3, abs=0.03)
+
+
 # ------------------------------------------------------------------ --world
 @pytest.fixture(scope="module")
 def world_bif(tmp_path_factory):
@@ -214,6 +261,10 @@ def test_a_world_exploration_is_its_seeds_and_the_rows_are_the_networks(explored
     lines = out.read_text().splitlines()
     assert lines[0] == "E0,E1,E2,R0,R1" and len(lines) == 21     # pgmpy writes names sorted
     assert summary["ran"] == 20 and summary["candidates"] == 6
+    assert 0 <= summary["choice_ms_median"] <= summary["choice_ms_max"] \
+        <= 1e3 * summary["wall_sec"]
+    assert json.loads(sidecar_path(out).read_text())["curiosity"] == json.loads(
+        json.dumps(settings.to_json()))
     again = tmp_path / "again.csv"
     explore_world(world_bif, ["R0", "R1"], "active", 20, 3, again, settings=settings,
                   progress=False)
@@ -221,6 +272,16 @@ def test_a_world_exploration_is_its_seeds_and_the_rows_are_the_networks(explored
     other = tmp_path / "random.csv"
     explore_world(world_bif, ["R0", "R1"], "random", 20, 3, other, progress=False)
     assert other.read_text() != out.read_text()
+    assert json.loads(sidecar_path(other).read_text())["curiosity"] is None
+
+
+def test_a_world_exploration_of_one_trial_and_of_none(world_bif, tmp_path):
+    one = tmp_path / "one.csv"
+    summary = explore_world(world_bif, ["R0", "R1"], "random", 1, 0, one, progress=False)
+    assert summary["ran"] == 1 and len(one.read_text().splitlines()) == 2
+    with pytest.raises(BaltazarError, match="--trials must be >= 1, got 0"):
+        explore_world(world_bif, ["R0", "R1"], "random", 0, 0, tmp_path / "none.csv",
+                      progress=False)
 
 
 def test_a_killed_world_exploration_resumes_to_the_same_file(explored, world_bif, tmp_path):
@@ -243,6 +304,15 @@ def test_a_killed_world_exploration_resumes_to_the_same_file(explored, world_bif
     with pytest.raises(BaltazarError, match="made with seed 3"):
         explore_world(world_bif, ["R0", "R1"], "active", 20, 4, partial, resume=True,
                       settings=settings, progress=False)
+    with pytest.raises(BaltazarError, match="made with curiosity"):
+        explore_world(world_bif, ["R0", "R1"], "active", 20, 3, partial, resume=True,
+                      settings=CuriositySettings(relearn_every=4), progress=False)
+    columns = tmp_path / "columns.csv"
+    columns.write_text("R0,R1,E0,E1,E2\n" + lines[1])
+    with pytest.raises(BaltazarError, match=r"its columns \['R0', 'R1', 'E0', 'E1', 'E2'\] "
+                                            "are not the world's variables"):
+        explore_world(world_bif, ["R0", "R1"], "random", 20, 3, columns, resume=True,
+                      progress=False)
 
 
 def one_line_error(capsys, argv, *expected):
