@@ -91,8 +91,7 @@ class World:
     def candidates(self) -> np.ndarray:
         """Every joint setting of the roots: (C, R) state codes, the last root fastest."""
         cards = [self.network.variables[i].cardinality for i in self.root_indices]
-        return np.array(list(itertools.product(*map(range, cards))),
-                        dtype=np.int64).reshape(-1, len(cards))
+        return np.array(list(itertools.product(*map(range, cards))), dtype=np.int64)
 
     def outcome(self, setting, seed) -> np.ndarray:
         """One trial: the roots set to `setting`, every other variable drawn given them.
