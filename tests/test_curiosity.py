@@ -16,12 +16,12 @@ from scipy.stats import dirichlet
 from baltazar_drake.affordances import curiosity
 from baltazar_drake.affordances.curiosity import (Curiosity, CuriositySettings,
                                                   dirichlet_information)
-from baltazar_drake.affordances.model import LearnSettings, learn
+from baltazar_drake.affordances.model import LearnSettings, learn, read_network
 from baltazar_drake.affordances.network import BayesNet
 from baltazar_drake.affordances.synthetic import TRUE_ROOTS, playground_network
 from baltazar_drake.affordances.variables import Dataset, Role, Variable
 from baltazar_drake.affordances import world as world_module
-from baltazar_drake.affordances.world import World, explore_world, kl_to_world
+from baltazar_drake.affordances.world import World, explore_world, kl_to_world, world_trials
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.trials import sidecar_path
 
@@ -273,6 +273,17 @@ def test_a_world_exploration_is_its_seeds_and_the_rows_are_the_networks(explored
     explore_world(world_bif, ["R0", "R1"], "random", 20, 3, other, progress=False)
     assert other.read_text() != out.read_text()
     assert json.loads(sidecar_path(other).read_text())["curiosity"] is None
+
+
+def test_a_world_trial_is_the_draws_its_seed_documents(world_bif):
+    """Trial t of seed s chooses with seed [s, t, 0] and the world draws its outcome with
+    [s, t, 1] (`world_trials`): a table made by another version still resumes."""
+    world = World(read_network(world_bif, ["R0", "R1"]), ("R0", "R1"))
+    candidates = world.candidates()
+    for t, row, _ in world_trials(world, "random", 7, 6, None):
+        k = np.random.default_rng([7, t, 0]).integers(len(candidates))
+        np.testing.assert_array_equal(row, world.outcome(candidates[k], [7, t, 1]))
+        np.testing.assert_array_equal(row[[3, 4]], candidates[k])    # R0, R1 (sorted)
 
 
 def test_a_world_exploration_of_one_trial_and_of_none(world_bif, tmp_path):
