@@ -7,12 +7,14 @@ time against its 2 s target.
 
     python benchmarks/bench_active_birl.py [--runs 5 --orders 5 --seed 0]   (about 9 minutes)
     python benchmarks/bench_active_birl.py --measure entropy   (the other question's measure)
+    python benchmarks/bench_active_birl.py --chains 6   (less noisy BIRL updates: 3x longer)
     python benchmarks/bench_active_birl.py --subsets 300 --expected 2   (also how few
         demonstrations could do, and questions by the expected entropy reduction: about
         17 minutes more)
 
 Writes benchmarks/results/active_birl.json and benchmarks/results/active_birl.png (with
---measure entropy: active_birl-entropy.json and .png).
+--measure entropy: active_birl-entropy.json and .png; with --chains 6:
+active_birl-6-chains.json, ...).
 """
 
 from __future__ import annotations
@@ -155,6 +157,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--measure", default=ASK_MEASURES[0], choices=ASK_MEASURES,
                         help="the active learners' measure (`Belief.informativeness`)")
+    parser.add_argument("--chains", type=int, default=LOOP_CHAINS,
+                        help="BIRL chains per update in the loop")
     parser.add_argument("--subsets", type=int, default=0,
                         help="also test this many random k-sets of demonstrations per task, k "
                         "half of random's median (0: not)")
@@ -180,9 +184,10 @@ def main() -> None:
     start = time.perf_counter()
     cases = active_learning_experiments(model.network, runs=args.runs,
                                         random_orders=args.orders, seed=args.seed,
-                                        measure=args.measure)
+                                        measure=args.measure, chains=args.chains)
     wall = time.perf_counter() - start
-    print(f"\nactive ({args.runs} learners, by {args.measure}) against random "
+    print(f"\nactive ({args.runs} learners, by {args.measure}; BIRL {args.chains} chains) "
+          f"against random "
           f"({args.orders} orders), "
           f"{wall:.0f} s; medians of the demonstrations until")
     print(f"{'case':<18}{'optimal for good':>20}{'first optimal':>18}{'confident':>14}"
@@ -225,10 +230,11 @@ def main() -> None:
     out = {"timing": times, "cases": cases, "wall_sec": wall, "subsets": diagnostic,
            "expected_reduction": expected,
            "settings": {"runs": args.runs, "orders": args.orders, "seed": args.seed,
-                        "measure": args.measure,
+                        "measure": args.measure, "chains": args.chains,
                         "subsets": args.subsets, "expected": args.expected,
                         "model": "learn(load_table(REAL_TRIALS))"}}
-    name = "active_birl" + ("" if args.measure == ASK_MEASURES[0] else f"-{args.measure}")
+    name = "active_birl" + ("" if args.measure == ASK_MEASURES[0] else f"-{args.measure}") + \
+        ("" if args.chains == LOOP_CHAINS else f"-{args.chains}-chains")
     (RESULTS / f"{name}.json").write_text(json.dumps(out, indent=1) + "\n")
     plot_active_learning(cases, RESULTS / f"{name}.png")
     print(f"\nwritten: {RESULTS / (name + '.json')}, {RESULTS / (name + '.png')}")
