@@ -9,8 +9,8 @@ import pytest
 
 from baltazar_drake.errors import BaltazarError
 from baltazar_drake.imitation.active import (
-    Belief, Learner, Teacher, action_entropy, active_learning_curves, ask_states, asking_run,
-    confident, grid_task)
+    ASK_MEASURES, Belief, Learner, Teacher, action_entropy, active_learning_curves, ask_states,
+    asking_run, confident, grid_task)
 from baltazar_drake.imitation.birl import KEPT_SAMPLES, birl, shown_probability
 from baltazar_drake.imitation.mdp import MDP, Demonstration, grid_world
 
@@ -158,6 +158,36 @@ def test_the_teacher():
         Teacher.from_actions(mdp, {"00": "X"})
 
 
+def test_the_grid_task_teacher_heads_for_the_far_corner_around_the_trap():
+    """grid_task's reward is 1 in the far corner "33" and -1 in "11": beside the corner the
+    teacher steps into it, beside the trap it steps around it."""
+    mdp, teacher = grid_task()
+
+    def good(state):
+        return [mdp.actions[a] for a in np.flatnonzero(teacher.optimal[mdp.state_index(state)])]
+
+    assert good("32") == ["E"] and good("23") == ["S"]
+    assert good("01") == ["E"] and good("10") == ["S"]          # not S, E into the trap
+    assert good("00") == ["S", "E"] and good("33") == list(mdp.actions)   # absorbing
+
+
+def test_the_default_measure_is_the_expected_loss_reduction():
+    """On the 2 x 2 grid the two measures ask different first questions (the entropy the
+    corner "00", where S and E are both optimal); a learner, and the loop, that are not
+    told the measure ask by the loss."""
+    mdp, teacher = grid_task(size=2, traps=())
+    prior = Belief.prior(mdp, seed=0)
+    states = teacher.candidates
+    first = {m: Learner("active", states, [0], prior, m).next_states() for m in ASK_MEASURES}
+    assert first["loss"] != first["entropy"] == [0]
+    assert Learner("active", states, [0], prior).next_states() == first["loss"]
+    asked = {m: asking_run(mdp, teacher, budget=1, seed=0, steps=50, measure=m)["steps"][0]
+             ["state"] for m in ASK_MEASURES}
+    assert asked["loss"] != asked["entropy"]
+    assert asking_run(mdp, teacher, budget=1, seed=0, steps=50)["steps"][0]["state"] == \
+        asked["loss"]
+
+
 def decision_mdp(dummies=6) -> MDP:
     """One state where the choice matters ("a": left to a good state, right to a bad
     one, both absorbing), beside absorbing states where nothing does."""
@@ -184,6 +214,22 @@ def test_asking_beats_a_random_order_where_it_must():
     assert random["demonstrations_to_optimal"]["median"] > 1
     assert result["ratio"] < 1 and result["candidates"] == list(mdp.states)
     json.dumps(result)                                              # JSON-able
+
+
+def test_half_as_many_demonstrations_meets_the_goal():
+    """One learner a strategy is enough. Seed 3: the random learner's policy is optimal
+    from its 2nd demonstration on, the active one's from its 1st: a ratio of exactly 0.5,
+    which meets the goal (at most half as many)."""
+    mdp = decision_mdp(2)
+    teacher = Teacher.from_actions(mdp, {"a": "left"})
+    result = active_learning_curves(mdp, teacher, budget=3, runs=1, random_orders=1,
+                                    candidates=list(range(mdp.n_states)), steps=200, seed=3)
+    assert result["active"]["demonstrations_to_optimal"]["values"] == [1]
+    assert result["random"]["demonstrations_to_optimal"]["values"] == [2]
+    assert result["ratio"] == 0.5 and result["goal_met"]
+    for runs, orders in ((0, 1), (1, 0)):
+        with pytest.raises(BaltazarError, match="need runs >= 1 and random_orders >= 1"):
+            active_learning_curves(mdp, teacher, budget=1, runs=runs, random_orders=orders)
 
 
 def test_the_loop_is_seeded_and_spends_the_budget():

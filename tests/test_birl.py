@@ -102,6 +102,32 @@ def test_seeded_and_independent_of_the_batch():
     np.testing.assert_array_equal(batched.map_reward, a.map_reward)
 
 
+def test_the_defaults_are_the_documented_settings():
+    """birl without settings is seed 0, 4 chains of 5000 steps, a fifth of them burn-in,
+    eta 5 on the grid [-1, 1] in steps of 0.1."""
+    mdp = two_state_mdp()
+    demo = Demonstration.from_pairs(mdp, [("s0", "go"), ("s1", "stay")])
+    default = birl(mdp, demo)
+    explicit = birl(mdp, demo, eta=5.0, steps=5000, seed=0, chains=4, r_max=1.0, delta=0.1,
+                    burn_in=1000)
+    assert (default.chains, default.steps) == (4, 5000)
+    np.testing.assert_array_equal(default.sample_rewards, explicit.sample_rewards)
+    np.testing.assert_array_equal(default.mean_reward, explicit.mean_reward)
+
+
+def test_a_chain_is_thinned_to_at_most_500_draws():
+    """500 steps after burn-in are all kept (the draws are then the chain itself: their mean
+    is the posterior mean, their policies the action frequencies); 501 keep every second."""
+    mdp = two_state_mdp()
+    demo = Demonstration.from_pairs(mdp, [("s0", "go"), ("s1", "stay")])
+    every = birl(mdp, demo, steps=500, burn_in=0, chains=1, seed=2)
+    assert every.sample_rewards.shape == every.sample_policies.shape == (500, 2)
+    np.testing.assert_allclose(every.sample_rewards.mean(axis=0), every.mean_reward)
+    frequency = (every.sample_policies[:, :, None] == np.arange(2)).mean(axis=0)
+    np.testing.assert_allclose(frequency, every.action_frequency)
+    assert len(birl(mdp, demo, steps=501, burn_in=0, chains=1, seed=2).sample_rewards) == 251
+
+
 def test_result_as_json():
     mdp = two_state_mdp()
     result = birl(mdp, Demonstration.from_pairs(mdp, [("s0", "go")]), steps=200)
