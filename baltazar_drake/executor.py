@@ -7,10 +7,13 @@ trust. A `tls://` address uses Dask's security settings (the `distributed.comm.t
 of the Dask configuration: CA, certificate and key files). Results come back in the order of the items, and
 `on_result(index, result)` is called as each one finishes, so that long runs can append
 results to disk as they go and resume after a crash.
+Within `shared_processes(workers)` the maps on that many local processes share one pool
+(`baltazar reproduce` runs its stages so).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 from typing import Any, Callable, Sequence
 
@@ -19,6 +22,7 @@ from tqdm import tqdm
 from baltazar_drake.errors import BaltazarError
 
 _worker_state: dict[str, Any] = {}
+_shared_pool: dict[str, Any] = {}      # within `shared_processes`: "pool", "workers"
 
 
 def worker_state() -> dict[str, Any]:
@@ -80,18 +84,73 @@ def parallel_map(fn: Callable, items: Sequence, workers: int | None = 1,
     return results
 
 
-def _process_map(fn, items, workers, done, initializer, initargs):
+def _new_pool(workers, initializer=None, initargs=()):
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import ProcessPoolExecutor
 
     # forkserver: children start clean (no inherited threads from pydrake or BLAS).
-    ctx = mp.get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                             initializer=_run_initializer,
-                             initargs=(initializer, initargs)) as pool:
-        futures = {pool.submit(fn, item): k for k, item in enumerate(items)}
+    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("forkserver"),
+                               initializer=_run_initializer, initargs=(initializer, initargs))
+
+
+def _initialized_call(initializer, initargs, fn, item):
+    """A shared pool's job: the map's initializer (idempotent), then `fn(item)`."""
+    _run_initializer(initializer, initargs)
+    return fn(item)
+
+
+@contextlib.contextmanager
+def shared_processes(workers: int):
+    """Within this block, every `parallel_map` on `workers` local processes runs on one pool
+    of them, started at its first use and shut down at the end, instead of a pool per call:
+    a sequence of short maps (the stages of `baltazar reproduce`) then pays each process's
+    start (imports) once, and a worker keeps the diagrams it built (`worker_cached`) for
+    the next map on the same scene. A map's initializer then runs before each of its jobs
+    on the worker that runs it, so it must be idempotent (`init_worker` is: it builds the
+    worker's diagram once). Maps with other numbers of workers, or a scheduler, run as
+    outside the block; blocks do not nest (an inner block uses the outer's pool).
+
+    Args:
+        workers: The local processes of the shared pool.
+    """
+    if _shared_pool:
+        yield
+        return
+    _shared_pool.update(workers=int(workers), pool=None)
+    try:
+        yield
+    finally:
+        pool = _shared_pool.get("pool")
+        _shared_pool.clear()
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _process_map(fn, items, workers, done, initializer, initargs):
+    from concurrent.futures import as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    if _shared_pool.get("workers") != workers:
+        with _new_pool(workers, initializer, initargs) as pool:
+            futures = {pool.submit(fn, item): k for k, item in enumerate(items)}
+            for future in as_completed(futures):
+                done(futures[future], future.result())
+        return
+    if _shared_pool["pool"] is None:
+        _shared_pool["pool"] = _new_pool(workers)
+    pool = _shared_pool["pool"]
+    futures = {pool.submit(_initialized_call, initializer, initargs, fn, item): k
+               for k, item in enumerate(items)}
+    try:
         for future in as_completed(futures):
             done(futures[future], future.result())
+    except BaseException as e:
+        for future in futures:
+            future.cancel()
+        if isinstance(e, BrokenProcessPool):       # a worker died: the next map starts anew
+            _shared_pool["pool"] = None
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
 
 
 def _distributed():

@@ -1,6 +1,9 @@
+import os
+
 import pytest
 
-from baltazar_drake.executor import parallel_map, worker_cached, worker_state
+from baltazar_drake import executor
+from baltazar_drake.executor import parallel_map, shared_processes, worker_cached, worker_state
 
 
 def square(x):
@@ -26,6 +29,46 @@ def test_processes_give_the_serial_results_in_item_order():
 def test_initializer_prepares_each_worker():
     assert parallel_map(add_offset, [1, 2, 3], workers=2, initializer=set_offset,
                         initargs=(10,), progress=False) == [11, 12, 13]
+
+
+def pid_offset(x):
+    return os.getpid(), x + worker_state()["offset"]
+
+
+def test_shared_processes_run_every_map_on_one_pool_with_its_own_initializer():
+    """Two maps in a block run on the same two processes, each with its initializer; a map
+    on another number of workers gets a pool of its own; the block's end shuts its pool."""
+    with shared_processes(2):
+        first = parallel_map(pid_offset, range(6), workers=2, initializer=set_offset,
+                             initargs=(10,), progress=False)
+        pool = executor._shared_pool["pool"]
+        second = parallel_map(pid_offset, range(6), workers=2, initializer=set_offset,
+                              initargs=(100,), progress=False)
+        assert executor._shared_pool["pool"] is pool
+        other = parallel_map(pid_offset, range(4), workers=3, initializer=set_offset,
+                             initargs=(0,), progress=False)
+    assert [r for _, r in first] == [10 + x for x in range(6)]
+    assert [r for _, r in second] == [100 + x for x in range(6)]
+    assert [r for _, r in other] == list(range(4))
+    pids = {p for p, _ in first + second}
+    assert len(pids) <= 2 and os.getpid() not in pids
+    assert not pids & {p for p, _ in other}
+    assert executor._shared_pool == {}
+    with pytest.raises(RuntimeError, match="shutdown"):
+        pool.submit(square, 1)
+
+
+def fail_on_three(x):
+    if x == 3:
+        raise ValueError("three")
+    return x
+
+
+def test_a_failed_job_in_a_shared_pool_fails_its_map_and_not_the_next():
+    with shared_processes(2):
+        with pytest.raises(ValueError, match="three"):
+            parallel_map(fail_on_three, range(6), workers=2, progress=False)
+        assert parallel_map(square, range(5), workers=2, progress=False) == [0, 1, 4, 9, 16]
 
 
 def test_dask_local_cluster_runs_the_same_map():

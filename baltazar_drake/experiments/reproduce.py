@@ -563,10 +563,19 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     Raises:
         BaltazarError: An unknown stage in `redo`, or a stage's own error.
     """
-    from baltazar_drake.experiments.report import write_report
+    from baltazar_drake.executor import shared_processes
     s = settings
     s.out.mkdir(parents=True, exist_ok=True)
     stages = Stages(s.out, fresh, redo, progress)
+    # One pool of local processes for every stage: each worker starts (imports) once and
+    # keeps the scenes it built for the later stages on the same scene.
+    with shared_processes(s.workers):
+        return _run_stages(s, stages, progress)
+
+
+def _run_stages(s: ReproduceSettings, stages: Stages, progress: bool) -> dict:
+    """`reproduce`'s stages, in order, on `stages`; returns the headline."""
+    from baltazar_drake.experiments.report import write_report
     common = {"seed": s.seed}
     explore_settings = {**common, "trials": s.trials}
     restart = stages.restarting("explore", explore_settings)
