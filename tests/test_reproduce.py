@@ -331,14 +331,15 @@ def test_bad_sizes(tmp_path):
 # The smallest run in which every stage still writes its outputs: the fewest exploration
 # trials the settings allow, two grasps for the controller, one demonstration of each
 # action, one step of each of Demo1 and Demo2, short BIRL chains, one noisy demonstration
-# per error rate of Fig. 5.16, Fig. 5.12's first game, and the recycling game (and the
-# tap-right probe) from one start state. About 5 min on the project's 2-core machine when
-# it is otherwise idle (the 30 trials, at ~6.4 CPU s each there, and their recording take
-# 2 of them; the 3 demonstrations, the 2 demonstrated steps and the 5 games most of the
-# rest: every stage's cost is simulated time with the eyes rendering).
+# per error rate of Fig. 5.16, Fig. 5.12's first game, the recycling game (and the
+# tap-right probe) from one start state, and two watched and two held-out trials (one per
+# worker). Measured: 431 s on the project's 2-core machine shared with other jobs (load
+# average 3.3-4.0); the 30 trials took 162 s of it and their recording 31 s (README,
+# "Tests and CI": why it is not the 2 minutes aimed at). Every stage's cost is simulated
+# time with the eyes rendering.
 SMALL = dict(trials=30, controller_trials=2, convergence_repeats=2, games=("a",),
              demonstrations=1, demo_steps=1, birl_steps=50, fig516_trials=1,
-             play_starts=("big_ball|small_ball",), observed_own=10, watched=4, held_out=4,
+             play_starts=("big_ball|small_ball",), observed_own=10, watched=2, held_out=2,
              active_runs=1)
 # What each stage writes into the report directory (besides stages/<stage>.json).
 STAGE_FILES = {
@@ -396,11 +397,11 @@ def test_a_small_run_writes_every_stages_outputs(small_run):
         ["big_ball|small_ball"]
     import pandas as pd
     observe = stages["observe"]
-    assert (observe["n_own"], observe["n_watched"], observe["n_held_out"]) == (10, 4, 4)
-    assert observe["watch"]["trials"] == 4 and observe["watch"]["out"] == "watched.csv"
-    assert observe["held_out_table"]["trials"] == 4
-    assert list(observe["learners"]) == ["own 10", "own 10 + watched 4", "own 14"]
-    assert observe["learners"]["own 10 + watched 4"]["watched_rows"] == 4
+    assert (observe["n_own"], observe["n_watched"], observe["n_held_out"]) == (10, 2, 2)
+    assert observe["watch"]["trials"] == 2 and observe["watch"]["out"] == "watched.csv"
+    assert observe["held_out_table"]["trials"] == 2
+    assert list(observe["learners"]) == ["own 10", "own 10 + watched 2", "own 12"]
+    assert observe["learners"]["own 10 + watched 2"]["watched_rows"] == 2
     watched_rows = pd.read_csv(out / "watched.csv", keep_default_na=False)
     assert (watched_rows["action"] == "").all() and (watched_rows["contact"] == "").all()
     active = stages["active"]
