@@ -85,6 +85,11 @@ def test_convergence_defaults_are_fig_5_10s():
     assert inspect.signature(convergence).parameters["repeats"].default == 100
     r = convergence(playground_trials(100, seed=2), repeats=1, progress=False)
     assert r["lengths"] == list(range(10, 101, 10))
+    # Seed 0 by default: the subsets drawn are seed 0's, not another seed's.
+    data = playground_trials(60, seed=4)
+    default = convergence(data, [10, 30], repeats=3, progress=False)
+    assert default == convergence(data, [10, 30], repeats=3, seed=0, progress=False)
+    assert default != convergence(data, [10, 30], repeats=3, seed=1, progress=False)
 
 
 def test_bad_evaluation_requests():

@@ -43,6 +43,14 @@ def test_the_study_is_seeded_and_reports_every_count_and_setting(study):
     assert not set(kl[0]) & set(kl[1])                      # each seed samples its own rows
 
 
+def test_the_study_runs_the_documented_counts_by_default():
+    """Without counts the study learns from 30, 60, 100 and 200 labelled rows."""
+    default = observation_study(unlabelled=10, seeds=(0,))
+    assert default["labelled"] == [30, 60, 100, 200]
+    assert sorted({r["labelled"] for r in default["runs"] if r["setting"] != "truth"}) == \
+        [30, 60, 100, 200]
+
+
 def test_kl_is_zero_for_the_truth_and_positive_for_a_perturbed_network():
     truth = playground_network()
     assert kl_divergence(truth, truth) == 0
