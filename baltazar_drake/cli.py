@@ -528,7 +528,8 @@ def cmd_reproduce(args) -> None:
     from baltazar_drake.affordances.variables import parse_names
     from baltazar_drake.experiments.reproduce import ReproduceSettings, reproduce
     settings = ReproduceSettings(Path(args.out), args.trials, args.seed, args.workers,
-                                 args.scheduler, watched=args.watched, held_out=args.held_out)
+                                 args.scheduler, watched=args.watched, held_out=args.held_out,
+                                 curiosity_trials=args.curiosity_trials)
     r = reproduce(settings, fresh=args.fresh,
                   redo=parse_names(args.redo) if args.redo else ())
 
@@ -822,6 +823,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="demonstrations watched for learning by observation (stage observe)")
     p.add_argument("--held-out", type=positive_int, default=100,
                    help="own trials held out from its learners, for their log-likelihood")
+    p.add_argument("--curiosity-trials", type=positive_int, default=15,
+                   help="trials of each curious and each random run in the playground "
+                   "(stage curiosity)")
     p.add_argument("--fresh", action="store_true", help="redo every stage")
     p.add_argument("--redo", type=names,
                    help="redo these stages (comma-separated) and those after them "

@@ -391,3 +391,16 @@ def test_play_starts_limits_the_games_and_refuses_a_bad_name(capsys, tmp_path, m
     assert code == 2 and len(err.splitlines()) == 1
     assert "argument --starts: box|ball: not a start state; the start states are " \
         "empty|big_ball, empty|small_ball" in err
+
+
+def test_reproduce_sizes_default_to_the_default_runs(tmp_path):
+    """`baltazar reproduce`'s size options default to ReproduceSettings' (a default run's
+    finished stages stay reusable)."""
+    from baltazar_drake.experiments.reproduce import ReproduceSettings
+    args = build_parser().parse_args(["reproduce", "--out", str(tmp_path / "r")])
+    default = ReproduceSettings(tmp_path)
+    assert (args.watched, args.held_out, args.curiosity_trials) == \
+        (default.watched, default.held_out, default.curiosity_trials)
+    args = build_parser().parse_args(["reproduce", "--out", str(tmp_path / "r"),
+                                      "--curiosity-trials", "4"])
+    assert args.curiosity_trials == 4

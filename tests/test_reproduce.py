@@ -302,14 +302,14 @@ def test_only_the_sizes_a_run_changes_enter_the_stage_keys(tmp_path):
     assert all(default.sizes(stage) == {} for stage in STAGES)
     small = ReproduceSettings(tmp_path, controller_trials=6, games="a", demo_steps=1,
                               birl_steps=100, fig516_trials=2, play_starts=["box|small_ball"],
-                              watched=9)
+                              watched=9, curiosity_trials=2)
     assert small.games == ("a",) and small.play_starts == ("box|small_ball",)
     assert {stage: small.sizes(stage) for stage in SIZES} == {
         "controller": {"controller_trials": 6}, "evaluate": {}, "games": {"games": ["a"]},
         "imitation": {"demo_steps": 1, "birl_steps": 100},
         "fig516": {"fig516_trials": 2, "birl_steps": 100},
         "play": {"play_starts": ["box|small_ball"]}, "observe": {"watched": 9},
-        "active": {"birl_steps": 100}}
+        "active": {"birl_steps": 100}, "curiosity": {"curiosity_trials": 2}}
 
 
 def test_bad_sizes(tmp_path):
@@ -321,10 +321,25 @@ def test_bad_sizes(tmp_path):
         ReproduceSettings(tmp_path, play_starts=("box|ball",))
     with pytest.raises(BaltazarError, match="watched must be >= 1, got 0"):
         ReproduceSettings(tmp_path, watched=0)
+    for name in ("curiosity_seeds", "curiosity_trials"):
+        with pytest.raises(BaltazarError, match=f"{name} must be >= 1, got 0"):
+            ReproduceSettings(tmp_path, **{name: 0})
+    with pytest.raises(BaltazarError, match=r"curiosity_world_trials must be >= 10 .*got 9"):
+        ReproduceSettings(tmp_path, curiosity_world_trials=9)
     with pytest.raises(BaltazarError, match="play_starts"):
         ReproduceSettings(tmp_path, play_starts=())
     with pytest.raises(BaltazarError, match=r"games must be some of \['a', 'b', 'c', 'd'\]"):
         ReproduceSettings(tmp_path, games=("e",))
+
+
+def test_the_curiosity_stage_never_explores_the_held_out_tables_seed(tmp_path):
+    """The held-out table is the exploration of seed + 1: a random playground run of that
+    seed would learn from the very trials it is scored on."""
+    from baltazar_drake.experiments.reproduce import curiosity_seeds, curve_points
+    worlds, playground = curiosity_seeds(ReproduceSettings(tmp_path, seed=4))
+    assert list(worlds) == [4, 5, 6] and list(playground) == [6, 7, 8]
+    assert curve_points(15) == [5, 10, 15] and curve_points(12) == [5, 10, 12]
+    assert curve_points(2) == [2]
 
 
 # --------------------------------------------------------------------------- smoke run
@@ -332,15 +347,17 @@ def test_bad_sizes(tmp_path):
 # trials the settings allow, two grasps for the controller, one demonstration of each
 # action, one step of each of Demo1 and Demo2, short BIRL chains, one noisy demonstration
 # per error rate of Fig. 5.16, Fig. 5.12's first game, the recycling game (and the
-# tap-right probe) from one start state, and two watched and two held-out trials (one per
-# worker). Measured: 431 s on the project's 2-core machine shared with other jobs (load
-# average 3.3-4.0); the 30 trials took 162 s of it and their recording 31 s (README,
-# "Tests and CI": why it is not the 2 minutes aimed at). Every stage's cost is simulated
-# time with the eyes rendering.
+# tap-right probe) from one start state, two watched and two held-out trials (one per
+# worker), and curious against random exploration in one run each of 20 trials in each
+# benchmark world and of two trials in the playground (21 s of a 553 s run at load 4-5.4).
+# Measured before the curiosity stage: 431 s on the project's 2-core machine shared with
+# other jobs (load average 3.3-4.0); the 30 trials took 162 s of it and their recording
+# 31 s (README, "Tests and CI": why it is not the 2 minutes aimed at). Every stage's cost
+# is simulated time with the eyes rendering.
 SMALL = dict(trials=30, controller_trials=2, convergence_repeats=2, games=("a",),
              demonstrations=1, demo_steps=1, birl_steps=50, fig516_trials=1,
              play_starts=("big_ball|small_ball",), observed_own=10, watched=2, held_out=2,
-             active_runs=1)
+             active_runs=1, curiosity_seeds=1, curiosity_world_trials=20, curiosity_trials=2)
 # What each stage writes into the report directory (besides stages/<stage>.json).
 STAGE_FILES = {
     "explore": ("raw.csv", "raw.csv.json", "exploration.html"),
@@ -353,6 +370,7 @@ STAGE_FILES = {
     "fig516": ("fig-5-16.png",), "play": ("recycling.html",),
     "observe": ("watched.csv", "held-out.csv", "fig-observation.png"),
     "active": ("fig-active.png",),
+    "curiosity": ("curiosity/random-2.csv", "curiosity/active-2.csv", "fig-curiosity.png"),
     "report": ("index.html", "results.json")}
 TASK_ACTIONS = {"TcL", "TcR", "TpL", "TpR", "GrL", "GrR"}
 
@@ -409,10 +427,25 @@ def test_a_small_run_writes_every_stages_outputs(small_run):
     for case in (c for rates in active.values() for c in rates.values()):
         assert len(case["active"]["demonstrations_to_optimal"]["values"]) == 1
         assert case["settings"]["steps"] == 50
+    curiosity = stages["curiosity"]
+    assert set(curiosity["worlds"]) == {"chapter network", "10-variable network"}
+    for world in curiosity["worlds"].values():
+        assert world["points"] == [10, 20] and world["seeds"] == [0]
+        for strategy in ("random", "active"):
+            assert len(world["kl"][strategy]) == 1 and len(world["kl"][strategy][0]) == 2
+            assert len(world["mean_kl"][strategy]) == 2
+    playground = curiosity["playground"]
+    assert playground["points"] == [2] and playground["seeds"] == [2]
+    assert playground["held_out"] == "held-out.csv"
+    for strategy in ("random", "active"):          # really simulated: two trials each
+        (run,) = playground["runs"][strategy]
+        assert run["summary"]["ok"] + run["summary"]["failed"] == 2
+        assert len(run["held_out_log_likelihood"]) == 1
     page = (out / "index.html").read_text()
     assert "Fig. 5.16" in page and "recycling.html" in page
     assert "Learning by observation" in page and "fig-observation.png" in page
     assert "active BIRL" in page and "fig-active.png" in page
+    assert "Curious against random exploration" in page and "fig-curiosity.png" in page
 
 
 @pytest.mark.slow

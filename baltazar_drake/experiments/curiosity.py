@@ -45,6 +45,7 @@ def curiosity_curves(out_dir=None, held_out=None, discretizer=None,
                      seeds: Sequence[int] = (0, 1, 2), world_trials: int = 200,
                      playground_trials: int = 100,
                      playground_seeds: Sequence[int] | None = None,
+                     playground_points: Sequence[int] | None = None,
                      settings: CuriositySettings | None = None, workers: int = 2,
                      progress: bool = True) -> dict:
     """Every learning curve of curious against random exploration: in the
@@ -60,6 +61,8 @@ def curiosity_curves(out_dir=None, held_out=None, discretizer=None,
         world_trials: The trials of each run in a world given as a network.
         playground_trials: The trials of each playground run.
         playground_seeds: The playground runs' seeds; None: `seeds`.
+        playground_points: The numbers of trials the playground learners are scored at;
+            None: `playground_learning_curves`'s.
         settings: The active strategy's settings; None: the defaults.
         workers: Processes for the runs.
         progress: Progress bars on stderr.
@@ -75,8 +78,9 @@ def curiosity_curves(out_dir=None, held_out=None, discretizer=None,
     if held_out is not None:
         result["playground"] = playground_learning_curves(
             out_dir, held_out, discretizer, playground_trials,
-            seeds if playground_seeds is None else playground_seeds, settings=settings,
-            workers=workers, progress=progress)
+            seeds if playground_seeds is None else playground_seeds,
+            **({} if playground_points is None else {"points": playground_points}),
+            settings=settings, workers=workers, progress=progress)
     return result
 
 

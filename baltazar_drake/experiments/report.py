@@ -399,6 +399,56 @@ def _active(out, r) -> str:
         _figure(out, "fig-active.png", "Active against random demonstration requests"))
 
 
+def _needed(match: dict) -> str:
+    """`match_trials`' entry: the trials active needs to reach random's value, and the
+    fraction of random's they are."""
+    if match["needed"] is None:
+        return "not reached"
+    return f"{match['needed']:.0f} ({match['fraction']:.2f})"
+
+
+def _curiosity(out, r) -> str:
+    c = r.get("curiosity")
+    if not c:
+        return ""
+    world_rows = [[_e(name), f"{len(w['seeds'])} × {w['points'][-1]}",
+                   f"{w['mean_kl']['random'][-1]:.3f}", f"{w['mean_kl']['active'][-1]:.3f}",
+                   f"{w['ratio_at_end']:.2f}", _needed(w["match"][-1])]
+                  for name, w in c["worlds"].items()]
+    parts = [_table(["world", "runs × trials", "KL random", "KL active", "active / random",
+                     "active's trials to random's KL (fraction)"], world_rows)]
+    p = c.get("playground")
+    if p:
+        rows_out, n = p["held_out_rows"], p["points"][-1]
+        scores = (("loo", "LOO recognition, own trials", _percent),
+                  ("held_out_recognition", "recognition, held-out trials", _percent),
+                  ("held_out_conditional_log_likelihood",
+                   "held-out log P(effects | action, λ, object) per row",
+                   lambda v: f"{v / rows_out:.3f}"),
+                  ("held_out_log_likelihood", "held-out log P(row) per row",
+                   lambda v: f"{v / rows_out:.3f}"))
+        rows = [[_e(what)] + ["—" if v != v else show(v) for v in
+                              (p["mean"]["random"][key][-1], p["mean"]["active"][key][-1])]
+                + [_needed(p["match"][key][-1])] for key, what, show in scores]
+        parts += [f"<p>The playground: {len(p['seeds'])} runs of {p['trials']} trials per "
+                  f"strategy (curiosity/*.csv), scored after {_fmt(p['points'])} trials on "
+                  f"their own ok rows and on the {rows_out} held-out trials of the observe "
+                  f"stage (held-out.csv); means at {n} trials:</p>",
+                  _table(["score", "random", "active", "active's trials to random's "
+                          "(fraction)"], rows)]
+    return _section(
+        "Curious against random exploration",
+        "<p>The curious explorer chooses the action, λ and object whose outcome it expects "
+        "to teach its network the most (<code>affordances/curiosity.py</code>); the random "
+        "one draws them as the exploration does. In each world given as a network (the "
+        "chapter's playground network and a 10-variable one) each strategy explores with "
+        "every seed, and the network learned every 10 trials is scored by its KL "
+        "divergence to the world, averaged over the roots' settings; the goal is random's "
+        "quality in at most half the trials (fraction &le; 0.5). "
+        "<code>benchmarks/bench_curiosity.py</code> measures the same with more runs.</p>",
+        *parts, _figure(out, "fig-curiosity.png", "Curious against random exploration"))
+
+
 def write_report(out: Path, results: dict, headline: dict, walls: dict) -> Path:
     """DIR/index.html from the stages' results (see reproduce.py)."""
     out = Path(out)
@@ -425,7 +475,7 @@ def write_report(out: Path, results: dict, headline: dict, walls: dict) -> Path:
         _controller(out, results), _evaluation(out, results), _games(out, results),
         _demonstrator(out, results),
         _table54(out, results, headline), _fig516(out, results), _play(out, results),
-        _observation(out, results), _active(out, results),
+        _observation(out, results), _active(out, results), _curiosity(out, results),
         '<p><a href="results.json">results.json</a> · <a href="model.json">model.json</a> · '
         '<a href="raw.csv">raw.csv</a> · <a href="discrete.csv">discrete.csv</a></p>'])
     path = out / "index.html"

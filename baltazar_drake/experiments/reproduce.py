@@ -22,14 +22,15 @@ from baltazar_drake.imitation.birl import DEFAULT_STEPS as BIRL_STEPS
 from baltazar_drake.jsonfile import read_json, write_json
 
 STAGES = ("explore", "discretize", "learn", "controller", "evaluate", "games",
-          "demonstrator", "imitation", "fig516", "play", "observe", "active", "report")
+          "demonstrator", "imitation", "fig516", "play", "observe", "active", "curiosity",
+          "report")
 # What each stage reads from the stages before it.
 NEEDS = {"explore": (), "discretize": ("explore",), "learn": ("discretize",),
          "controller": ("discretize",), "evaluate": ("learn",), "games": ("learn",),
          "demonstrator": ("learn",),
          "imitation": ("learn", "controller"), "fig516": ("learn", "controller"),
          "play": ("controller", "imitation"), "observe": ("explore", "discretize"),
-         "active": ("learn",),
+         "active": ("learn",), "curiosity": ("discretize", "observe"),
          "report": STAGES[:-1]}
 TAP_RIGHT_PROBE = ("big_ball|small_ball", "small_ball|small_ball", "box|small_ball")
 DEFAULT_TRIALS = 300
@@ -43,6 +44,12 @@ OBSERVED_OWN = 30
 WATCHED = 270
 HELD_OUT = 100
 ACTIVE_RUNS = 5                    # active learners and random orders per case (issue 21)
+# Curious against random exploration (issue 20): runs per strategy (seeds), in each world
+# given as a network and in the playground, and each run's trials.
+CURIOSITY_SEEDS = 3
+CURIOSITY_WORLD_TRIALS = 200
+CURIOSITY_TRIALS = 15
+CURIOSITY_STEP = 5                 # the playground learners are scored every 5 trials
 # The sizes a smaller run may set (a quick check: tests/test_reproduce.py's smoke run);
 # a stage's key holds those that differ from the default run's, so that a default run's
 # finished stages stay reusable.
@@ -50,7 +57,8 @@ SIZES = {"controller": ("controller_trials",), "evaluate": ("convergence_repeats
          "games": ("games",), "imitation": ("demo_steps", "birl_steps"),
          "fig516": ("fig516_trials", "birl_steps"), "play": ("play_starts",),
          "observe": ("observed_own", "watched", "held_out"),
-         "active": ("active_runs", "birl_steps")}
+         "active": ("active_runs", "birl_steps"),
+         "curiosity": ("curiosity_seeds", "curiosity_world_trials", "curiosity_trials")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,6 +91,10 @@ class ReproduceSettings:
         held_out: Own trials explored (with seed + 1) for their held-out log-likelihood.
         active_runs: Active learners, and random orders, per case of the active
             demonstration requests.
+        curiosity_seeds: Runs of each exploration strategy (curious, random), with seeds
+            of their own, in each benchmark world and in the playground.
+        curiosity_world_trials: Trials of each run in a benchmark world (a network).
+        curiosity_trials: Trials of each run in the simulated playground.
 
     Raises:
         BaltazarError: `out` exists and is not a directory; `trials` < 30; `workers`,
@@ -109,6 +121,9 @@ class ReproduceSettings:
     watched: int = WATCHED
     held_out: int = HELD_OUT
     active_runs: int = ACTIVE_RUNS
+    curiosity_seeds: int = CURIOSITY_SEEDS
+    curiosity_world_trials: int = CURIOSITY_WORLD_TRIALS
+    curiosity_trials: int = CURIOSITY_TRIALS
 
     def __post_init__(self):
         if Path(self.out).exists() and not Path(self.out).is_dir():
@@ -122,10 +137,15 @@ class ReproduceSettings:
             raise BaltazarError(f"demonstrations must be >= 1 per action, got "
                                 f"{self.demonstrations}")
         sizes = ("controller_trials", "convergence_repeats", "birl_steps", "fig516_trials",
-                 "observed_own", "watched", "held_out", "active_runs")
+                 "observed_own", "watched", "held_out", "active_runs", "curiosity_seeds",
+                 "curiosity_trials")
         for name in sizes + (("demo_steps",) if self.demo_steps is not None else ()):
             if int(getattr(self, name)) < 1:
                 raise BaltazarError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if int(self.curiosity_world_trials) < 10:
+            raise BaltazarError(f"curiosity_world_trials must be >= 10 (the world curves' "
+                                f"points are every 10 trials), got "
+                                f"{self.curiosity_world_trials}")
         if self.games is not None:
             from baltazar_drake.experiments.demonstration import fig_5_12_games
             self._some_of("games", [g.name for g in fig_5_12_games()])
@@ -468,6 +488,39 @@ def _active(s: ReproduceSettings) -> dict:
     return result
 
 
+def curiosity_seeds(s: ReproduceSettings) -> tuple[range, range]:
+    """The seeds of the curiosity stage's runs: in the worlds the run's seed and those
+    after it; in the playground from seed + 2 on, since seed + 1 is the held-out table's
+    exploration (a random run with its seed would learn from the held-out trials)."""
+    n = int(s.curiosity_seeds)
+    return range(s.seed, s.seed + n), range(s.seed + 2, s.seed + 2 + n)
+
+
+def curve_points(trials: int, step: int = CURIOSITY_STEP) -> list[int]:
+    """The lengths a playground run's learners are scored at: every `step` trials, and the
+    last."""
+    return sorted(set(range(step, trials, step)) | {int(trials)})
+
+
+def _curiosity(s: ReproduceSettings, progress: bool, restart: bool) -> dict:
+    from baltazar_drake.affordances.curiosity import STRATEGIES
+    from baltazar_drake.experiments.curiosity import curiosity_curves
+    from baltazar_drake.experiments.figures import plot_curiosity
+    worlds, playground = curiosity_seeds(s)
+    tables = s.out / "curiosity"
+    for strategy in STRATEGIES:       # the playground runs resume unless the stage restarts
+        for seed in playground:
+            _start_table(tables / f"{strategy}-{seed}.csv", restart)
+    result = curiosity_curves(tables, s.out / "held-out.csv", s.out / "discretizer.json",
+                              seeds=worlds, world_trials=s.curiosity_world_trials,
+                              playground_trials=s.curiosity_trials,
+                              playground_seeds=playground,
+                              playground_points=curve_points(s.curiosity_trials),
+                              workers=s.workers, progress=progress)
+    plot_curiosity(result, s.out / "fig-curiosity.png")
+    return _relative(s.out, result)
+
+
 def _play(s: ReproduceSettings, imitation: dict, controller: dict, progress: bool) -> dict:
     from baltazar_drake.experiments.recycling import play_recycling
     model, discretizer = _load_model(s)
@@ -546,6 +599,10 @@ def reproduce(settings: ReproduceSettings, fresh: bool = False, redo=(),
     - active: demonstrations asked where BIRL expects the most, against random orders, on
       the recycling game of this run's network and a small grid, with and without 15%
       recognition errors: fig-active.png
+    - curiosity: curious against random exploration (issue 20): the learning curves of
+      each over `curiosity_seeds` runs, in the benchmark worlds (KL to the world) and in
+      the playground (curiosity/*.csv: recognition, and the log-likelihood of the observe
+      stage's held-out.csv): fig-curiosity.png
     - report: index.html and results.json (the headline figures)
 
     Args:
@@ -602,6 +659,9 @@ def _run_stages(s: ReproduceSettings, stages: Stages, progress: bool) -> dict:
     restart = stages.restarting("observe", observe_settings)
     stages.run("observe", observe_settings, lambda: _observe(s, progress, restart))
     stages.run("active", {**common, **s.sizes("active")}, lambda: _active(s))
+    curiosity_settings = {**common, **s.sizes("curiosity")}
+    restart = stages.restarting("curiosity", curiosity_settings)
+    stages.run("curiosity", curiosity_settings, lambda: _curiosity(s, progress, restart))
 
     def report():
         walls = {k: v for k, v in stages.walls.items() if k != "report"}
