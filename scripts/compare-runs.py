@@ -16,7 +16,8 @@ import sys
 from pathlib import Path
 
 # Keys whose values are timings or machine measurements, not results.
-TIMINGS = ("wall", "cpu", "realtime", "trials_per_minute", "seconds")
+TIMINGS = ("wall", "cpu", "realtime", "trials_per_minute", "seconds",
+           "_ms", "relearn")      # the curiosity stage's choice, perception, relearning
 
 
 def stage_results(path: Path) -> dict:

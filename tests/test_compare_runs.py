@@ -47,3 +47,17 @@ def test_a_run_that_cannot_be_read_is_named_in_one_line(tmp_path, capsys, compar
     err = capsys.readouterr().err.splitlines()
     assert err[0].startswith(f"compare-runs: {tmp_path / 'missing'}: cannot read the run")
     assert err[1] == f"compare-runs: {bad}: cannot read the run (KeyError: 'results')"
+
+
+def test_the_curiosity_stages_timings_are_left_out(compare):
+    """Its worlds' choice and relearning times, its playground runs' perception."""
+    a = {"timing": {"active": {"choice_ms_median": 1.5, "choice_ms_max": 52.0,
+                               "relearn_sec_per_run": 1.9, "relearns_per_run": 20}},
+         "summary": {"ok": 15, "perceive_ms_median": 566.0, "relearn_sec": 1.6}}
+    b = copy.deepcopy(a)
+    b["timing"]["active"].update(choice_ms_median=3.0, choice_ms_max=80.0,
+                                 relearn_sec_per_run=4.0)
+    b["summary"].update(perceive_ms_median=300.0, relearn_sec=0.9)
+    assert compare.differences(a, b) == []
+    b["summary"]["ok"] = 14
+    assert compare.differences(a, b) == ["/summary/ok: 15 != 14"]
