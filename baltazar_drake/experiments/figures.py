@@ -3,6 +3,7 @@ learning by observation, and active against random demonstration requests."""
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -428,10 +429,13 @@ STRATEGY_STYLE = {"random": dict(color="0.45", marker="o"), "active": dict(color
 
 
 def _strategy_curves(ax, points, per_seed: dict, ylabel: str, title: str, log: bool = False):
-    """Each strategy's mean curve over its seeds, the band one standard deviation wide."""
+    """Each strategy's mean curve over its seeds, the band one standard deviation wide; a
+    point no seed scored (e.g. leave-one-out on fewer than 3 rows) is left out."""
     for strategy, curves in per_seed.items():
         values = np.asarray(curves, dtype=float)
-        mean, std = np.nanmean(values, axis=0), np.nanstd(values, axis=0)
+        with warnings.catch_warnings():         # all-NaN columns: NaN, not a warning
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean, std = np.nanmean(values, axis=0), np.nanstd(values, axis=0)
         ax.plot(points, mean, label=f"{strategy} ({len(values)} seeds)", markersize=3,
                 **STRATEGY_STYLE[strategy])
         ax.fill_between(points, mean - std, mean + std, alpha=0.15,
