@@ -389,9 +389,9 @@ def _active(out, r) -> str:
         "Asking for the right demonstration (active BIRL)",
         "<p>The learner asks for the state whose demonstration is expected to leave its "
         "learned policy wrong in the fewest states (BIRL's posterior draws reweighted by "
-        "each answer's likelihood); random learners take the states in a random order. Medians over the learners of the "
-        "demonstrations until the learned policy is optimal for good, first optimal, and "
-        "confident; the goal is active at most half of random's median (ratio &le; 0.5). "
+        "each answer's likelihood); random learners take the states in a random order. "
+        "Medians over the learners of the demonstrations until the learned policy is "
+        "optimal for good, first optimal, and confident; the goal is active at most half of random's median (ratio &le; 0.5). "
         "The recycling game is built from this run's network, with the chapter's optimal "
         "actions as the teacher (<code>imitation/active.py</code>).</p>",
         _table(["task", "recognition errors", "optimal for good (active / random)",
